@@ -1,0 +1,149 @@
+//! im2col / col2im for NHWC images.
+//!
+//! A column row holds one output pixel's receptive field in `(ky, kx, c)` order, which matches the
+//! `[c_out, kh, kw, c_in]` weight layout of [`crate::layers::Conv2d`], so convolution is one GEMM.
+
+/// Geometry of a 2-D convolution over NHWC images.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ConvGeom {
+    /// Input height.
+    pub h: usize,
+    /// Input width.
+    pub w: usize,
+    /// Input channels (of the image that is unfolded).
+    pub c: usize,
+    /// Kernel height.
+    pub kh: usize,
+    /// Kernel width.
+    pub kw: usize,
+    /// Stride.
+    pub stride: usize,
+    /// Zero padding on each side.
+    pub pad: usize,
+    /// Output height.
+    pub oh: usize,
+    /// Output width.
+    pub ow: usize,
+}
+
+impl ConvGeom {
+    /// Geometry of a convolution with output size `(h + 2p - k) / s + 1`.
+    ///
+    /// # Panics
+    /// If the kernel does not fit the padded input or the stride is zero.
+    #[track_caller]
+    pub fn new(h: usize, w: usize, c: usize, k: usize, stride: usize, pad: usize) -> Self {
+        assert!(stride > 0, "conv: stride must be positive");
+        assert!(
+            h + 2 * pad >= k && w + 2 * pad >= k,
+            "conv: kernel {k} larger than padded input {h}x{w} (pad {pad})"
+        );
+        ConvGeom {
+            h,
+            w,
+            c,
+            kh: k,
+            kw: k,
+            stride,
+            pad,
+            oh: (h + 2 * pad - k) / stride + 1,
+            ow: (w + 2 * pad - k) / stride + 1,
+        }
+    }
+
+    /// Length of one column row: `kh·kw·c`.
+    pub fn row_len(&self) -> usize {
+        self.kh * self.kw * self.c
+    }
+
+    /// Values in the columns of one image.
+    pub fn cols_per_image(&self) -> usize {
+        self.oh * self.ow * self.row_len()
+    }
+}
+
+/// Unfolds one image (`h·w·c` values) into `oh·ow` rows of `kh·kw·c`.
+pub fn im2col(img: &[f32], g: &ConvGeom, cols: &mut [f32]) {
+    let (c, rl) = (g.c, g.row_len());
+    for oy in 0..g.oh {
+        for ox in 0..g.ow {
+            let row = &mut cols[(oy * g.ow + ox) * rl..][..rl];
+            for ky in 0..g.kh {
+                let iy = (oy * g.stride + ky) as isize - g.pad as isize;
+                let dst = &mut row[ky * g.kw * c..][..g.kw * c];
+                if iy < 0 || iy >= g.h as isize {
+                    dst.fill(0.0);
+                    continue;
+                }
+                let ix0 = (ox * g.stride) as isize - g.pad as isize;
+                if ix0 >= 0 && ix0 as usize + g.kw <= g.w {
+                    // The whole kernel row is inside the image: one contiguous copy.
+                    let src = (iy as usize * g.w + ix0 as usize) * c;
+                    dst.copy_from_slice(&img[src..src + g.kw * c]);
+                } else {
+                    for kx in 0..g.kw {
+                        let ix = ix0 + kx as isize;
+                        let d = &mut dst[kx * c..][..c];
+                        if ix < 0 || ix >= g.w as isize {
+                            d.fill(0.0);
+                        } else {
+                            let src = (iy as usize * g.w + ix as usize) * c;
+                            d.copy_from_slice(&img[src..src + c]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Folds rows back, adding each into its place of `img` (which the caller zeroes or pre-fills).
+pub fn col2im(cols: &[f32], g: &ConvGeom, img: &mut [f32]) {
+    let (c, rl) = (g.c, g.row_len());
+    for oy in 0..g.oh {
+        for ox in 0..g.ow {
+            let row = &cols[(oy * g.ow + ox) * rl..][..rl];
+            for ky in 0..g.kh {
+                let iy = (oy * g.stride + ky) as isize - g.pad as isize;
+                if iy < 0 || iy >= g.h as isize {
+                    continue;
+                }
+                for kx in 0..g.kw {
+                    let ix = (ox * g.stride + kx) as isize - g.pad as isize;
+                    if ix < 0 || ix >= g.w as isize {
+                        continue;
+                    }
+                    let dst = &mut img[(iy as usize * g.w + ix as usize) * c..][..c];
+                    let src = &row[(ky * g.kw + kx) * c..][..c];
+                    for (d, s) in dst.iter_mut().zip(src) {
+                        *d += s;
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // col2im is the adjoint of im2col: <im2col(x), y> = <x, col2im(y)>.
+    #[test]
+    fn col2im_is_adjoint_of_im2col() {
+        for (h, w, c, k, s, p) in [(5, 7, 2, 3, 2, 1), (6, 6, 3, 4, 2, 0), (4, 3, 1, 2, 1, 1)] {
+            let g = ConvGeom::new(h, w, c, k, s, p);
+            let x: Vec<f32> = (0..h * w * c).map(|i| (i as f32 * 0.7).sin()).collect();
+            let y: Vec<f32> = (0..g.cols_per_image())
+                .map(|i| (i as f32 * 0.3).cos())
+                .collect();
+            let mut cols = vec![0.0; g.cols_per_image()];
+            im2col(&x, &g, &mut cols);
+            let mut back = vec![0.0; h * w * c];
+            col2im(&y, &g, &mut back);
+            let lhs: f64 = cols.iter().zip(&y).map(|(a, b)| (a * b) as f64).sum();
+            let rhs: f64 = x.iter().zip(&back).map(|(a, b)| (a * b) as f64).sum();
+            assert!((lhs - rhs).abs() < 1e-4, "{lhs} vs {rhs}");
+        }
+    }
+}

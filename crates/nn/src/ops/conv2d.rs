@@ -1,0 +1,397 @@
+//! 2-D convolution over NHWC images by im2col + GEMM, processed in chunks of images so that the
+//! unfolded columns stay cache-sized instead of materialising them for the whole batch.
+//!
+//! With `cols = im2col(x)` (`[N·OH·OW, kh·kw·C]`) and `W` viewed as `[C_out, kh·kw·C]`, the
+//! forward pass is `y = cols·Wᵀ + b`. Derivative: `∂L/∂W = Gᵀ·cols`, `∂L/∂b = Σ_rows G`,
+//! `∂L/∂x = col2im(G·W)` (col2im is the adjoint of im2col).
+
+use crate::kernels::gemm::{gemm, Trans};
+use crate::kernels::im2col::{col2im, im2col, ConvGeom};
+use crate::kernels::par_loop::split_items;
+use crate::threads::par_for;
+use crate::{Op, Tensor, Var};
+use faer::Par;
+
+/// Target size (values) of one chunk of unfolded columns.
+pub(crate) const CHUNK_VALUES: usize = 1 << 20;
+
+/// Stride and zero padding of a convolution.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ConvParams {
+    /// Stride in both directions.
+    pub stride: usize,
+    /// Zero padding on every side.
+    pub pad: usize,
+}
+
+/// Conv2d op: inputs `x [N, H, W, C_in]`, `w [C_out, k, k, C_in]`, optional `b [C_out]`;
+/// output `[N, OH, OW, C_out]` with `OH = (H + 2·pad − k)/stride + 1`.
+pub struct Conv2dOp {
+    /// Stride and padding.
+    pub params: ConvParams,
+    /// Applies `max(y, 0)` to the output chunk by chunk while it is in cache, and masks the
+    /// gradient by `y > 0` in backward (saving two passes over a large activation).
+    pub relu: bool,
+}
+
+/// `max(v, 0)` in place.
+pub(crate) fn relu_in_place(v: &mut [f32]) {
+    v.iter_mut().for_each(|x| *x = x.max(0.0));
+}
+
+/// `g ⊙ [y > 0]` into `dst`.
+pub(crate) fn mask_by_output(dst: &mut [f32], g: &[f32], y: &[f32]) {
+    for ((d, &g), &y) in dst.iter_mut().zip(g).zip(y) {
+        *d = if y > 0.0 { g } else { 0.0 };
+    }
+}
+
+/// Column sums of `g ⊙ [y > 0]` (or of `g` without the mask).
+pub(crate) fn bias_grad(g: &[f32], y: &[f32], width: usize, relu: bool) -> Vec<f32> {
+    if !relu {
+        return sum_rows(g, width);
+    }
+    let mut s = vec![0.0; width];
+    for (gr, yr) in g.chunks_exact(width).zip(y.chunks_exact(width)) {
+        for ((a, &g), &y) in s.iter_mut().zip(gr).zip(yr) {
+            if y > 0.0 {
+                *a += g;
+            }
+        }
+    }
+    s
+}
+
+fn geometry(x: &Tensor, w: &Tensor, p: ConvParams) -> (usize, ConvGeom, usize) {
+    let (xd, wd) = (x.dims(), w.dims());
+    assert!(
+        xd.len() == 4 && wd.len() == 4 && wd[1] == wd[2] && wd[3] == xd[3],
+        "op `conv2d`: input {xd:?} (NHWC) with weight {wd:?} ([C_out, k, k, C_in])"
+    );
+    (
+        xd[0],
+        ConvGeom::new(xd[1], xd[2], xd[3], wd[1], p.stride, p.pad),
+        wd[0],
+    )
+}
+
+pub(crate) fn images_per_chunk(values_per_image: usize) -> usize {
+    (CHUNK_VALUES / values_per_image.max(1)).max(1)
+}
+
+/// Adds per-worker partial sums in order.
+pub(crate) fn reduce_partials(parts: Vec<Option<Vec<f32>>>) -> Option<Vec<f32>> {
+    let mut it = parts.into_iter().flatten();
+    let mut acc = it.next()?;
+    for p in it {
+        acc.iter_mut().zip(&p).for_each(|(a, b)| *a += b);
+    }
+    Some(acc)
+}
+
+pub(crate) fn sum_rows(g: &[f32], width: usize) -> Vec<f32> {
+    let mut s = vec![0.0; width];
+    for row in g.chunks_exact(width) {
+        for (a, b) in s.iter_mut().zip(row) {
+            *a += b;
+        }
+    }
+    s
+}
+
+impl Op for Conv2dOp {
+    fn name(&self) -> &'static str {
+        "conv2d"
+    }
+    fn forward(&mut self, x: &[&Tensor]) -> Tensor {
+        let (n, g, c_out) = geometry(x[0], x[1], self.params);
+        let (pix, k, hwc, cpi) = (
+            g.oh * g.ow,
+            g.row_len(),
+            g.h * g.w * g.c,
+            g.cols_per_image(),
+        );
+        let mut y = vec![0.0; n * pix * c_out];
+        if let Some(b) = x.get(2) {
+            assert_eq!(
+                b.numel(),
+                c_out,
+                "op `conv2d`: bias {:?} for {c_out} output channels",
+                b.shape()
+            );
+            y.chunks_exact_mut(c_out)
+                .for_each(|r| r.copy_from_slice(b.data()));
+        }
+        let per = images_per_chunk(cpi);
+        let (xd, wd, has_bias) = (x[0].data(), x[1].data(), x.len() > 2);
+        split_items(n, per, &mut y, pix * c_out, |range, y| {
+            let par = if range.len() == n {
+                par_for(2 * n * pix * k * c_out)
+            } else {
+                Par::Seq
+            };
+            let mut cols = vec![0.0; per.min(range.len()) * cpi];
+            for i0 in range.clone().step_by(per) {
+                let m = per.min(range.end - i0);
+                let cols = &mut cols[..m * cpi];
+                for (i, c) in cols.chunks_exact_mut(cpi).enumerate() {
+                    im2col(&xd[(i0 + i) * hwc..][..hwc], &g, c);
+                }
+                let rows = m * pix;
+                let out = &mut y[(i0 - range.start) * pix * c_out..][..rows * c_out];
+                gemm(
+                    out,
+                    cols,
+                    Trans::No,
+                    wd,
+                    Trans::Yes,
+                    rows,
+                    k,
+                    c_out,
+                    has_bias,
+                    par,
+                );
+            }
+        });
+        Tensor::from_vec(y, [n, g.oh, g.ow, c_out])
+    }
+    fn backward(
+        &self,
+        x: &[&Tensor],
+        y: &Tensor,
+        gy: &Tensor,
+        needs: &[bool],
+    ) -> Vec<Option<Tensor>> {
+        let yd = y.data();
+        let (n, g, c_out) = geometry(x[0], x[1], self.params);
+        let (pix, k, hwc, cpi) = (
+            g.oh * g.ow,
+            g.row_len(),
+            g.h * g.w * g.c,
+            g.cols_per_image(),
+        );
+        let (xd, wd, gd) = (x[0].data(), x[1].data(), gy.data());
+        let mut gx = needs[0].then(|| vec![0.0; xd.len()]);
+        let need_w = needs[1];
+        let per = images_per_chunk(cpi);
+        let (gx_buf, gx_per): (&mut [f32], usize) = match gx.as_mut() {
+            Some(v) => (v.as_mut_slice(), hwc),
+            None => (&mut [], 0),
+        };
+        // Each worker sums its own weight gradient; the sums are added in worker order.
+        let partial_gw = split_items(n, per, gx_buf, gx_per, |range, gx| {
+            let par = if range.len() == n {
+                par_for(2 * n * pix * k * c_out)
+            } else {
+                Par::Seq
+            };
+            let mut gw = need_w.then(|| vec![0.0; wd.len()]);
+            let mut cols = vec![0.0; per.min(range.len()) * cpi];
+            let mut masked = vec![
+                0.0;
+                if self.relu {
+                    per.min(range.len()) * pix * c_out
+                } else {
+                    0
+                }
+            ];
+            for i0 in range.clone().step_by(per) {
+                let m = per.min(range.end - i0);
+                let rows = m * pix;
+                let cols = &mut cols[..m * cpi];
+                let off = i0 * pix * c_out;
+                let g_chunk = if self.relu {
+                    let dst = &mut masked[..rows * c_out];
+                    mask_by_output(dst, &gd[off..][..rows * c_out], &yd[off..][..rows * c_out]);
+                    &*dst
+                } else {
+                    &gd[off..][..rows * c_out]
+                };
+                if let Some(gw) = gw.as_mut() {
+                    for (i, c) in cols.chunks_exact_mut(cpi).enumerate() {
+                        im2col(&xd[(i0 + i) * hwc..][..hwc], &g, c);
+                    }
+                    gemm(
+                        gw,
+                        g_chunk,
+                        Trans::Yes,
+                        cols,
+                        Trans::No,
+                        c_out,
+                        rows,
+                        k,
+                        i0 > range.start,
+                        par,
+                    );
+                }
+                if !gx.is_empty() {
+                    gemm(
+                        cols,
+                        g_chunk,
+                        Trans::No,
+                        wd,
+                        Trans::No,
+                        rows,
+                        c_out,
+                        k,
+                        false,
+                        par,
+                    );
+                    let dst = &mut gx[(i0 - range.start) * hwc..][..m * hwc];
+                    for (i, img) in dst.chunks_exact_mut(hwc).enumerate() {
+                        col2im(&cols[i * cpi..][..cpi], &g, img);
+                    }
+                }
+            }
+            gw
+        });
+        let gw = reduce_partials(partial_gw);
+        let mut out = vec![
+            gx.map(|v| Tensor::from_vec(v, x[0].shape())),
+            gw.map(|v| Tensor::from_vec(v, x[1].shape())),
+        ];
+        if x.len() > 2 {
+            out.push(
+                needs[2]
+                    .then(|| Tensor::from_vec(bias_grad(gd, yd, c_out, self.relu), x[2].shape())),
+            );
+        }
+        out
+    }
+}
+
+impl<'t> Var<'t> {
+    /// 2-D convolution of NHWC `self` with `weight [C_out, k, k, C_in]` and optional `bias [C_out]`.
+    ///
+    /// # Panics
+    /// If the shapes do not fit (rank, channels, square kernel, kernel larger than the input).
+    #[track_caller]
+    pub fn conv2d(self, weight: Var<'t>, bias: Option<Var<'t>>, params: ConvParams) -> Var<'t> {
+        self.conv2d_op(
+            weight,
+            bias,
+            Conv2dOp {
+                params,
+                relu: false,
+            },
+        )
+    }
+
+    /// `relu(conv2d(..))` as one op.
+    ///
+    /// # Panics
+    /// As [`Var::conv2d`].
+    #[track_caller]
+    pub fn conv2d_relu(
+        self,
+        weight: Var<'t>,
+        bias: Option<Var<'t>>,
+        params: ConvParams,
+    ) -> Var<'t> {
+        self.conv2d_op(weight, bias, Conv2dOp { params, relu: true })
+    }
+
+    #[track_caller]
+    fn conv2d_op(self, weight: Var<'t>, bias: Option<Var<'t>>, op: Conv2dOp) -> Var<'t> {
+        match bias {
+            Some(b) => self.apply(op, &[weight, b]),
+            None => self.apply(op, &[weight]),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ConvParams;
+    use crate::gradcheck::*;
+
+    #[test]
+    fn grad_strided_and_padded() {
+        for (shape, k, stride, pad, c_out) in [
+            ([2, 5, 6, 2], 3, 2, 1, 3),
+            ([1, 6, 6, 1], 4, 2, 0, 2),
+            ([2, 4, 3, 3], 2, 1, 1, 1),
+        ] {
+            let x = rand_tensor(&shape, -1.0, 1.0, 1);
+            let w = rand_tensor(&[c_out, k, k, shape[3]], -0.5, 0.5, 2);
+            let b = rand_tensor(&[c_out], -0.5, 0.5, 3);
+            let p = ConvParams { stride, pad };
+            assert_grads(&[x, w, b], |v| v[0].conv2d(v[1], Some(v[2]), p));
+        }
+    }
+
+    #[test]
+    fn fused_relu_matches_separate_relu() {
+        let x = rand_tensor(&[3, 6, 5, 2], -1.0, 1.0, 7);
+        let w = rand_tensor(&[4, 3, 3, 2], -0.5, 0.5, 8);
+        let b = rand_tensor(&[4], -0.2, 0.2, 9);
+        let p = ConvParams { stride: 2, pad: 1 };
+        let run = |fused: bool| {
+            let t = crate::tape();
+            let (xv, wv, bv) = (t.leaf(x.clone()), t.leaf(w.clone()), t.leaf(b.clone()));
+            let y = if fused {
+                xv.conv2d_relu(wv, Some(bv), p)
+            } else {
+                xv.conv2d(wv, Some(bv), p).relu()
+            };
+            let yv = y.value();
+            let g = t.backward(y.square().sum()).unwrap();
+            (yv, [xv, wv, bv].map(|v| g.wrt(v).unwrap().clone()))
+        };
+        let ((y1, g1), (y2, g2)) = (run(true), run(false));
+        assert!(y1.max_abs_diff(&y2) < 1e-6);
+        assert!(y1.data().iter().any(|&v| v == 0.0) && y1.data().iter().any(|&v| v > 0.0));
+        for (a, b) in g1.iter().zip(&g2) {
+            assert!(a.max_abs_diff(b) < 1e-5);
+        }
+    }
+
+    #[test]
+    fn matches_direct_convolution_across_chunks() {
+        // 40 images of 30x30x4 unfold to more than one chunk of CHUNK_VALUES.
+        let (n, h, w, c, k, s, p, co) = (40, 30, 30, 4, 3, 2, 1, 3);
+        let x = rand_tensor(&[n, h, w, c], -1.0, 1.0, 4);
+        let wt = rand_tensor(&[co, k, k, c], -0.5, 0.5, 5);
+        let t = crate::tape();
+        let y = t
+            .constant(x.clone())
+            .conv2d(
+                t.constant(wt.clone()),
+                None,
+                ConvParams { stride: s, pad: p },
+            )
+            .value();
+        let (oh, ow) = ((h + 2 * p - k) / s + 1, (w + 2 * p - k) / s + 1);
+        assert_eq!(y.dims(), &[n, oh, ow, co]);
+        let (xd, wd) = (x.data(), wt.data());
+        for img in [0, 17, 39] {
+            for oy in 0..oh {
+                for ox in 0..ow {
+                    for o in 0..co {
+                        let mut acc = 0.0f32;
+                        for ky in 0..k {
+                            for kx in 0..k {
+                                let (iy, ix) = (
+                                    (oy * s + ky) as isize - p as isize,
+                                    (ox * s + kx) as isize - p as isize,
+                                );
+                                if iy < 0 || ix < 0 || iy >= h as isize || ix >= w as isize {
+                                    continue;
+                                }
+                                for ci in 0..c {
+                                    acc += xd[((img * h + iy as usize) * w + ix as usize) * c + ci]
+                                        * wd[((o * k + ky) * k + kx) * c + ci];
+                                }
+                            }
+                        }
+                        let got = y.data()[((img * oh + oy) * ow + ox) * co + o];
+                        assert!(
+                            (got - acc).abs() < 1e-4,
+                            "img {img} ({oy},{ox},{o}): {got} vs {acc}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,341 @@
+//! Transposed 2-D convolution over NHWC images: GEMM then col2im, in chunks of images.
+//!
+//! With `W` viewed as `[C_in, kh·kw·C_out]`, the forward pass is `y = col2im(x·W) + b`, i.e. the
+//! adjoint of a convolution of the output image. Derivative: with `D = im2col(G)` (`G = ∂L/∂y`),
+//! `∂L/∂x = D·Wᵀ`, `∂L/∂W = xᵀ·D`, `∂L/∂b = Σ_pixels G`.
+
+use super::conv2d::{
+    bias_grad, images_per_chunk, mask_by_output, reduce_partials, relu_in_place, ConvParams,
+};
+use crate::kernels::gemm::{gemm, Trans};
+use crate::kernels::im2col::{col2im, im2col, ConvGeom};
+use crate::kernels::par_loop::split_items;
+use crate::threads::par_for;
+use crate::{Op, Tensor, Var};
+use faer::Par;
+
+/// ConvTranspose2d op: inputs `x [N, H, W, C_in]`, `w [C_in, k, k, C_out]`, optional `b [C_out]`;
+/// output `[N, OH, OW, C_out]` with `OH = (H − 1)·stride − 2·pad + k + output_pad`.
+pub struct ConvTranspose2dOp {
+    /// Stride and padding.
+    pub params: ConvParams,
+    /// Extra rows/columns added at the bottom/right of the output (`< stride`).
+    pub output_pad: usize,
+    /// Applies `max(y, 0)` to each output image while it is in cache and masks the gradient by
+    /// `y > 0` in backward.
+    pub relu: bool,
+}
+
+impl ConvTranspose2dOp {
+    fn geometry(&self, x: &Tensor, w: &Tensor) -> (usize, ConvGeom, usize, usize) {
+        let (xd, wd) = (x.dims(), w.dims());
+        let p = self.params;
+        assert!(
+            xd.len() == 4 && wd.len() == 4 && wd[1] == wd[2] && wd[0] == xd[3] && self.output_pad < p.stride.max(1),
+            "op `conv_transpose2d`: input {xd:?} (NHWC) with weight {wd:?} ([C_in, k, k, C_out]), output_pad {}",
+            self.output_pad
+        );
+        let k = wd[1];
+        let size = |d: usize| (d - 1) * p.stride + k + self.output_pad - 2 * p.pad;
+        // The output image is what a convolution with the same k, stride, pad would map back to x.
+        let g = ConvGeom::new(size(xd[1]), size(xd[2]), wd[3], k, p.stride, p.pad);
+        debug_assert_eq!((g.oh, g.ow), (xd[1], xd[2]));
+        (xd[0], g, xd[3], wd[3])
+    }
+}
+
+impl Op for ConvTranspose2dOp {
+    fn name(&self) -> &'static str {
+        "conv_transpose2d"
+    }
+    fn forward(&mut self, x: &[&Tensor]) -> Tensor {
+        let (n, g, c_in, c_out) = self.geometry(x[0], x[1]);
+        let (pix_in, k, out_img, cpi) = (
+            g.oh * g.ow,
+            g.row_len(),
+            g.h * g.w * c_out,
+            g.cols_per_image(),
+        );
+        let mut y = vec![0.0; n * out_img];
+        if let Some(b) = x.get(2) {
+            assert_eq!(
+                b.numel(),
+                c_out,
+                "op `conv_transpose2d`: bias {:?} for {c_out} output channels",
+                b.shape()
+            );
+            y.chunks_exact_mut(c_out)
+                .for_each(|r| r.copy_from_slice(b.data()));
+        }
+        let per = images_per_chunk(cpi);
+        let (xd, wd) = (x[0].data(), x[1].data());
+        split_items(n, per, &mut y, out_img, |range, y| {
+            let par = if range.len() == n {
+                par_for(2 * n * pix_in * k * c_in)
+            } else {
+                Par::Seq
+            };
+            let mut cols = vec![0.0; per.min(range.len()) * cpi];
+            for i0 in range.clone().step_by(per) {
+                let m = per.min(range.end - i0);
+                let rows = m * pix_in;
+                let cols = &mut cols[..m * cpi];
+                let xc = &xd[i0 * pix_in * c_in..][..rows * c_in];
+                gemm(
+                    cols,
+                    xc,
+                    Trans::No,
+                    wd,
+                    Trans::No,
+                    rows,
+                    c_in,
+                    k,
+                    false,
+                    par,
+                );
+                let dst = &mut y[(i0 - range.start) * out_img..][..m * out_img];
+                for (i, img) in dst.chunks_exact_mut(out_img).enumerate() {
+                    col2im(&cols[i * cpi..][..cpi], &g, img);
+                    if self.relu {
+                        relu_in_place(img);
+                    }
+                }
+            }
+        });
+        Tensor::from_vec(y, [n, g.h, g.w, c_out])
+    }
+    fn backward(
+        &self,
+        x: &[&Tensor],
+        y: &Tensor,
+        gy: &Tensor,
+        needs: &[bool],
+    ) -> Vec<Option<Tensor>> {
+        let yd = y.data();
+        let (n, g, c_in, c_out) = self.geometry(x[0], x[1]);
+        let (pix_in, k, out_img, cpi) = (
+            g.oh * g.ow,
+            g.row_len(),
+            g.h * g.w * c_out,
+            g.cols_per_image(),
+        );
+        let (xd, wd, gd) = (x[0].data(), x[1].data(), gy.data());
+        let mut gx = needs[0].then(|| vec![0.0; xd.len()]);
+        let need_w = needs[1];
+        let per = images_per_chunk(cpi);
+        let (gx_buf, gx_per): (&mut [f32], usize) = match gx.as_mut() {
+            Some(v) => (v.as_mut_slice(), pix_in * c_in),
+            None => (&mut [], 0),
+        };
+        // Each worker sums its own weight gradient; the sums are added in worker order.
+        let partial_gw = split_items(n, per, gx_buf, gx_per, |range, gx| {
+            let par = if range.len() == n {
+                par_for(2 * n * pix_in * k * c_in)
+            } else {
+                Par::Seq
+            };
+            let mut gw = need_w.then(|| vec![0.0; wd.len()]);
+            let mut cols = vec![0.0; per.min(range.len()) * cpi];
+            let mut masked = vec![0.0; if self.relu { out_img } else { 0 }];
+            for i0 in range.clone().step_by(per) {
+                let m = per.min(range.end - i0);
+                let rows = m * pix_in;
+                let cols = &mut cols[..m * cpi];
+                for (i, c) in cols.chunks_exact_mut(cpi).enumerate() {
+                    let off = (i0 + i) * out_img;
+                    if self.relu {
+                        mask_by_output(&mut masked, &gd[off..][..out_img], &yd[off..][..out_img]);
+                        im2col(&masked, &g, c);
+                    } else {
+                        im2col(&gd[off..][..out_img], &g, c);
+                    }
+                }
+                if !gx.is_empty() {
+                    let dst = &mut gx[(i0 - range.start) * pix_in * c_in..][..rows * c_in];
+                    gemm(
+                        dst,
+                        cols,
+                        Trans::No,
+                        wd,
+                        Trans::Yes,
+                        rows,
+                        k,
+                        c_in,
+                        false,
+                        par,
+                    );
+                }
+                if let Some(gw) = gw.as_mut() {
+                    let xc = &xd[i0 * pix_in * c_in..][..rows * c_in];
+                    gemm(
+                        gw,
+                        xc,
+                        Trans::Yes,
+                        cols,
+                        Trans::No,
+                        c_in,
+                        rows,
+                        k,
+                        i0 > range.start,
+                        par,
+                    );
+                }
+            }
+            gw
+        });
+        let gw = reduce_partials(partial_gw);
+        let mut out = vec![
+            gx.map(|v| Tensor::from_vec(v, x[0].shape())),
+            gw.map(|v| Tensor::from_vec(v, x[1].shape())),
+        ];
+        if x.len() > 2 {
+            out.push(
+                needs[2]
+                    .then(|| Tensor::from_vec(bias_grad(gd, yd, c_out, self.relu), x[2].shape())),
+            );
+        }
+        out
+    }
+}
+
+impl<'t> Var<'t> {
+    /// Transposed convolution of NHWC `self` with `weight [C_in, k, k, C_out]` and optional
+    /// `bias [C_out]`.
+    ///
+    /// # Panics
+    /// If the shapes do not fit or `output_pad >= stride`.
+    #[track_caller]
+    pub fn conv_transpose2d(
+        self,
+        weight: Var<'t>,
+        bias: Option<Var<'t>>,
+        params: ConvParams,
+        output_pad: usize,
+    ) -> Var<'t> {
+        self.conv_transpose2d_op(
+            weight,
+            bias,
+            ConvTranspose2dOp {
+                params,
+                output_pad,
+                relu: false,
+            },
+        )
+    }
+
+    /// `relu(conv_transpose2d(..))` as one op.
+    ///
+    /// # Panics
+    /// As [`Var::conv_transpose2d`].
+    #[track_caller]
+    pub fn conv_transpose2d_relu(
+        self,
+        weight: Var<'t>,
+        bias: Option<Var<'t>>,
+        params: ConvParams,
+        output_pad: usize,
+    ) -> Var<'t> {
+        self.conv_transpose2d_op(
+            weight,
+            bias,
+            ConvTranspose2dOp {
+                params,
+                output_pad,
+                relu: true,
+            },
+        )
+    }
+
+    #[track_caller]
+    fn conv_transpose2d_op(
+        self,
+        weight: Var<'t>,
+        bias: Option<Var<'t>>,
+        op: ConvTranspose2dOp,
+    ) -> Var<'t> {
+        match bias {
+            Some(b) => self.apply(op, &[weight, b]),
+            None => self.apply(op, &[weight]),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ConvParams;
+    use crate::gradcheck::*;
+
+    #[test]
+    fn grad_strided_padded_and_output_padded() {
+        for (shape, k, stride, pad, opad, c_out) in [
+            ([2, 3, 2, 2], 3, 2, 1, 1, 3),
+            ([1, 2, 2, 3], 4, 2, 0, 0, 2),
+            ([2, 3, 3, 1], 2, 1, 0, 0, 2),
+        ] {
+            let x = rand_tensor(&shape, -1.0, 1.0, 1);
+            let w = rand_tensor(&[shape[3], k, k, c_out], -0.5, 0.5, 2);
+            let b = rand_tensor(&[c_out], -0.5, 0.5, 3);
+            let p = ConvParams { stride, pad };
+            assert_grads(&[x, w, b], |v| {
+                v[0].conv_transpose2d(v[1], Some(v[2]), p, opad)
+            });
+        }
+    }
+
+    #[test]
+    fn fused_relu_matches_separate_relu() {
+        let x = rand_tensor(&[2, 3, 4, 3], -1.0, 1.0, 7);
+        let w = rand_tensor(&[3, 4, 4, 2], -0.5, 0.5, 8);
+        let b = rand_tensor(&[2], -0.2, 0.2, 9);
+        let p = ConvParams { stride: 2, pad: 1 };
+        let run = |fused: bool| {
+            let t = crate::tape();
+            let (xv, wv, bv) = (t.leaf(x.clone()), t.leaf(w.clone()), t.leaf(b.clone()));
+            let y = if fused {
+                xv.conv_transpose2d_relu(wv, Some(bv), p, 1)
+            } else {
+                xv.conv_transpose2d(wv, Some(bv), p, 1).relu()
+            };
+            let yv = y.value();
+            let g = t.backward(y.square().sum()).unwrap();
+            (yv, [xv, wv, bv].map(|v| g.wrt(v).unwrap().clone()))
+        };
+        let ((y1, g1), (y2, g2)) = (run(true), run(false));
+        assert!(y1.max_abs_diff(&y2) < 1e-6);
+        assert!(y1.data().iter().any(|&v| v == 0.0) && y1.data().iter().any(|&v| v > 0.0));
+        for (a, b) in g1.iter().zip(&g2) {
+            assert!(a.max_abs_diff(b) < 1e-5);
+        }
+    }
+
+    #[test]
+    fn is_adjoint_of_conv2d() {
+        // <conv_t(x; W), y> = <x, conv(y; W)> when both use the same weight tensor layout-swapped:
+        // conv_t weight [C_in, k, k, C_out] equals conv weight [C_out', k, k, C_in'] with
+        // C_out' = C_in and C_in' = C_out.
+        let p = ConvParams { stride: 2, pad: 1 };
+        let x = rand_tensor(&[2, 4, 5, 3], -1.0, 1.0, 4);
+        let w = rand_tensor(&[3, 3, 3, 2], -1.0, 1.0, 5);
+        let t = crate::tape();
+        let yt = t
+            .constant(x.clone())
+            .conv_transpose2d(t.constant(w.clone()), None, p, 0)
+            .value();
+        let y = rand_tensor(yt.dims(), -1.0, 1.0, 6);
+        let cx = t.constant(y.clone()).conv2d(t.constant(w), None, p).value();
+        assert_eq!(cx.dims(), x.dims());
+        let lhs: f64 = yt
+            .data()
+            .iter()
+            .zip(y.data())
+            .map(|(a, b)| (a * b) as f64)
+            .sum();
+        let rhs: f64 = x
+            .data()
+            .iter()
+            .zip(cx.data())
+            .map(|(a, b)| (a * b) as f64)
+            .sum();
+        assert!((lhs - rhs).abs() < 1e-3, "{lhs} vs {rhs}");
+    }
+}

@@ -1,0 +1,63 @@
+//! Rows `[start, start+len)` of the first axis (e.g. one time step of a `[T·B, ..]` tensor).
+//!
+//! Derivative: the output gradient fills the selected rows, zeros elsewhere.
+
+use crate::{Op, Tensor, Var};
+
+/// A block of the first axis.
+pub struct SliceRows {
+    /// First row.
+    pub start: usize,
+    /// Number of rows.
+    pub len: usize,
+}
+
+impl Op for SliceRows {
+    fn name(&self) -> &'static str {
+        "slice_rows"
+    }
+    fn forward(&mut self, x: &[&Tensor]) -> Tensor {
+        let s = x[0].shape();
+        assert!(
+            s.rank() > 0 && self.start + self.len <= s.dims()[0],
+            "op `slice_rows`: rows {}..{} of shape {s:?}",
+            self.start,
+            self.start + self.len
+        );
+        let row = s.numel() / s.dims()[0].max(1);
+        Tensor::from_slice(
+            &x[0].data()[self.start * row..(self.start + self.len) * row],
+            s.with_dim(0, self.len),
+        )
+    }
+    fn backward(&self, x: &[&Tensor], _: &Tensor, g: &Tensor, _: &[bool]) -> Vec<Option<Tensor>> {
+        let s = x[0].shape();
+        let row = s.numel() / s.dims()[0].max(1);
+        let mut gx = vec![0.0; s.numel()];
+        gx[self.start * row..(self.start + self.len) * row].copy_from_slice(g.data());
+        vec![Some(Tensor::from_vec(gx, s))]
+    }
+}
+
+impl<'t> Var<'t> {
+    /// Rows `start..start+len` of the first axis.
+    ///
+    /// # Panics
+    /// If the range exceeds the first axis.
+    #[track_caller]
+    pub fn slice_rows(self, start: usize, len: usize) -> Var<'t> {
+        self.apply(SliceRows { start, len }, &[])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::gradcheck::*;
+
+    #[test]
+    fn grad_of_row_block() {
+        assert_grads(&[rand_tensor(&[5, 2, 3], -1.0, 1.0, 1)], |v| {
+            v[0].slice_rows(1, 3)
+        });
+    }
+}

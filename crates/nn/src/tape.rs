@@ -1,0 +1,494 @@
+//! The autodiff tape: a graph recorded during the forward pass and walked backwards once.
+//!
+//! A [`Tape`] borrows the [`ParamStore`] for one step. Every op appends a node holding its output
+//! value and, when a gradient may flow through it, the boxed [`Op`] that knows its derivative. Node
+//! ids grow in creation order, which is a topological order, so backward is one reverse sweep.
+
+use std::cell::{Cell, RefCell};
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use crate::{NnError, ParamId, ParamStore, Result, Shape, Tensor};
+
+/// A differentiable operation. Implement it to add a fused op outside this crate and run it with
+/// [`Tape::apply`].
+pub trait Op: 'static {
+    /// A short name used in error messages.
+    fn name(&self) -> &'static str;
+
+    /// Computes the output from the input values. It may store whatever the backward pass needs
+    /// (indices, statistics) in `self`.
+    fn forward(&mut self, inputs: &[&Tensor]) -> Tensor;
+
+    /// Given the inputs, the output and the gradient of the loss with respect to the output,
+    /// returns one gradient per input, with that input's shape. Entries for inputs whose
+    /// `needs_grad` is false may be `None` and are ignored.
+    fn backward(
+        &self,
+        inputs: &[&Tensor],
+        output: &Tensor,
+        grad_out: &Tensor,
+        needs_grad: &[bool],
+    ) -> Vec<Option<Tensor>>;
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Const,
+    Leaf,
+    Param(ParamId),
+    Op,
+}
+
+struct Node {
+    value: Option<Tensor>,
+    op: Option<Box<dyn Op>>,
+    inputs: Vec<usize>,
+    requires_grad: bool,
+    kind: Kind,
+}
+
+/// Records the operations of one forward pass. See the crate docs for an example.
+pub struct Tape<'s> {
+    store: &'s ParamStore,
+    nodes: RefCell<Vec<Node>>,
+    param_nodes: RefCell<Vec<Option<usize>>>,
+    grad_enabled: Cell<bool>,
+    nan_check: Cell<bool>,
+    profile: RefCell<Option<BTreeMap<&'static str, OpTime>>>,
+}
+
+/// Time spent in one kind of op, collected when [`Tape::set_profiling`] is on.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct OpTime {
+    /// Number of forward calls.
+    pub calls: usize,
+    /// Seconds in forward.
+    pub forward_s: f64,
+    /// Seconds in backward.
+    pub backward_s: f64,
+}
+
+static EMPTY_STORE: ParamStore = ParamStore::new();
+
+/// A value on a tape. It is `Copy`; ops on it append nodes to the tape it came from.
+#[derive(Clone, Copy)]
+pub struct Var<'t> {
+    tape: &'t Tape<'t>,
+    id: usize,
+}
+
+impl<'s> Tape<'s> {
+    /// A tape reading parameters from `store`.
+    pub fn new(store: &'s ParamStore) -> Self {
+        Tape {
+            store,
+            nodes: RefCell::new(Vec::with_capacity(256)),
+            param_nodes: RefCell::new(vec![None; store.len()]),
+            grad_enabled: Cell::new(true),
+            nan_check: Cell::new(false),
+            profile: RefCell::new(None),
+        }
+    }
+
+    /// A tape on which nothing records gradients: for acting and evaluation.
+    pub fn inference(store: &'s ParamStore) -> Self {
+        let t = Self::new(store);
+        t.grad_enabled.set(false);
+        t
+    }
+
+    /// The parameter store the tape reads from.
+    pub fn store(&self) -> &'s ParamStore {
+        self.store
+    }
+
+    /// Turns gradient recording on or off for ops created from now on.
+    pub fn set_grad_enabled(&self, on: bool) {
+        self.grad_enabled.set(on);
+    }
+
+    /// Runs `f` with gradient recording off, restoring the previous setting afterwards.
+    pub fn no_grad<R>(&self, f: impl FnOnce() -> R) -> R {
+        let old = self.grad_enabled.replace(false);
+        let r = f();
+        self.grad_enabled.set(old);
+        r
+    }
+
+    /// When on, backward checks every gradient it produces and returns
+    /// [`NnError::NonFiniteGradient`] naming the op at the first NaN or infinity.
+    pub fn set_nan_check(&self, on: bool) {
+        self.nan_check.set(on);
+    }
+
+    /// Starts or stops timing every op's forward and backward by op name (wall-clock).
+    pub fn set_profiling(&self, on: bool) {
+        *self.profile.borrow_mut() = on.then(BTreeMap::new);
+    }
+
+    /// The per-op times collected since profiling was turned on, by op name.
+    pub fn profile(&self) -> BTreeMap<&'static str, OpTime> {
+        self.profile.borrow().clone().unwrap_or_default()
+    }
+
+    fn record_time(&self, name: &'static str, forward: bool, since: Option<Instant>) {
+        let Some(t0) = since else { return };
+        let dt = t0.elapsed().as_secs_f64();
+        if let Some(p) = self.profile.borrow_mut().as_mut() {
+            let e = p.entry(name).or_default();
+            if forward {
+                e.calls += 1;
+                e.forward_s += dt;
+            } else {
+                e.backward_s += dt;
+            }
+        }
+    }
+
+    /// Number of nodes recorded so far.
+    pub fn len(&self) -> usize {
+        self.nodes.borrow().len()
+    }
+
+    /// Whether nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn push(
+        &self,
+        value: Tensor,
+        op: Option<Box<dyn Op>>,
+        inputs: Vec<usize>,
+        requires_grad: bool,
+        kind: Kind,
+    ) -> usize {
+        let mut nodes = self.nodes.borrow_mut();
+        nodes.push(Node {
+            value: Some(value),
+            op,
+            inputs,
+            requires_grad,
+            kind,
+        });
+        nodes.len() - 1
+    }
+
+    /// A constant input: no gradient flows into it.
+    pub fn constant(&self, value: Tensor) -> Var<'_> {
+        let id = self.push(value, None, Vec::new(), false, Kind::Const);
+        Var {
+            tape: self.cast(),
+            id,
+        }
+    }
+
+    /// An input whose gradient backward reports (see [`Grads::wrt`]).
+    pub fn leaf(&self, value: Tensor) -> Var<'_> {
+        let rg = self.grad_enabled.get();
+        let id = self.push(value, None, Vec::new(), rg, Kind::Leaf);
+        Var {
+            tape: self.cast(),
+            id,
+        }
+    }
+
+    /// The parameter `id` of the store. Repeated calls return the same node.
+    pub fn param(&self, id: ParamId) -> Var<'_> {
+        if let Some(n) = self.param_nodes.borrow()[id.0] {
+            return Var {
+                tape: self.cast(),
+                id: n,
+            };
+        }
+        let rg = self.grad_enabled.get();
+        let n = self.push(
+            self.store.get(id).clone(),
+            None,
+            Vec::new(),
+            rg,
+            Kind::Param(id),
+        );
+        self.param_nodes.borrow_mut()[id.0] = Some(n);
+        Var {
+            tape: self.cast(),
+            id: n,
+        }
+    }
+
+    // Tape<'s> is covariant in 's, so a `&'t Tape<'s>` is a `&'t Tape<'t>`.
+    fn cast<'t>(&'t self) -> &'t Tape<'t> {
+        self
+    }
+
+    fn value_of(&self, id: usize) -> Tensor {
+        match &self.nodes.borrow()[id].value {
+            Some(v) => v.clone(),
+            None => panic!("value of node {id} was freed by Tape::backward; read values before backward or use backward_retain"),
+        }
+    }
+
+    /// Applies `op` to `inputs` and records it.
+    ///
+    /// # Panics
+    /// If an input belongs to another tape, or whatever `op.forward` panics on (shape checks).
+    #[track_caller]
+    pub fn apply<'t>(&'t self, mut op: impl Op, inputs: &[Var<'t>]) -> Var<'t> {
+        let mut rg = false;
+        let mut vals = Vec::with_capacity(inputs.len());
+        {
+            let nodes = self.nodes.borrow();
+            for v in inputs {
+                assert!(
+                    std::ptr::eq(v.tape, self.cast()),
+                    "op `{}`: input from another tape",
+                    op.name()
+                );
+                let n = &nodes[v.id];
+                rg |= n.requires_grad;
+                vals.push(n.value.clone().expect("input value freed by backward"));
+            }
+        }
+        let refs: Vec<&Tensor> = vals.iter().collect();
+        let t0 = self.profile.borrow().is_some().then(Instant::now);
+        let out = op.forward(&refs);
+        self.record_time(op.name(), true, t0);
+        rg &= self.grad_enabled.get();
+        let (boxed, ids): (Option<Box<dyn Op>>, Vec<usize>) = if rg {
+            (Some(Box::new(op)), inputs.iter().map(|v| v.id).collect())
+        } else {
+            (None, Vec::new())
+        };
+        let id = self.push(out, boxed, ids, rg, Kind::Op);
+        Var {
+            tape: self.cast(),
+            id,
+        }
+    }
+
+    /// Computes the gradients of the scalar `loss` with respect to every parameter and leaf that
+    /// it depends on, freeing node values and op state as it goes; the tape is spent afterwards.
+    ///
+    /// # Errors
+    /// [`NnError::NonFiniteGradient`] when the NaN check is on and an op produced a non-finite
+    /// gradient.
+    ///
+    /// # Panics
+    /// If `loss` has more than one element.
+    #[track_caller]
+    pub fn backward(&self, loss: Var<'_>) -> Result<Grads> {
+        self.run_backward(loss, true)
+    }
+
+    /// Like [`Tape::backward`] but keeps the graph, so that a second loss on the same graph can be
+    /// differentiated (e.g. actor and critic losses sharing an imagined rollout).
+    ///
+    /// # Errors
+    /// As [`Tape::backward`].
+    ///
+    /// # Panics
+    /// As [`Tape::backward`].
+    #[track_caller]
+    pub fn backward_retain(&self, loss: Var<'_>) -> Result<Grads> {
+        self.run_backward(loss, false)
+    }
+
+    #[track_caller]
+    fn run_backward(&self, loss: Var<'_>, free: bool) -> Result<Grads> {
+        let mut nodes = self.nodes.borrow_mut();
+        let root = loss.id;
+        let lv = nodes[root].value.as_ref().expect("loss value freed");
+        assert_eq!(
+            lv.numel(),
+            1,
+            "backward: loss must have one element, got shape {:?}",
+            lv.shape()
+        );
+        let mut grads: Vec<Option<Tensor>> = vec![None; root + 1];
+        let mut out = Grads {
+            params: vec![None; self.store.len()],
+            leaves: Vec::new(),
+        };
+        if nodes[root].requires_grad {
+            grads[root] = Some(Tensor::full(lv.shape(), 1.0));
+        }
+        for id in (0..=root).rev() {
+            let Some(g) = grads[id].take() else {
+                if free && nodes[id].kind == Kind::Op {
+                    nodes[id].op = None;
+                    nodes[id].value = None;
+                }
+                continue;
+            };
+            match nodes[id].kind {
+                Kind::Param(p) => out.params[p.0] = Some(g),
+                Kind::Leaf => out.leaves.push((id, g)),
+                Kind::Const => {}
+                Kind::Op => {
+                    let node = &nodes[id];
+                    let op = node.op.as_ref().expect("recorded op");
+                    let needs: Vec<bool> = node
+                        .inputs
+                        .iter()
+                        .map(|&i| nodes[i].requires_grad)
+                        .collect();
+                    let in_vals: Vec<&Tensor> = node
+                        .inputs
+                        .iter()
+                        .map(|&i| nodes[i].value.as_ref().expect("input value freed"))
+                        .collect();
+                    let out_val = node.value.as_ref().expect("output value freed");
+                    let t0 = self.profile.borrow().is_some().then(Instant::now);
+                    let in_grads = op.backward(&in_vals, out_val, &g, &needs);
+                    self.record_time(op.name(), false, t0);
+                    assert_eq!(
+                        in_grads.len(),
+                        node.inputs.len(),
+                        "op `{}` returned {} gradients for {} inputs",
+                        op.name(),
+                        in_grads.len(),
+                        node.inputs.len()
+                    );
+                    let inputs = node.inputs.clone();
+                    let name = op.name();
+                    for (k, (gi, &i)) in in_grads.into_iter().zip(inputs.iter()).enumerate() {
+                        let Some(gi) = gi else { continue };
+                        if !needs[k] {
+                            continue;
+                        }
+                        let want = nodes[i].value.as_ref().expect("input value").shape();
+                        assert_eq!(
+                            gi.numel(),
+                            want.numel(),
+                            "op `{name}`: gradient {k} has shape {:?}, input has {want:?}",
+                            gi.shape()
+                        );
+                        if self.nan_check.get() && !gi.all_finite() {
+                            return Err(NnError::NonFiniteGradient {
+                                op: name,
+                                input: k,
+                                shape: gi.dims().to_vec(),
+                            });
+                        }
+                        let gi = if gi.shape() == want {
+                            gi
+                        } else {
+                            gi.reshape(want)
+                        };
+                        match &mut grads[i] {
+                            Some(acc) => acc.add_assign_scaled(&gi, 1.0),
+                            slot => *slot = Some(gi),
+                        }
+                    }
+                    if free {
+                        nodes[id].op = None;
+                        nodes[id].value = None;
+                    }
+                }
+            }
+        }
+        if free {
+            nodes.clear();
+            self.param_nodes
+                .borrow_mut()
+                .iter_mut()
+                .for_each(|p| *p = None);
+        }
+        Ok(out)
+    }
+}
+
+impl<'t> Var<'t> {
+    /// The tape this value lives on.
+    pub fn tape(&self) -> &'t Tape<'t> {
+        self.tape
+    }
+
+    /// The node id on the tape (stable for the tape's lifetime).
+    pub fn id(&self) -> usize {
+        self.id
+    }
+
+    /// The value (a cheap shared copy).
+    ///
+    /// # Panics
+    /// If the tape was spent by [`Tape::backward`].
+    pub fn value(&self) -> Tensor {
+        self.tape.value_of(self.id)
+    }
+
+    /// The shape of the value.
+    pub fn shape(&self) -> Shape {
+        self.value().shape()
+    }
+
+    /// The dimensions of the value.
+    pub fn dims(&self) -> Vec<usize> {
+        self.value().dims().to_vec()
+    }
+
+    /// The single value of a one-element variable.
+    ///
+    /// # Panics
+    /// If the value has more than one element.
+    #[track_caller]
+    pub fn item(&self) -> f32 {
+        self.value().item()
+    }
+
+    /// Whether a gradient can flow into this value.
+    pub fn requires_grad(&self) -> bool {
+        self.tape.nodes.borrow()[self.id].requires_grad
+    }
+
+    /// The same value cut off from the graph (stop-gradient).
+    pub fn detach(self) -> Var<'t> {
+        self.tape.constant(self.value())
+    }
+
+    /// Applies a custom op with `self` as first input, followed by `others`.
+    pub fn apply(self, op: impl Op, others: &[Var<'t>]) -> Var<'t> {
+        let mut all = Vec::with_capacity(others.len() + 1);
+        all.push(self);
+        all.extend_from_slice(others);
+        self.tape.apply(op, &all)
+    }
+}
+
+/// Gradients produced by [`Tape::backward`], owned and independent of the tape.
+#[derive(Clone, Debug, Default)]
+pub struct Grads {
+    params: Vec<Option<Tensor>>,
+    leaves: Vec<(usize, Tensor)>,
+}
+
+impl Grads {
+    /// The gradient of a parameter, if the loss depends on it.
+    pub fn param(&self, id: ParamId) -> Option<&Tensor> {
+        self.params.get(id.0).and_then(Option::as_ref)
+    }
+
+    /// Mutable access to a parameter gradient (for clipping).
+    pub fn param_mut(&mut self, id: ParamId) -> Option<&mut Tensor> {
+        self.params.get_mut(id.0).and_then(Option::as_mut)
+    }
+
+    /// The gradient with respect to a leaf created by [`Tape::leaf`].
+    pub fn wrt(&self, leaf: Var<'_>) -> Option<&Tensor> {
+        self.leaves
+            .iter()
+            .find(|(i, _)| *i == leaf.id)
+            .map(|(_, g)| g)
+    }
+
+    /// Number of parameters that received a gradient.
+    pub fn n_params_with_grad(&self) -> usize {
+        self.params.iter().filter(|g| g.is_some()).count()
+    }
+}
+
+/// Short-hand used in tests and examples: a tape without parameters.
+pub fn tape() -> Tape<'static> {
+    Tape::new(&EMPTY_STORE)
+}

@@ -1,0 +1,217 @@
+//! The fast caster: each wall segment is rasterised into the angular range buffer.
+//!
+//! For a sensor at `c` and a segment `a → b` seen counter-clockwise from it (`ra = a − c`,
+//! `rb = b − c`, `cr = ra × rb > 0`), every ray direction `d` between `ra` and `rb` meets the
+//! segment at `t = cr / (d × (rb − ra))`. So a scan is: find the rays each segment covers (from the
+//! angles of its end points, one `atan2` per vertex) and keep the minimum `t` per ray — a tight,
+//! vectorisable loop with no per-ray search structure. Segments farther than the maximum range are
+//! skipped; with the drivable side known, segments whose back faces the sensor are skipped too
+//! (from inside the track a ray always meets a wall on its drivable side first).
+//!
+//! Ray-index bounds come from [`fast_atan2`] (error ~1e-5 rad against 4.4e-3 rad ray spacing): a
+//! ray within 1e-5 rad of a vertex may be assigned to the neighbouring segment, which moves its
+//! range by less than 1e-5 · range (0.15 mm at 15 m).
+
+use glam::Vec2;
+
+use super::{fast_atan2, LidarParams};
+use crate::track::GridMap;
+
+/// Reusable per-scan buffers, owned by the caller so that scans allocate nothing.
+#[derive(Clone, Debug, Default)]
+pub struct CastScratch {
+    dir_x: Vec<f32>,
+    dir_y: Vec<f32>,
+    vertex_rel: Vec<Vec2>,
+    vertex_ray: Vec<f32>,
+}
+
+/// Wall segments prepared for fast scans.
+#[derive(Clone, Debug)]
+pub struct SegmentCaster {
+    params: LidarParams,
+    vertices: Vec<Vec2>,
+    /// Segment end-point indices, oriented so that the drivable side is on the left of `a → b`.
+    segments: Vec<[u32; 2]>,
+    /// Whether a segment's drivable side is unknown (it is then tested from both sides).
+    two_sided: Vec<bool>,
+    local_dir_x: Vec<f32>,
+    local_dir_y: Vec<f32>,
+}
+
+impl SegmentCaster {
+    /// Prepares the closed wall loops. With `drivable`, each segment is oriented so that back
+    /// faces can be culled; without it every segment is two-sided (slower, same result).
+    pub fn new(params: LidarParams, walls: &[Vec<Vec2>], drivable: Option<&GridMap>) -> Self {
+        let mut vertices = Vec::new();
+        let mut segments = Vec::new();
+        let mut two_sided = Vec::new();
+        for wall in walls.iter().filter(|w| w.len() >= 2) {
+            let base = vertices.len() as u32;
+            vertices.extend_from_slice(wall);
+            let n = wall.len() as u32;
+            for k in 0..n {
+                let (i, j) = (base + k, base + (k + 1) % n);
+                let (a, b) = (vertices[i as usize], vertices[j as usize]);
+                if a == b {
+                    continue;
+                }
+                let side = drivable.map(|map| drivable_side(map, a, b)).unwrap_or(0);
+                match side {
+                    s if s > 0 => segments.push([i, j]),
+                    s if s < 0 => segments.push([j, i]),
+                    _ => segments.push([i, j]),
+                }
+                two_sided.push(side == 0);
+            }
+        }
+        let (local_dir_x, local_dir_y) = (0..params.n_rays)
+            .map(|i| {
+                let (s, c) = params.ray_angle(i).sin_cos();
+                (c, s)
+            })
+            .unzip();
+        Self {
+            params,
+            vertices,
+            segments,
+            two_sided,
+            local_dir_x,
+            local_dir_y,
+        }
+    }
+
+    /// The LiDAR parameters.
+    pub fn params(&self) -> &LidarParams {
+        &self.params
+    }
+
+    /// Number of segments whose drivable side is unknown (tested from both sides).
+    pub fn n_two_sided(&self) -> usize {
+        self.two_sided.iter().filter(|&&t| t).count()
+    }
+
+    /// Number of wall segments.
+    pub fn n_segments(&self) -> usize {
+        self.segments.len()
+    }
+
+    /// Exact ranges (no noise) from a sensor at `origin` heading `yaw`, written to `out`
+    /// (`n_rays` values); rays that hit nothing within `range_max` report `range_max`.
+    ///
+    /// # Panics
+    /// If `out.len() != n_rays`.
+    pub fn scan(&self, origin: Vec2, yaw: f32, out: &mut [f32], scratch: &mut CastScratch) {
+        let p = &self.params;
+        let n = p.n_rays;
+        assert_eq!(out.len(), n, "scan buffer length");
+        out.fill(p.range_max);
+        let (sin_yaw, cos_yaw) = yaw.sin_cos();
+
+        scratch.dir_x.resize(n, 0.0);
+        scratch.dir_y.resize(n, 0.0);
+        for i in 0..n {
+            let (lx, ly) = (self.local_dir_x[i], self.local_dir_y[i]);
+            scratch.dir_x[i] = cos_yaw * lx - sin_yaw * ly;
+            scratch.dir_y[i] = sin_yaw * lx + cos_yaw * ly;
+        }
+
+        // Vertex positions relative to the sensor; their ray coordinates are computed lazily, as
+        // back-facing and out-of-range segments (most of them) never need one.
+        let inv_increment = 1.0 / p.angle_increment();
+        let angle_min = p.angle_min();
+        scratch.vertex_rel.clear();
+        scratch
+            .vertex_rel
+            .extend(self.vertices.iter().map(|&v| v - origin));
+        scratch.vertex_ray.clear();
+        scratch.vertex_ray.resize(self.vertices.len(), f32::NAN);
+        let ray_coordinate = |vertex_ray: &mut [f32], i: usize, rel: Vec2| {
+            if vertex_ray[i].is_nan() {
+                let local_x = cos_yaw * rel.x + sin_yaw * rel.y;
+                let local_y = -sin_yaw * rel.x + cos_yaw * rel.y;
+                vertex_ray[i] = (fast_atan2(local_y, local_x) - angle_min) * inv_increment;
+            }
+            vertex_ray[i]
+        };
+
+        let range_sq = p.range_max * p.range_max;
+        let last = (n - 1) as f32;
+        for (seg, &two_sided) in self.segments.iter().zip(&self.two_sided) {
+            let (mut ia, mut ib) = (seg[0] as usize, seg[1] as usize);
+            let (mut ra, mut rb) = (scratch.vertex_rel[ia], scratch.vertex_rel[ib]);
+            let mut cross = ra.perp_dot(rb);
+            if cross <= 0.0 {
+                if !two_sided || cross == 0.0 {
+                    continue;
+                }
+                std::mem::swap(&mut ia, &mut ib);
+                std::mem::swap(&mut ra, &mut rb);
+                cross = -cross;
+            }
+            let edge = rb - ra;
+            let along = (-ra.dot(edge) / edge.length_squared()).clamp(0.0, 1.0);
+            if (ra + along * edge).length_squared() > range_sq {
+                continue;
+            }
+            let fa = ray_coordinate(&mut scratch.vertex_ray, ia, ra);
+            let fb = ray_coordinate(&mut scratch.vertex_ray, ib, rb);
+            let (dir_x, dir_y) = (&scratch.dir_x, &scratch.dir_y);
+            let mut fill = |lo: f32, hi: f32| {
+                let lo = lo.max(0.0).ceil();
+                let hi = hi.min(last).floor();
+                if lo > hi {
+                    return;
+                }
+                let (lo, hi) = (lo as usize, hi as usize + 1);
+                let (ex, ey) = (edge.x, edge.y);
+                for ((o, &dx), &dy) in out[lo..hi]
+                    .iter_mut()
+                    .zip(&dir_x[lo..hi])
+                    .zip(&dir_y[lo..hi])
+                {
+                    let den = dx * ey - dy * ex;
+                    let t = if den > 0.0 {
+                        cross / den
+                    } else {
+                        f32::INFINITY
+                    };
+                    *o = o.min(t);
+                }
+            };
+            if fb >= fa {
+                fill(fa, fb);
+            } else {
+                // The segment spans the direction straight behind the sensor.
+                fill(fa, last);
+                fill(0.0, fb);
+            }
+        }
+    }
+}
+
+/// +1 if the drivable area lies on the left of `a → b`, −1 if on the right, 0 if unclear.
+///
+/// Votes over probes at several places along the segment and two distances from it (one and two
+/// pixels), since a simplified segment deviates from the raster boundary by up to its tolerance.
+fn drivable_side(map: &GridMap, a: Vec2, b: Vec2) -> i8 {
+    let normal = (b - a).perp().normalize_or_zero();
+    let mut votes = 0i32;
+    for t in [0.2f32, 0.5, 0.8] {
+        let p = a.lerp(b, t);
+        for d in [1.0f32, 2.0] {
+            let off = normal * (d * map.resolution);
+            match (map.is_drivable(p + off), map.is_drivable(p - off)) {
+                (true, false) => votes += 1,
+                (false, true) => votes -= 1,
+                _ => {}
+            }
+        }
+    }
+    // Only a clear majority orients the segment; anything else stays two-sided (always correct).
+    match votes {
+        v if v >= 4 => 1,
+        v if v <= -4 => -1,
+        _ => 0,
+    }
+}

@@ -1,0 +1,187 @@
+//! `cargo xtask bench sim|encode|nn`: speed figures, printed (and as JSON with `--json`).
+//!
+//! `sim` runs here; `encode` and `nn` run their crates' benchmark examples in release mode.
+
+use std::process::Command;
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use baselines::classical::FollowTheGap;
+use racing_sim::lidar::{CastScratch, LidarParams, ParryCaster, SegmentCaster};
+use racing_sim::{EnvParams, EpisodeMode, Policy, RacingEnv, Track, VecEnv};
+
+use crate::cli::Flags;
+
+pub fn run(args: &[String]) -> anyhow::Result<()> {
+    let Some(what) = args.first() else {
+        bail!("bench what? sim | encode | nn");
+    };
+    match what.as_str() {
+        "sim" => sim(&args[1..]),
+        "encode" => example("lidar-encode", "bench_encode", &args[1..]),
+        "nn" => example("nn", "world_model_step", &args[1..]),
+        other => bail!("unknown bench `{other}` (sim | encode | nn)"),
+    }
+}
+
+fn example(package: &str, name: &str, args: &[String]) -> anyhow::Result<()> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let status = Command::new(cargo)
+        .args([
+            "run",
+            "--release",
+            "-q",
+            "-p",
+            package,
+            "--example",
+            name,
+            "--",
+        ])
+        .args(args)
+        .status()
+        .with_context(|| format!("running the {package} benchmark"))?;
+    if !status.success() {
+        bail!("{package} benchmark failed: {status}");
+    }
+    Ok(())
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn sim(args: &[String]) -> anyhow::Result<()> {
+    let flags = Flags::parse(args, &["track"], &["json"])?;
+    let name = flags.value("track").unwrap_or("austria");
+
+    let load_ms = median(
+        (0..3)
+            .map(|_| {
+                let t = Instant::now();
+                let _ = Track::load(name);
+                t.elapsed().as_secs_f64() * 1e3
+            })
+            .collect(),
+    );
+    let track = Arc::new(Track::load(name)?);
+    let params = EnvParams::default();
+
+    // Scan-only cost at poses along the centreline, both casters.
+    let lidar = LidarParams::default();
+    let fast = SegmentCaster::new(lidar.clone(), &track.walls, Some(&track.drivable));
+    let parry = ParryCaster::new(lidar.clone(), &track.walls);
+    let cl = &track.centreline;
+    let poses: Vec<_> = (0..200)
+        .map(|k| {
+            let s = k as f32 / 200.0 * cl.length;
+            (cl.point_at(s), cl.heading_at(s))
+        })
+        .collect();
+    let mut out = vec![0.0; lidar.n_rays];
+    let mut scratch = CastScratch::default();
+    let scan_us = median(
+        (0..7)
+            .map(|_| {
+                let t = Instant::now();
+                for &(p, yaw) in &poses {
+                    fast.scan(p, yaw, &mut out, &mut scratch);
+                }
+                t.elapsed().as_secs_f64() * 1e6 / poses.len() as f64
+            })
+            .collect(),
+    );
+    let parry_us = median(
+        (0..3)
+            .map(|_| {
+                let t = Instant::now();
+                for &(p, yaw) in poses.iter().step_by(10) {
+                    parry.scan(p, yaw, &mut out);
+                }
+                t.elapsed().as_secs_f64() * 1e6 / poses.len().div_ceil(10) as f64
+            })
+            .collect(),
+    );
+
+    // Agent steps driven by follow-the-gap; only `env.step` is timed.
+    let mut env = RacingEnv::new(track.clone(), params.clone(), EpisodeMode::Eval)?;
+    let mut driver = FollowTheGap::default();
+    let mut rounds = Vec::new();
+    let mut obs = env.reset(Some(0));
+    for _ in 0..5 {
+        let mut timed = 0.0;
+        for _ in 0..2000 {
+            let action = driver.act(&obs);
+            let t = Instant::now();
+            let step = env.step(action)?;
+            timed += t.elapsed().as_secs_f64();
+            obs = if step.done() {
+                env.reset(None)
+            } else {
+                step.obs
+            };
+        }
+        rounds.push(2000.0 / timed);
+    }
+    let steps_per_s = median(rounds);
+
+    // VecEnv throughput on 2 threads (policy included: constant actions keep it cheap).
+    let mut vec_rows = Vec::new();
+    for n in [2usize, 8] {
+        let mut venv = VecEnv::new(track.clone(), params.clone(), EpisodeMode::Train, n, 2)?;
+        let mut obs = venv.reset(0);
+        let mut drivers: Vec<FollowTheGap> = (0..n).map(|_| FollowTheGap::default()).collect();
+        let iters = 400;
+        let t = Instant::now();
+        for _ in 0..iters {
+            let actions: Vec<_> = drivers
+                .iter_mut()
+                .zip(&obs)
+                .map(|(d, o)| d.act(o))
+                .collect();
+            let steps = venv.step(&actions)?;
+            obs = steps.iter().map(|s| s.next_obs().clone()).collect();
+        }
+        let sps = (iters * n) as f64 / t.elapsed().as_secs_f64();
+        vec_rows.push(serde_json::json!({"envs": n, "threads": 2, "steps_per_s": sps}));
+    }
+
+    let report = serde_json::json!({
+        "track": name,
+        "wall_segments": fast.n_segments(),
+        "track_load_ms": load_ms,
+        "scan_us": scan_us,
+        "parry_scan_us": parry_us,
+        "agent_steps_per_s_one_core": steps_per_s,
+        "physics_steps_per_agent_step": params.action_repeat,
+        "rays": lidar.n_rays,
+        "vec_env": vec_rows,
+    });
+    if flags.switch("json") {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "track {name}: {} wall segments, load {load_ms:.0} ms",
+            fast.n_segments()
+        );
+        println!(
+            "scan (1080 rays): {scan_us:.1} µs segment caster, {parry_us:.1} µs parry BVH ({:.1}x)",
+            parry_us / scan_us
+        );
+        println!(
+            "agent step ({} physics steps + scan): {:.0} steps/s on one core ({:.1} µs/step)",
+            params.action_repeat,
+            steps_per_s,
+            1e6 / steps_per_s
+        );
+        for r in &vec_rows {
+            println!(
+                "VecEnv {} envs on 2 threads: {:.0} steps/s (FTG policy included)",
+                r["envs"],
+                r["steps_per_s"].as_f64().unwrap_or(0.0)
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,61 @@
+//! A tiny flag parser: `--name value` pairs and `--switch`es, with errors for unknown flags.
+
+use anyhow::{bail, Context};
+
+/// Parsed flags of one task.
+pub struct Flags {
+    values: Vec<(String, Option<String>)>,
+}
+
+impl Flags {
+    /// Parses `args`; `with_value` lists flags that take a value, `switches` those that don't.
+    pub fn parse(args: &[String], with_value: &[&str], switches: &[&str]) -> anyhow::Result<Self> {
+        let mut values = Vec::new();
+        let mut it = args.iter();
+        while let Some(a) = it.next() {
+            if let Some(name) = a.strip_prefix("--") {
+                if with_value.contains(&name) {
+                    let v = it
+                        .next()
+                        .with_context(|| format!("--{name} needs a value"))?;
+                    values.push((name.to_string(), Some(v.clone())));
+                } else if switches.contains(&name) {
+                    values.push((name.to_string(), None));
+                } else {
+                    let mut known: Vec<String> =
+                        with_value.iter().map(|f| format!("--{f} VALUE")).collect();
+                    known.extend(switches.iter().map(|f| format!("--{f}")));
+                    bail!("unknown flag --{name} (known: {})", known.join(", "));
+                }
+            } else {
+                bail!("unexpected argument `{a}`");
+            }
+        }
+        Ok(Self { values })
+    }
+
+    /// The value of `--name`, if given.
+    pub fn value(&self, name: &str) -> Option<&str> {
+        self.values
+            .iter()
+            .rev()
+            .find(|(n, _)| n == name)
+            .and_then(|(_, v)| v.as_deref())
+    }
+
+    /// Whether `--name` was given.
+    pub fn switch(&self, name: &str) -> bool {
+        self.values.iter().any(|(n, _)| n == name)
+    }
+
+    /// The value of `--name` parsed, or `default`.
+    pub fn parsed<T: std::str::FromStr>(&self, name: &str, default: T) -> anyhow::Result<T>
+    where
+        T::Err: std::fmt::Display,
+    {
+        match self.value(name) {
+            None => Ok(default),
+            Some(v) => v.parse().map_err(|e| anyhow::anyhow!("--{name} {v}: {e}")),
+        }
+    }
+}

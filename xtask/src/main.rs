@@ -1,0 +1,42 @@
+//! `cargo xtask <task>`: the project's entry points beside `cargo test`.
+//!
+//! One binary, one module per task, a `match` over the task name.
+
+mod bench;
+mod cli;
+mod encode;
+mod image;
+mod race;
+mod tracks;
+
+const USAGE: &str = "\
+usage: cargo xtask <task> [options]
+
+tasks:
+  tracks [--json]                               length, min width, min radius of every track
+  race [--track NAME] [--out DIR] [--seed N]    follow-the-gap evaluation race -> mcap + PNG + summary
+  encode --track NAME --pose X,Y,YAW --out DIR  PNGs of the three LiDAR encodings at one pose
+  bench sim [--json]                            simulator speed (steps/s, scan cost, VecEnv)
+  bench encode [--json]                         LiDAR encoding speed (runs lidar-encode's bench)
+  bench nn [full|rssm] [--json]                 world-model step speed (runs nn's bench)
+";
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let Some(task) = args.first() else {
+        print!("{USAGE}");
+        return Ok(());
+    };
+    let rest = &args[1..];
+    match task.as_str() {
+        "tracks" => tracks::run(rest),
+        "race" => race::run(rest),
+        "encode" => encode::run(rest),
+        "bench" => bench::run(rest),
+        "help" | "--help" | "-h" => {
+            print!("{USAGE}");
+            Ok(())
+        }
+        other => anyhow::bail!("unknown task `{other}`\n\n{USAGE}"),
+    }
+}
