@@ -25,9 +25,11 @@ pub mod params;
 pub mod policy;
 pub mod race;
 pub mod record;
-pub mod track;
 pub mod vec_env;
 pub mod vehicle;
+
+/// Tracks (the `racing-track` crate): maps, walls, centreline, starts.
+pub use racing_track as track;
 
 /// The 2D math crate of the public API (positions are `glam::Vec2`).
 pub use glam;

@@ -17,12 +17,16 @@ use glam::Vec2;
 use super::{fast_atan2, LidarParams};
 use crate::track::GridMap;
 
+/// Margin (m²) of the vectorised orientation pre-test: far above its f32 rounding error on a
+/// 100 m map (~1e-4), far below the cross product of any segment the sensor really faces.
+const ORIENTATION_SLACK: f32 = 1e-2;
+
 /// Reusable per-scan buffers, owned by the caller so that scans allocate nothing.
 #[derive(Clone, Debug, Default)]
 pub struct CastScratch {
     dir_x: Vec<f32>,
     dir_y: Vec<f32>,
-    vertex_rel: Vec<Vec2>,
+    cross: Vec<f32>,
     vertex_ray: Vec<f32>,
 }
 
@@ -35,6 +39,14 @@ pub struct SegmentCaster {
     segments: Vec<[u32; 2]>,
     /// Whether a segment's drivable side is unknown (it is then tested from both sides).
     two_sided: Vec<bool>,
+    /// Per segment, structure of arrays: the start point `a`, the edge `e = b − a` and `a × b`,
+    /// so that the orientation test `(a − c) × (b − c) = a × b − c × e` of every segment is one
+    /// vectorised pass that touches no vertex.
+    start_x: Vec<f32>,
+    start_y: Vec<f32>,
+    edge_x: Vec<f32>,
+    edge_y: Vec<f32>,
+    start_cross_end: Vec<f32>,
     local_dir_x: Vec<f32>,
     local_dir_y: Vec<f32>,
 }
@@ -65,6 +77,19 @@ impl SegmentCaster {
                 two_sided.push(side == 0);
             }
         }
+        let seg_point = |k: usize, end: usize| vertices[segments[k][end] as usize];
+        let count = segments.len();
+        let start_x = (0..count).map(|k| seg_point(k, 0).x).collect();
+        let start_y = (0..count).map(|k| seg_point(k, 0).y).collect();
+        let edge_x = (0..count)
+            .map(|k| (seg_point(k, 1) - seg_point(k, 0)).x)
+            .collect();
+        let edge_y = (0..count)
+            .map(|k| (seg_point(k, 1) - seg_point(k, 0)).y)
+            .collect();
+        let start_cross_end = (0..count)
+            .map(|k| seg_point(k, 0).perp_dot(seg_point(k, 1)))
+            .collect();
         let (local_dir_x, local_dir_y) = (0..params.n_rays)
             .map(|i| {
                 let (s, c) = params.ray_angle(i).sin_cos();
@@ -76,6 +101,11 @@ impl SegmentCaster {
             vertices,
             segments,
             two_sided,
+            start_x,
+            start_y,
+            edge_x,
+            edge_y,
+            start_cross_end,
             local_dir_x,
             local_dir_y,
         }
@@ -116,14 +146,21 @@ impl SegmentCaster {
             scratch.dir_y[i] = sin_yaw * lx + cos_yaw * ly;
         }
 
-        // Vertex positions relative to the sensor; their ray coordinates are computed lazily, as
-        // back-facing and out-of-range segments (most of them) never need one.
+        // Orientation of every segment as seen from the sensor, in one vectorisable pass.
+        let (cx, cy) = (origin.x, origin.y);
+        scratch.cross.clear();
+        scratch.cross.extend(
+            self.start_cross_end
+                .iter()
+                .zip(&self.edge_x)
+                .zip(&self.edge_y)
+                .map(|((&axb, &ex), &ey)| axb - (cx * ey - cy * ex)),
+        );
+
+        // Ray coordinates of vertices are computed lazily: back-facing and out-of-range
+        // segments (most of them) never need one.
         let inv_increment = 1.0 / p.angle_increment();
         let angle_min = p.angle_min();
-        scratch.vertex_rel.clear();
-        scratch
-            .vertex_rel
-            .extend(self.vertices.iter().map(|&v| v - origin));
         scratch.vertex_ray.clear();
         scratch.vertex_ray.resize(self.vertices.len(), f32::NAN);
         let ray_coordinate = |vertex_ray: &mut [f32], i: usize, rel: Vec2| {
@@ -137,14 +174,20 @@ impl SegmentCaster {
 
         let range_sq = p.range_max * p.range_max;
         let last = (n - 1) as f32;
-        for (seg, &two_sided) in self.segments.iter().zip(&self.two_sided) {
+        for (k, seg) in self.segments.iter().enumerate() {
+            // The pass above cancels digits (a × b is large far from the origin), so it only
+            // rejects clear back faces; the exact test follows for the rest.
+            if scratch.cross[k] < -ORIENTATION_SLACK && !self.two_sided[k] {
+                continue;
+            }
             let (mut ia, mut ib) = (seg[0] as usize, seg[1] as usize);
-            let (mut ra, mut rb) = (scratch.vertex_rel[ia], scratch.vertex_rel[ib]);
+            let mut ra = Vec2::new(self.start_x[k] - cx, self.start_y[k] - cy);
+            let mut rb = ra + Vec2::new(self.edge_x[k], self.edge_y[k]);
             let mut cross = ra.perp_dot(rb);
-            if cross <= 0.0 {
-                if !two_sided || cross == 0.0 {
-                    continue;
-                }
+            if cross <= 0.0 && !(self.two_sided[k] && cross < 0.0) {
+                continue;
+            }
+            if cross < 0.0 {
                 std::mem::swap(&mut ia, &mut ib);
                 std::mem::swap(&mut ra, &mut rb);
                 cross = -cross;

@@ -2,7 +2,7 @@
 //!
 //! This is the only test in its binary because it sets a process-wide environment variable.
 
-use racing_sim::track::{tracks_dir, Track};
+use racing_track::{tracks_dir, Track};
 
 #[test]
 fn tracks_dir_follows_the_environment() {

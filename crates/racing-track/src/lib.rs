@@ -12,11 +12,11 @@
 //! (see the `wavefront` module); widths are rays along the centreline normals against the walls.
 //!
 //! ```no_run
-//! use racing_sim::track::Track;
+//! use racing_track::Track;
 //! let track = Track::load("austria")?;
 //! let p = track.centreline.project(glam::Vec2::new(1.0, 0.2), None);
 //! assert!(p.s < track.centreline.length);
-//! # Ok::<(), racing_sim::track::TrackError>(())
+//! # Ok::<(), racing_track::TrackError>(())
 //! ```
 
 pub mod boundary;

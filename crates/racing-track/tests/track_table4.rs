@@ -11,7 +11,7 @@
 //!   else (a corner's overall radius, perhaps); we only check that ours is below Table 4 and
 //!   within ±15 % of what this crate measures with its 1 m window.
 
-use racing_sim::track::{Track, TrackStats};
+use racing_track::{Track, TrackStats};
 
 struct Row {
     name: &'static str,

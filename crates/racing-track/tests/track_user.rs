@@ -4,7 +4,7 @@ use std::f32::consts::{FRAC_PI_2, TAU};
 use std::path::{Path, PathBuf};
 
 use glam::Vec2;
-use racing_sim::track::{Pose, Track, TrackError};
+use racing_track::{Pose, Track, TrackError};
 
 /// A fresh, empty directory under the system temp dir, unique to this process and `tag`.
 fn temp_dir(tag: &str) -> PathBuf {
@@ -313,7 +313,7 @@ fn csv_errors_name_the_file_and_problem() {
 
 #[test]
 fn track_dir_errors() {
-    let src = racing_sim::track::tracks_dir().join("treitlstrasse");
+    let src = racing_track::tracks_dir().join("treitlstrasse");
     let dir = temp_dir("dir").join("treitlstrasse");
     std::fs::create_dir_all(&dir).unwrap();
     for f in ["treitlstrasse.yml", "drivable_area.png", "starts.csv"] {

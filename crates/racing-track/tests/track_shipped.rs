@@ -1,7 +1,7 @@
 //! The shipped racecar_gym tracks: loading, frames, centreline queries, start poses.
 
 use glam::Vec2;
-use racing_sim::track::{Track, TrackError};
+use racing_track::{Track, TrackError};
 use rand::SeedableRng;
 
 const SHIPPED: [&str; 4] = ["austria", "columbia", "treitlstrasse", "treitlstrasse_v2"];
