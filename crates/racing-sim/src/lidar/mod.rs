@@ -10,11 +10,9 @@
 //! [`ParryCaster`], parry's BVH ray cast on polyline shapes, kept as the reference for tests and
 //! benchmarks.
 
-mod fast_atan2;
 mod parry_caster;
 mod segment_caster;
 
-pub use fast_atan2::fast_atan2;
 pub use parry_caster::ParryCaster;
 pub use segment_caster::{CastScratch, SegmentCaster};
 

@@ -8,13 +8,16 @@
 //! skipped; with the drivable side known, segments whose back faces the sensor are skipped too
 //! (from inside the track a ray always meets a wall on its drivable side first).
 //!
-//! Ray-index bounds come from [`fast_atan2`] (error ~1e-5 rad against 4.4e-3 rad ray spacing): a
-//! ray within 1e-5 rad of a vertex may be assigned to the neighbouring segment, which moves its
-//! range by less than 1e-5 · range (0.15 mm at 15 m).
+//! Which rays a segment covers comes from its end points' directions without any trigonometry:
+//! the *pseudo-angle* `q(x, y) = sign(y) · (1 − x / (|x| + |y|))` increases monotonically with
+//! the true angle, the rays' pseudo-angles are fixed in the sensor frame, and a table over
+//! `q ∈ [−2, 2]` finer than the ray spacing turns a vertex's `q` into "the number of rays before
+//! it" with at most one comparison. The result is exact up to f32 rounding of `q` (a ray within
+//! ~1e-7 of a vertex direction may go to the neighbouring segment, which shares the vertex).
 
 use glam::Vec2;
 
-use super::{fast_atan2, LidarParams};
+use super::LidarParams;
 use crate::track::GridMap;
 
 /// Margin (m²) of the vectorised orientation pre-test: far above its f32 rounding error on a
@@ -27,7 +30,23 @@ pub struct CastScratch {
     dir_x: Vec<f32>,
     dir_y: Vec<f32>,
     cross: Vec<f32>,
-    vertex_ray: Vec<f32>,
+    vertex_rays_before: Vec<i32>,
+}
+
+/// Bins of the pseudo-angle lookup table over `[−2, 2]`: 1e-3 wide, below the smallest ray spacing
+/// in pseudo-angle (≥ 2.2e-3 for 1080 rays over 270°), so a bin holds at most one ray boundary.
+const PSEUDO_ANGLE_BINS: usize = 4096;
+
+/// Monotone stand-in for `atan2(y, x)`: `(−2, 2]`, 0 straight ahead, increasing counter-clockwise.
+#[inline(always)]
+fn pseudo_angle(x: f32, y: f32) -> f32 {
+    let l1 = x.abs() + y.abs();
+    let p = if l1 > 0.0 { 1.0 - x / l1 } else { 0.0 };
+    if y < 0.0 {
+        -p
+    } else {
+        p
+    }
 }
 
 /// Wall segments prepared for fast scans.
@@ -49,6 +68,10 @@ pub struct SegmentCaster {
     start_cross_end: Vec<f32>,
     local_dir_x: Vec<f32>,
     local_dir_y: Vec<f32>,
+    /// Pseudo-angle of each ray in the sensor frame (increasing).
+    ray_pseudo: Vec<f32>,
+    /// `rays_before_bin[b]`: number of rays whose pseudo-angle is below the start of bin `b`.
+    rays_before_bin: Vec<i32>,
 }
 
 impl SegmentCaster {
@@ -96,6 +119,18 @@ impl SegmentCaster {
                 (c, s)
             })
             .unzip();
+        let ray_pseudo: Vec<f32> = (0..params.n_rays)
+            .map(|i| {
+                let (s, c) = params.ray_angle(i).sin_cos();
+                pseudo_angle(c, s)
+            })
+            .collect();
+        let rays_before_bin = (0..=PSEUDO_ANGLE_BINS)
+            .map(|b| {
+                let start = -2.0 + 4.0 * b as f32 / PSEUDO_ANGLE_BINS as f32;
+                ray_pseudo.partition_point(|&q| q < start) as i32
+            })
+            .collect();
         Self {
             params,
             vertices,
@@ -108,12 +143,28 @@ impl SegmentCaster {
             start_cross_end,
             local_dir_x,
             local_dir_y,
+            ray_pseudo,
+            rays_before_bin,
         }
     }
 
     /// The LiDAR parameters.
     pub fn params(&self) -> &LidarParams {
         &self.params
+    }
+
+    /// Number of rays whose direction lies before the sensor-frame direction `(x, y)`.
+    #[inline(always)]
+    fn rays_before(&self, x: f32, y: f32) -> i32 {
+        let q = pseudo_angle(x, y);
+        let bin_scale = PSEUDO_ANGLE_BINS as f32 / 4.0;
+        let bin = (((q + 2.0) * bin_scale) as usize).min(PSEUDO_ANGLE_BINS - 1);
+        let mut count = self.rays_before_bin[bin];
+        // At most one ray lies between the bin start and q.
+        if (count as usize) < self.ray_pseudo.len() && self.ray_pseudo[count as usize] < q {
+            count += 1;
+        }
+        count
     }
 
     /// Number of segments whose drivable side is unknown (tested from both sides).
@@ -157,23 +208,20 @@ impl SegmentCaster {
                 .map(|((&axb, &ex), &ey)| axb - (cx * ey - cy * ex)),
         );
 
-        // Ray coordinates of vertices are computed lazily: back-facing and out-of-range
-        // segments (most of them) never need one.
-        let inv_increment = 1.0 / p.angle_increment();
-        let angle_min = p.angle_min();
-        scratch.vertex_ray.clear();
-        scratch.vertex_ray.resize(self.vertices.len(), f32::NAN);
-        let ray_coordinate = |vertex_ray: &mut [f32], i: usize, rel: Vec2| {
-            if vertex_ray[i].is_nan() {
+        // The number of rays before each vertex's direction is computed lazily: back-facing and
+        // out-of-range segments (most of them) never need it.
+        scratch.vertex_rays_before.clear();
+        scratch.vertex_rays_before.resize(self.vertices.len(), -1);
+        let rays_before = |cache: &mut [i32], i: usize, rel: Vec2| {
+            if cache[i] < 0 {
                 let local_x = cos_yaw * rel.x + sin_yaw * rel.y;
                 let local_y = -sin_yaw * rel.x + cos_yaw * rel.y;
-                vertex_ray[i] = (fast_atan2(local_y, local_x) - angle_min) * inv_increment;
+                cache[i] = self.rays_before(local_x, local_y);
             }
-            vertex_ray[i]
+            cache[i]
         };
 
         let range_sq = p.range_max * p.range_max;
-        let last = (n - 1) as f32;
         for (k, seg) in self.segments.iter().enumerate() {
             // The pass above cancels digits (a × b is large far from the origin), so it only
             // rejects clear back faces; the exact test follows for the rest.
@@ -197,39 +245,49 @@ impl SegmentCaster {
             if (ra + along * edge).length_squared() > range_sq {
                 continue;
             }
-            let fa = ray_coordinate(&mut scratch.vertex_ray, ia, ra);
-            let fb = ray_coordinate(&mut scratch.vertex_ray, ib, rb);
+            // Rays from `first` to `end - 1` lie between the directions of a and b.
+            let first = rays_before(&mut scratch.vertex_rays_before, ia, ra) as usize;
+            let end = rays_before(&mut scratch.vertex_rays_before, ib, rb) as usize;
             let (dir_x, dir_y) = (&scratch.dir_x, &scratch.dir_y);
-            let mut fill = |lo: f32, hi: f32| {
-                let lo = lo.max(0.0).ceil();
-                let hi = hi.min(last).floor();
-                if lo > hi {
-                    return;
-                }
-                let (lo, hi) = (lo as usize, hi as usize + 1);
-                let (ex, ey) = (edge.x, edge.y);
-                for ((o, &dx), &dy) in out[lo..hi]
-                    .iter_mut()
-                    .zip(&dir_x[lo..hi])
-                    .zip(&dir_y[lo..hi])
-                {
-                    let den = dx * ey - dy * ex;
-                    let t = if den > 0.0 {
-                        cross / den
-                    } else {
-                        f32::INFINITY
-                    };
-                    *o = o.min(t);
-                }
-            };
-            if fb >= fa {
-                fill(fa, fb);
+            if end >= first {
+                fill_rays(out, dir_x, dir_y, first, end, cross, edge);
             } else {
                 // The segment spans the direction straight behind the sensor.
-                fill(fa, last);
-                fill(0.0, fb);
+                fill_rays(out, dir_x, dir_y, first, n, cross, edge);
+                fill_rays(out, dir_x, dir_y, 0, end, cross, edge);
             }
         }
+    }
+}
+
+/// Lowers the ranges of rays `lo..hi` to their hit distance `cross / (d × edge)` on one
+/// segment.
+#[inline(always)]
+fn fill_rays(
+    out: &mut [f32],
+    dir_x: &[f32],
+    dir_y: &[f32],
+    lo: usize,
+    hi: usize,
+    cross: f32,
+    edge: Vec2,
+) {
+    if lo >= hi {
+        return;
+    }
+    let (ex, ey) = (edge.x, edge.y);
+    for ((o, &dx), &dy) in out[lo..hi]
+        .iter_mut()
+        .zip(&dir_x[lo..hi])
+        .zip(&dir_y[lo..hi])
+    {
+        let den = dx * ey - dy * ex;
+        let t = if den > 0.0 {
+            cross / den
+        } else {
+            f32::INFINITY
+        };
+        *o = o.min(t);
     }
 }
 
@@ -256,5 +314,38 @@ fn drivable_side(map: &GridMap, a: Vec2, b: Vec2) -> i8 {
         v if v >= 4 => 1,
         v if v <= -4 => -1,
         _ => 0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pseudo_angle_increases_with_the_true_angle() {
+        let mut last = f32::NEG_INFINITY;
+        for k in 0..20_000 {
+            let a =
+                -std::f32::consts::PI + 1e-4 + k as f32 * (std::f32::consts::TAU - 2e-4) / 20_000.0;
+            let q = pseudo_angle(a.cos(), a.sin());
+            assert!(q > last, "not monotone at {a}");
+            last = q;
+        }
+    }
+
+    #[test]
+    fn the_lookup_table_counts_the_rays_before_a_direction() {
+        let params = LidarParams::default();
+        let caster = SegmentCaster::new(params.clone(), &[], None);
+        for k in 0..5000 {
+            let a = -3.1 + k as f32 * 6.2 / 5000.0;
+            let count = caster.rays_before(a.cos(), a.sin());
+            let exact = (0..params.n_rays)
+                .filter(|&i| params.ray_angle(i) < a)
+                .count();
+            // Only a ray within float rounding of the direction may be counted differently.
+            let near = (0..params.n_rays).any(|i| (params.ray_angle(i) - a).abs() < 1e-5);
+            assert!(count as usize == exact || near, "{a}: {count} vs {exact}");
+        }
     }
 }
