@@ -156,24 +156,11 @@ impl Vehicle {
         self.actuators = ActuatorState::default();
         self.events.started.store(0, Ordering::Relaxed);
         // A teleport must not leave stale contacts from the previous episode.
-        self.pipeline.step(
-            Vector::ZERO,
-            &IntegrationParameters {
-                dt: 0.0,
-                ..self.integration
-            },
-            &mut self.islands,
-            &mut self.broad_phase,
-            &mut self.narrow_phase,
-            &mut self.bodies,
-            &mut self.colliders,
-            &mut self.impulse_joints,
-            &mut self.multibody_joints,
-            &mut self.soft_bodies,
-            &mut self.ccd,
-            &(),
-            &(),
-        );
+        let settle = IntegrationParameters {
+            dt: 0.0,
+            ..self.integration
+        };
+        self.run_pipeline(&settle);
         self.events.started.store(0, Ordering::Relaxed);
     }
 
@@ -229,9 +216,16 @@ impl Vehicle {
         body.apply_torque_impulse((next.yaw_rate - v.yaw_rate) * p.inertia, true);
 
         self.events.started.store(0, Ordering::Relaxed);
+        let integration = self.integration;
+        self.run_pipeline(&integration);
+        self.events.started.load(Ordering::Relaxed)
+    }
+
+    /// One rapier step with the car's collision events routed to the counter.
+    fn run_pipeline(&mut self, integration: &IntegrationParameters) {
         self.pipeline.step(
             Vector::ZERO,
-            &self.integration,
+            integration,
             &mut self.islands,
             &mut self.broad_phase,
             &mut self.narrow_phase,
@@ -244,7 +238,6 @@ impl Vehicle {
             &(),
             &self.events,
         );
-        self.events.started.load(Ordering::Relaxed)
     }
 
     /// Whether the car currently touches a wall.
