@@ -18,8 +18,13 @@ use racing_sim::{run_episode, EnvParams, EpisodeMode, EpisodeSummary, Policy, Ra
 const TRACKS: [&str; 3] = ["austria", "columbia", "treitlstrasse"];
 
 /// Controllers in table order.
-const CONTROLLERS: [&str; 5] =
-    ["follow_the_gap", "disparity_extender", "pure_pursuit", "vector_pursuit", "mpc"];
+const CONTROLLERS: [&str; 5] = [
+    "follow_the_gap",
+    "disparity_extender",
+    "pure_pursuit",
+    "vector_pursuit",
+    "mpc",
+];
 
 /// One table row.
 struct Row {
@@ -42,13 +47,20 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     let mut controllers: Vec<String> = CONTROLLERS.iter().map(|s| s.to_string()).collect();
     let mut it = args.iter();
     while let Some(a) = it.next() {
-        let mut value = |flag: &str| it.next().cloned().with_context(|| format!("{flag} needs a value"));
+        let mut value = |flag: &str| {
+            it.next()
+                .cloned()
+                .with_context(|| format!("{flag} needs a value"))
+        };
         match a.as_str() {
             "--json" => json = true,
             "--out" => out = Some(value("--out")?),
             "--tracks" => tracks = value("--tracks")?.split(',').map(String::from).collect(),
             "--controllers" => {
-                controllers = value("--controllers")?.split(',').map(String::from).collect()
+                controllers = value("--controllers")?
+                    .split(',')
+                    .map(String::from)
+                    .collect()
             }
             other => bail!(
                 "unknown argument {other:?}; usage: cargo xtask classical [--json] [--out FILE] \
@@ -57,8 +69,14 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
             ),
         }
     }
-    if let Some(c) = controllers.iter().find(|c| !CONTROLLERS.contains(&c.as_str())) {
-        bail!("unknown controller {c:?}; known: {}", CONTROLLERS.join(", "));
+    if let Some(c) = controllers
+        .iter()
+        .find(|c| !CONTROLLERS.contains(&c.as_str()))
+    {
+        bail!(
+            "unknown controller {c:?}; known: {}",
+            CONTROLLERS.join(", ")
+        );
     }
 
     let mut rows = Vec::new();
@@ -69,7 +87,10 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
             if json {
                 println!("{}", row_json(&row));
             } else {
-                eprintln!("{controller} on {name}: {:.2} laps", row.summary.best_lap_progress);
+                eprintln!(
+                    "{controller} on {name}: {:.2} laps",
+                    row.summary.best_lap_progress
+                );
             }
             rows.push(row);
         }
@@ -99,10 +120,14 @@ fn run_one(controller: &str, track: &Arc<Track>) -> anyhow::Result<Row> {
             let mut policy: Box<dyn Policy> = match other {
                 "follow_the_gap" => Box::new(FollowTheGap::default()),
                 "disparity_extender" => Box::new(DisparityExtender::default()),
-                "pure_pursuit" => Box::new(PurePursuit::new(PurePursuitParams::default(), track.clone())),
-                "vector_pursuit" => {
-                    Box::new(VectorPursuit::new(VectorPursuitParams::default(), track.clone()))
-                }
+                "pure_pursuit" => Box::new(PurePursuit::new(
+                    PurePursuitParams::default(),
+                    track.clone(),
+                )),
+                "vector_pursuit" => Box::new(VectorPursuit::new(
+                    VectorPursuitParams::default(),
+                    track.clone(),
+                )),
                 _ => unreachable!("checked against CONTROLLERS"),
             };
             (episode(policy.as_mut())?, None, None)
@@ -137,19 +162,36 @@ fn markdown(rows: &[Row]) -> String {
     );
     for r in rows {
         let e = &r.summary;
-        let laps = match (e.lap_times.first(), e.lap_times.iter().copied().reduce(f32::min)) {
+        let laps = match (
+            e.lap_times.first(),
+            e.lap_times.iter().copied().reduce(f32::min),
+        ) {
             (Some(first), Some(best)) => format!("{first:.2} / {best:.2}"),
             _ => "–".into(),
         };
-        let collision = if e.collision { format!("yes ({:.1} s)", e.time) } else { "no".into() };
+        let collision = if e.collision {
+            format!("yes ({:.1} s)", e.time)
+        } else {
+            "no".into()
+        };
         let timing = r
             .mpc_times
             .map(|t| format!("{:.2} / {:.2}", t.median_ms, t.p99_ms))
             .unwrap_or_else(|| "–".into());
-        let fallbacks = r.fallbacks.map(|f| f.to_string()).unwrap_or_else(|| "–".into());
+        let fallbacks = r
+            .fallbacks
+            .map(|f| f.to_string())
+            .unwrap_or_else(|| "–".into());
         s += &format!(
             "| {} | {} | {:.3} | {} | {} | {} | {:.2} | {} | {} |\n",
-            r.controller, r.track, e.best_lap_progress, e.laps, laps, collision, e.mean_speed, timing,
+            r.controller,
+            r.track,
+            e.best_lap_progress,
+            e.laps,
+            laps,
+            collision,
+            e.mean_speed,
+            timing,
             fallbacks
         );
     }

@@ -3,6 +3,7 @@
 //! One binary, one module per task, a `match` over the task name.
 
 mod bench;
+mod classical;
 mod cli;
 mod encode;
 mod image;
@@ -16,6 +17,7 @@ tasks:
   tracks [--json]                               length, min width, min radius of every track
   race [--track NAME] [--out DIR] [--seed N]    follow-the-gap evaluation race -> mcap + PNG + summary
   encode --track NAME --pose X,Y,YAW --out DIR  PNGs of the three LiDAR encodings at one pose
+  classical [--json] [--out FILE]               every classical controller on the three tracks (40 s, grid start)
   bench sim [--json]                            simulator speed (steps/s, scan cost, VecEnv)
   bench encode [--json]                         LiDAR encoding speed (runs lidar-encode's bench)
   bench nn [full|rssm] [--json]                 world-model step speed (runs nn's bench)
@@ -33,6 +35,7 @@ fn main() -> anyhow::Result<()> {
         "race" => race::run(rest),
         "encode" => encode::run(rest),
         "bench" => bench::run(rest),
+        "classical" => classical::run(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

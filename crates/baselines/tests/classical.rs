@@ -6,8 +6,8 @@
 use std::sync::Arc;
 
 use baselines::classical::{
-    DisparityExtender, Mpc, MpcParams, PurePursuit, PurePursuitParams, SpeedProfileParams,
-    VectorPursuit, VectorPursuitParams,
+    DisparityExtender, Mpc, MpcParams, PurePursuit, PurePursuitParams, ReferencePath, SpeedProfile,
+    SpeedProfileParams, VectorPursuit, VectorPursuitParams,
 };
 use racing_sim::vehicle::BodyVelocity;
 use racing_sim::{EnvParams, EpisodeMode, Obs, Policy, Pose, RacingEnv, Track};
@@ -197,4 +197,34 @@ fn disparity_extender_drives_round_the_circle() {
     let track = circle_track();
     let mut de = DisparityExtender::default();
     drive(&track, &mut de, 300, |_, _| {});
+}
+
+#[test]
+fn speed_profile_on_a_circle_is_the_lateral_acceleration_limit() {
+    let track = circle_track();
+    let params = SpeedProfileParams::default();
+    let profile = SpeedProfile::new(&track.centreline, &params);
+    // Constant curvature: v = sqrt(a_lat R) = 5 m/s for R = 5 m and 5 m/s², capped at 4.5 m/s.
+    let expected = (params.lateral_accel * RADIUS).sqrt().min(params.max_speed);
+    for s in [0.0, 7.3, 20.0] {
+        let v = profile.at(s);
+        assert!((v - expected).abs() < 0.15, "{s}: {v} vs {expected}");
+    }
+}
+
+#[test]
+fn lookahead_point_lies_on_the_circle_of_the_lookahead_distance() {
+    let track = circle_track();
+    let mut path = ReferencePath::new(track.clone(), &SpeedProfileParams::default());
+    let from = racing_sim::glam::Vec2::new(RADIUS - 0.3, 0.1);
+    let s0 = path.project(from).s;
+    for d in [0.4f32, 1.0, 2.5] {
+        let (s, p) = path.lookahead(from, s0, d);
+        assert!(
+            (p.distance(from) - d).abs() < 1e-3,
+            "{d}: {}",
+            p.distance(from)
+        );
+        assert!(s > s0, "ahead of the car");
+    }
 }

@@ -112,3 +112,34 @@ pub fn wrap_angle(a: f32) -> f32 {
         w
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_angle_lands_in_the_half_open_interval() {
+        use std::f32::consts::PI;
+        for (a, w) in [
+            (0.0, 0.0),
+            (PI, PI),
+            (-PI, PI),
+            (3.0 * PI, PI),
+            (0.5 - 4.0 * PI, 0.5),
+        ] {
+            assert!((wrap_angle(a) - w).abs() < 1e-5, "{a} -> {}", wrap_angle(a));
+        }
+    }
+
+    #[test]
+    fn rear_axle_is_behind_the_centre_of_gravity() {
+        let p = rear_axle(Pose::new(1.0, 2.0, std::f32::consts::FRAC_PI_2), 0.2);
+        assert!((p - Vec2::new(1.0, 1.8)).length() < 1e-6);
+        let local = to_vehicle_frame(
+            Vec2::new(1.0, 1.8),
+            std::f32::consts::FRAC_PI_2,
+            Vec2::new(0.0, 2.8),
+        );
+        assert!((local - Vec2::new(1.0, 1.0)).length() < 1e-6, "{local}");
+    }
+}

@@ -24,9 +24,10 @@ use super::{SpeedController, SpeedProfileParams};
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PurePursuitParams {
-    /// Look-ahead growth with speed (s: metres per m/s). Default 0.25.
+    /// Look-ahead growth with speed (s: metres per m/s). Default 0.2.
     pub lookahead_time: f32,
-    /// Look-ahead at standstill (m). Default 0.6.
+    /// Look-ahead at standstill (m). Default 0.4: Treitlstrasse's hairpins (radius ~0.8 m) are
+    /// cut into the wall with 0.6.
     pub min_lookahead: f32,
     /// Longest look-ahead (m). Default 2.0.
     pub max_lookahead: f32,
@@ -47,8 +48,8 @@ pub struct PurePursuitParams {
 impl Default for PurePursuitParams {
     fn default() -> Self {
         Self {
-            lookahead_time: 0.25,
-            min_lookahead: 0.6,
+            lookahead_time: 0.2,
+            min_lookahead: 0.4,
             max_lookahead: 2.0,
             wheelbase: 0.3302,
             lr: 0.17145,

@@ -139,7 +139,8 @@ pub struct MpcParams {
     pub margin: f64,
     /// QP solves per step; more than one re-linearises about the new solution. Default 1.
     pub iterations: usize,
-    /// Clarabel's time limit per solve (s). Default 0.02.
+    /// Clarabel's time limit per solve (s): an answer later than this counts as a failed solve
+    /// and falls back, as it would on the car. Default 0.025.
     pub time_limit: f64,
     /// Clarabel's iteration limit per solve. Default 50.
     pub max_iter: u32,
@@ -147,7 +148,9 @@ pub struct MpcParams {
     pub weights: MpcWeights,
     /// Hard bounds.
     pub bounds: MpcBounds,
-    /// The reference speed profile along the centreline.
+    /// The reference speed profile along the centreline. Default: [`SpeedProfileParams`] with
+    /// `lateral_accel` 6.5 m/s² and `max_speed` 5 m/s — faster than the pursuit controllers, as
+    /// the QP keeps the car off the walls explicitly.
     pub profile: SpeedProfileParams,
 }
 
@@ -163,12 +166,13 @@ impl Default for MpcParams {
             car_max_steer: 0.4189,
             margin: 0.3,
             iterations: 1,
-            time_limit: 0.02,
+            time_limit: 0.025,
             max_iter: 50,
             weights: MpcWeights::default(),
             bounds: MpcBounds::default(),
             profile: SpeedProfileParams {
-                lateral_accel: 5.5,
+                lateral_accel: 6.5,
+                max_speed: 5.0,
                 ..SpeedProfileParams::default()
             },
         }

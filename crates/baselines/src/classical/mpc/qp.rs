@@ -281,7 +281,6 @@ pub fn build(pb: &MpcProblem) -> QpData {
         g.row(&[(s, -1.0)], 0.0);
     }
     let n_ineq = g.b.len();
-    let mut b = b;
     b.extend(g.b);
     QpData {
         p: cost.p.into_csc(lay.n(), lay.n()),
@@ -289,5 +288,49 @@ pub fn build(pb: &MpcProblem) -> QpData {
         a: g.a.into_csc(n_eq + n_ineq, lay.n()),
         b,
         cones: vec![ZeroConeT(n_eq), NonnegativeConeT(n_ineq)],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::model::linearise;
+    use super::*;
+
+    #[test]
+    fn dimensions_and_upper_triangle() {
+        let n_h = 15;
+        let z: State = [0.0, 0.0, 2.0, 0.0];
+        let lin = vec![linearise(&z, &[0.0, 0.0], 0.06, 0.33); n_h];
+        let r = StageReference {
+            point: [0.0, 0.0],
+            heading: 0.0,
+            speed: 2.0,
+            steer: 0.0,
+            width_left: 0.5,
+            width_right: 0.5,
+        };
+        let refs = vec![r; n_h + 1];
+        let (w, b) = (MpcWeights::default(), MpcBounds::default());
+        let pb = MpcProblem {
+            z0: z,
+            steer0: 0.0,
+            lin: &lin,
+            refs: &refs,
+            weights: &w,
+            bounds: &b,
+            dt: 0.06,
+        };
+        let data = build(&pb);
+        let lay = Layout { horizon: n_h };
+        assert_eq!(lay.n(), 109);
+        assert_eq!((data.a.m, data.a.n), (64 + 165, 109));
+        assert_eq!(data.b.len(), 64 + 165);
+        assert_eq!(data.cones, vec![ZeroConeT(64), NonnegativeConeT(165)]);
+        // Only the upper triangle of P is stored.
+        for col in 0..data.p.n {
+            for idx in data.p.colptr[col]..data.p.colptr[col + 1] {
+                assert!(data.p.rowval[idx] <= col);
+            }
+        }
     }
 }
