@@ -7,6 +7,7 @@ mod classical;
 mod cli;
 mod encode;
 mod image;
+mod params;
 mod race;
 mod tracks;
 
@@ -18,6 +19,7 @@ tasks:
   race [--track NAME] [--out DIR] [--seed N]    follow-the-gap evaluation race -> mcap + PNG + summary
   encode --track NAME --pose X,Y,YAW --out DIR  PNGs of the three LiDAR encodings at one pose
   classical [--json] [--out FILE]               every classical controller on the three tracks (40 s, grid start)
+  params [--cell gru|ls3c] [--obs lidar|image] [--json]   parameter count of every RSSM module
   bench sim [--json]                            simulator speed (steps/s, scan cost, VecEnv)
   bench encode [--json]                         LiDAR encoding speed (runs lidar-encode's bench)
   bench nn [full|rssm] [--json]                 world-model step speed (runs nn's bench)
@@ -36,6 +38,7 @@ fn main() -> anyhow::Result<()> {
         "encode" => encode::run(rest),
         "bench" => bench::run(rest),
         "classical" => classical::run(rest),
+        "params" => params::run(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

@@ -8,10 +8,38 @@ use std::cell::{Cell, RefCell};
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+use crate::grads::Grads;
 use crate::{NnError, ParamId, ParamStore, Result, Shape, Tensor};
 
 /// A differentiable operation. Implement it to add a fused op outside this crate and run it with
-/// [`Tape::apply`].
+/// [`Tape::apply`] or [`Var::apply`].
+///
+/// ```
+/// use nn::{tape, Op, Tensor};
+///
+/// /// `y = x³`, with `dy/dx = 3x²`.
+/// struct Cube;
+///
+/// impl Op for Cube {
+///     fn name(&self) -> &'static str {
+///         "cube"
+///     }
+///     fn forward(&mut self, x: &[&Tensor]) -> Tensor {
+///         x[0].map(|v| v * v * v)
+///     }
+///     fn backward(&self, x: &[&Tensor], _y: &Tensor, g: &Tensor, _needs: &[bool]) -> Vec<Option<Tensor>> {
+///         vec![Some(x[0].zip_map(g, |x, g| 3.0 * x * x * g))]
+///     }
+/// }
+///
+/// let t = tape();
+/// let x = t.leaf(Tensor::from_vec(vec![2.0], [1]));
+/// let y = x.apply(Cube, &[]).sum();
+/// let grads = t.backward(y).unwrap();
+/// assert_eq!(grads.wrt(x).unwrap().data(), &[12.0]);
+/// // The same check the crate runs on its own ops:
+/// nn::gradcheck::assert_grads(&[Tensor::from_vec(vec![0.5, -1.0], [2])], |v| v[0].apply(Cube, &[]));
+/// ```
 pub trait Op: 'static {
     /// A short name used in error messages.
     fn name(&self) -> &'static str;
@@ -453,38 +481,6 @@ impl<'t> Var<'t> {
         all.push(self);
         all.extend_from_slice(others);
         self.tape.apply(op, &all)
-    }
-}
-
-/// Gradients produced by [`Tape::backward`], owned and independent of the tape.
-#[derive(Clone, Debug, Default)]
-pub struct Grads {
-    params: Vec<Option<Tensor>>,
-    leaves: Vec<(usize, Tensor)>,
-}
-
-impl Grads {
-    /// The gradient of a parameter, if the loss depends on it.
-    pub fn param(&self, id: ParamId) -> Option<&Tensor> {
-        self.params.get(id.0).and_then(Option::as_ref)
-    }
-
-    /// Mutable access to a parameter gradient (for clipping).
-    pub fn param_mut(&mut self, id: ParamId) -> Option<&mut Tensor> {
-        self.params.get_mut(id.0).and_then(Option::as_mut)
-    }
-
-    /// The gradient with respect to a leaf created by [`Tape::leaf`].
-    pub fn wrt(&self, leaf: Var<'_>) -> Option<&Tensor> {
-        self.leaves
-            .iter()
-            .find(|(i, _)| *i == leaf.id)
-            .map(|(_, g)| g)
-    }
-
-    /// Number of parameters that received a gradient.
-    pub fn n_params_with_grad(&self) -> usize {
-        self.params.iter().filter(|g| g.is_some()).count()
     }
 }
 

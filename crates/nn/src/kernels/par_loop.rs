@@ -50,22 +50,6 @@ pub fn zip(a: &[f32], b: &[f32], f: impl Fn(f32, f32) -> f32 + Sync) -> Vec<f32>
     out
 }
 
-/// Runs `f(item_index, item)` over equal items of `out` (e.g. images), in parallel.
-pub fn for_each_item(out: &mut [f32], item_len: usize, f: impl Fn(usize, &mut [f32]) + Sync) {
-    if item_len == 0 {
-        return;
-    }
-    if out.len() < PAR_MIN || crate::threads::threads() == 1 {
-        out.chunks_mut(item_len)
-            .enumerate()
-            .for_each(|(i, c)| f(i, c));
-    } else {
-        out.par_chunks_mut(item_len)
-            .enumerate()
-            .for_each(|(i, c)| f(i, c));
-    }
-}
-
 /// Splits `n_items` into at most [`crate::threads::threads`] contiguous ranges whose starts are
 /// multiples of `align`, and runs `f(range, out_part)` on each in parallel, where `out_part` is
 /// the part of `out` holding those items (`out_per_item` values each; pass an empty `out` and 0

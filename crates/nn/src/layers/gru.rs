@@ -71,7 +71,7 @@ pub struct GruCell {
 }
 
 impl GruCell {
-    /// One step.
+    /// One step, as the fused op [`crate::ops::gru_cell::gru_cell`].
     ///
     /// # Shapes
     /// `x: [B, in]`, `h: [B, H]` → `[B, H]`.
@@ -81,17 +81,7 @@ impl GruCell {
     #[track_caller]
     pub fn forward<'t>(&self, x: Var<'t>, h: Var<'t>) -> Var<'t> {
         let t = x.tape();
-        let hd = self.d_hidden;
-        let gi = x
-            .linear(t.param(self.w_ih), Some(t.param(self.b_ih)))
-            .split_last(&[hd, hd, hd]);
-        let gh = h
-            .linear(t.param(self.w_hh), Some(t.param(self.b_hh)))
-            .split_last(&[hd, hd, hd]);
-        let r = (gi[0] + gh[0]).sigmoid();
-        let z = (gi[1] + gh[1]).sigmoid();
-        let n = (gi[2] + r * gh[2]).tanh();
-        // (1 − z)·n + z·h = n + z·(h − n)
-        n + z * (h - n)
+        let p = |id| t.param(id);
+        crate::ops::gru_cell::gru_cell(x, h, p(self.w_ih), p(self.w_hh), p(self.b_ih), p(self.b_hh))
     }
 }

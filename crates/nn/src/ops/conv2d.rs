@@ -54,9 +54,7 @@ pub(crate) fn bias_grad(g: &[f32], y: &[f32], width: usize, relu: bool) -> Vec<f
     let mut s = vec![0.0; width];
     for (gr, yr) in g.chunks_exact(width).zip(y.chunks_exact(width)) {
         for ((a, &g), &y) in s.iter_mut().zip(gr).zip(yr) {
-            if y > 0.0 {
-                *a += g;
-            }
+            *a += if y > 0.0 { g } else { 0.0 };
         }
     }
     s
@@ -151,6 +149,9 @@ impl Op for Conv2dOp {
                     has_bias,
                     par,
                 );
+                if self.relu {
+                    relu_in_place(out);
+                }
             }
         });
         Tensor::from_vec(y, [n, g.oh, g.ow, c_out])
@@ -340,7 +341,7 @@ mod tests {
         };
         let ((y1, g1), (y2, g2)) = (run(true), run(false));
         assert!(y1.max_abs_diff(&y2) < 1e-6);
-        assert!(y1.data().iter().any(|&v| v == 0.0) && y1.data().iter().any(|&v| v > 0.0));
+        assert!(y1.data().contains(&0.0) && y1.data().iter().any(|&v| v > 0.0));
         for (a, b) in g1.iter().zip(&g2) {
             assert!(a.max_abs_diff(b) < 1e-5);
         }

@@ -302,7 +302,7 @@ mod tests {
         };
         let ((y1, g1), (y2, g2)) = (run(true), run(false));
         assert!(y1.max_abs_diff(&y2) < 1e-6);
-        assert!(y1.data().iter().any(|&v| v == 0.0) && y1.data().iter().any(|&v| v > 0.0));
+        assert!(y1.data().contains(&0.0) && y1.data().iter().any(|&v| v > 0.0));
         for (a, b) in g1.iter().zip(&g2) {
             assert!(a.max_abs_diff(b) < 1e-5);
         }

@@ -17,6 +17,7 @@ pub mod div;
 pub mod elu;
 pub mod exp;
 pub mod gather;
+pub mod gru_cell;
 pub mod layer_norm;
 pub mod leaky_relu;
 pub mod linear;

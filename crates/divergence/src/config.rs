@@ -1,0 +1,216 @@
+//! The prior/posterior loss term, chosen by name: `"kl"`, `"hellinger"`, `"dcd"` or
+//! `"w2_squared"`, with DreamerV1's free nats and DreamerV2's balancing as options.
+
+use std::fmt;
+use std::str::FromStr;
+
+use nn::dist::Normal;
+use nn::Var;
+use serde::{Deserialize, Serialize};
+
+use crate::gaussian;
+
+/// Which divergence measures the prior against the posterior.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DivergenceKind {
+    /// `KL(q ‖ p)`, DreamerV1.
+    #[default]
+    Kl,
+    /// The Hellinger distance `H(p, q)`.
+    Hellinger,
+    /// The Displacement-Covariance Distance (paper eq. 4).
+    Dcd,
+    /// The squared 2-Wasserstein distance, the smooth variant of DCD.
+    W2Squared,
+}
+
+/// A divergence name that is not one of [`DivergenceKind`]'s.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown divergence `{0}` (known: kl, hellinger, dcd, w2_squared)")]
+pub struct UnknownDivergence(pub String);
+
+impl FromStr for DivergenceKind {
+    type Err = UnknownDivergence;
+    fn from_str(s: &str) -> Result<Self, UnknownDivergence> {
+        match s {
+            "kl" => Ok(Self::Kl),
+            "hellinger" => Ok(Self::Hellinger),
+            "dcd" => Ok(Self::Dcd),
+            "w2_squared" => Ok(Self::W2Squared),
+            other => Err(UnknownDivergence(other.to_string())),
+        }
+    }
+}
+
+impl fmt::Display for DivergenceKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Kl => "kl",
+            Self::Hellinger => "hellinger",
+            Self::Dcd => "dcd",
+            Self::W2Squared => "w2_squared",
+        })
+    }
+}
+
+impl DivergenceKind {
+    /// Per-row divergence between posterior `q` and prior `p` (`KL(q ‖ p)` for [`Self::Kl`]; the
+    /// others are symmetric).
+    pub fn between<'t>(self, q: &Normal<'t>, p: &Normal<'t>) -> Var<'t> {
+        match self {
+            Self::Kl => gaussian::kl(q, p),
+            Self::Hellinger => gaussian::hellinger(p, q),
+            Self::Dcd => gaussian::dcd(p, q),
+            Self::W2Squared => gaussian::w2_sq(p, q),
+        }
+    }
+
+    /// The free-bits threshold used when the config gives none: DreamerV1's 3 nats for KL, 0 for
+    /// the others (their values live on other scales: Hellinger is at most 1).
+    pub fn default_free(self) -> f32 {
+        match self {
+            Self::Kl => 3.0,
+            _ => 0.0,
+        }
+    }
+}
+
+/// How the divergence enters the world-model loss.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DivergenceConfig {
+    /// The divergence. Default `"kl"`.
+    pub kind: DivergenceKind,
+    /// Free nats `F`: the loss is `max(F, mean divergence)`, the maximum taken after averaging
+    /// over batch and time as DreamerV1 does. Default `None`: [`DivergenceKind::default_free`].
+    pub free: Option<f32>,
+    /// Balancing weight `α` (DreamerV2, 0.8 there): `α·max(F, D(sg q, p)) + (1−α)·max(F, D(q, sg p))`.
+    /// Default `None`: one term with gradients into both (DreamerV1).
+    pub balance: Option<f32>,
+    /// Loss scale `β`. Default 1 (DreamerV1's `kl_scale`).
+    pub scale: f32,
+}
+
+impl Default for DivergenceConfig {
+    /// DreamerV1: KL, 3 free nats, no balancing, scale 1.
+    fn default() -> Self {
+        Self::new(DivergenceKind::Kl)
+    }
+}
+
+/// The loss term and the raw (mean, unclamped) divergence for logging.
+#[derive(Clone, Copy)]
+pub struct DivLoss<'t> {
+    /// `β · max(F, mean D)` (or its balanced form): add it to the world-model loss.
+    pub loss: Var<'t>,
+    /// `mean D(q, p)` over all rows, before free nats and scaling.
+    pub value: Var<'t>,
+}
+
+impl DivergenceConfig {
+    /// `kind` with DreamerV1's settings: default free nats, no balancing, scale 1.
+    pub fn new(kind: DivergenceKind) -> Self {
+        DivergenceConfig {
+            kind,
+            free: None,
+            balance: None,
+            scale: 1.0,
+        }
+    }
+
+    /// The free-nats threshold in effect.
+    pub fn free_nats(&self) -> f32 {
+        self.free.unwrap_or_else(|| self.kind.default_free())
+    }
+
+    /// The loss between posterior `q` and prior `p`, each `[.., S]`.
+    ///
+    /// Derivative: that of the divergence where `mean D > F`, zero where the free nats clamp it
+    /// (`max(F, x)` is `clamp(x, F, ∞)`).
+    pub fn loss<'t>(&self, q: &Normal<'t>, p: &Normal<'t>) -> DivLoss<'t> {
+        let free = self.free_nats();
+        let value = self.kind.between(q, p).mean();
+        let clamp = |v: Var<'t>| v.clamp(free, f32::INFINITY);
+        let loss = match self.balance {
+            None => clamp(value),
+            Some(alpha) => {
+                let sg = |n: &Normal<'t>| Normal::new(n.mean.detach(), n.std.detach());
+                let prior_term = clamp(self.kind.between(&sg(q), p).mean());
+                let post_term = clamp(self.kind.between(q, &sg(p)).mean());
+                prior_term * alpha + post_term * (1.0 - alpha)
+            }
+        };
+        DivLoss {
+            loss: loss * self.scale,
+            value,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nn::{tape, Tensor};
+
+    #[test]
+    fn names_round_trip() {
+        for k in [
+            DivergenceKind::Kl,
+            DivergenceKind::Hellinger,
+            DivergenceKind::Dcd,
+            DivergenceKind::W2Squared,
+        ] {
+            assert_eq!(k.to_string().parse::<DivergenceKind>(), Ok(k));
+        }
+        assert!("js".parse::<DivergenceKind>().is_err());
+    }
+
+    fn grads(cfg: DivergenceConfig, shift: f32) -> (f32, Vec<f32>, Vec<f32>) {
+        let t = tape();
+        let qm = t.leaf(Tensor::full([4, 3], shift));
+        let pm = t.leaf(Tensor::zeros([4, 3]));
+        let sd = t.constant(Tensor::ones([4, 3]));
+        let l = cfg.loss(&Normal::new(qm, sd), &Normal::new(pm, sd));
+        let lv = l.loss.item();
+        let g = t.backward(l.loss).unwrap();
+        (
+            lv,
+            g.wrt(qm).unwrap().data().to_vec(),
+            g.wrt(pm).unwrap().data().to_vec(),
+        )
+    }
+
+    #[test]
+    fn free_nats_clamp_the_batch_mean() {
+        // KL per row = 3·0.5·shift² = 1.5 for shift 1: below 3 nats, so clamped, no gradient.
+        let (lv, gq, gp) = grads(DivergenceConfig::new(DivergenceKind::Kl), 1.0);
+        assert_eq!(lv, 3.0);
+        assert!(gq.iter().chain(&gp).all(|g| *g == 0.0));
+        // shift 2: KL = 6 > 3, gradient (μ_q − μ_p)/σ²/rows = 2/4.
+        let (lv, gq, _) = grads(DivergenceConfig::new(DivergenceKind::Kl), 2.0);
+        assert!((lv - 6.0).abs() < 1e-5);
+        assert!(gq.iter().all(|g| (g - 0.5).abs() < 1e-6));
+    }
+
+    #[test]
+    fn balancing_splits_the_gradient() {
+        let plain = DivergenceConfig {
+            free: Some(0.0),
+            ..DivergenceConfig::new(DivergenceKind::Kl)
+        };
+        let bal = DivergenceConfig {
+            balance: Some(0.8),
+            ..plain
+        };
+        let (l0, gq0, gp0) = grads(plain, 2.0);
+        let (l1, gq1, gp1) = grads(bal, 2.0);
+        assert!((l0 - l1).abs() < 1e-5);
+        for (a, b) in gq0.iter().zip(&gq1) {
+            assert!((0.2 * a - b).abs() < 1e-6, "posterior gets (1 − α)");
+        }
+        for (a, b) in gp0.iter().zip(&gp1) {
+            assert!((0.8 * a - b).abs() < 1e-6, "prior gets α");
+        }
+    }
+}

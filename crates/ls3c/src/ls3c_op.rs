@@ -1,0 +1,178 @@
+//! The fused LS3C step of [`crate::Ls3cCell`]: both matrix products and the gate arithmetic of
+//! eqs. (1)–(3) in one op. The transition `A s` is computed before (it depends on the structure of
+//! `A`, see [`crate::Transition`]) and enters as an input.
+//!
+//! Forward (rows of `x [B, H]`, `s [B, D]`, `As [B, D]`; blocks z, s̃ of width `D`):
+//! `a = x·Wᵀ + s·Uᵀ (+ [b_z, b_s])`, `z = σ(a_z)` (eq. 1), `c = tanh(a_s)` (eq. 2),
+//! `s' = z ⊙ As + (1 − z) ⊙ c` (eq. 3).
+//!
+//! Backward, for `G = ∂L/∂s'`:
+//! `∂As = G ⊙ z`, `∂a_z = G ⊙ (As − c) ⊙ z(1 − z)`, `∂a_s = G ⊙ (1 − z) ⊙ (1 − c²)`,
+//! `∂a = [∂a_z, ∂a_s]`; `∂x = ∂a·W`, `∂W = ∂aᵀ·x`, `∂s = ∂a·U`, `∂U = ∂aᵀ·s`,
+//! `∂b_z = Σ_rows ∂a_z`, `∂b_s = Σ_rows ∂a_s`.
+
+use nn::ops::math::{sigmoid, tanh};
+use nn::{Op, Tensor};
+
+use crate::mm;
+
+/// Inputs `[x [B, H], s [B, D], As [B, D], W [2D, H], U [2D, D]]`, then `b_z [D]` if `bias_z` and
+/// `b_s [D]` if `bias_s`; output `s' [B, D]`. Keeps `z` and `c` for the backward pass.
+#[derive(Default)]
+pub struct Ls3cStep {
+    /// Whether a gate bias `b_z` follows the five tensor inputs.
+    pub bias_z: bool,
+    /// Whether a candidate bias `b_s` follows (after `b_z` when both are present).
+    pub bias_s: bool,
+    z: Vec<f32>,
+    c: Vec<f32>,
+}
+
+impl Ls3cStep {
+    /// An op expecting the given biases.
+    pub fn new(bias_z: bool, bias_s: bool) -> Self {
+        Ls3cStep {
+            bias_z,
+            bias_s,
+            ..Self::default()
+        }
+    }
+}
+
+impl Op for Ls3cStep {
+    fn name(&self) -> &'static str {
+        "ls3c_step"
+    }
+
+    fn forward(&mut self, x: &[&Tensor]) -> Tensor {
+        let (xs, ss, ws, us) = (x[0].shape(), x[1].shape(), x[3].shape(), x[4].shape());
+        let (rows, h, d) = (xs.rows(), xs.last(), ss.last());
+        let n_bias = self.bias_z as usize + self.bias_s as usize;
+        assert!(
+            x.len() == 5 + n_bias
+                && ss.rows() == rows
+                && x[2].shape() == ss
+                && ws.dims() == [2 * d, h]
+                && us.dims() == [2 * d, d]
+                && x[5..].iter().all(|b| b.numel() == d),
+            "op `ls3c_step`: x {xs:?}, s {ss:?}, As {:?}, W {ws:?}, U {us:?}, {} biases of {:?}",
+            x[2].shape(),
+            x.len().saturating_sub(5),
+            x[5..].iter().map(|b| b.shape()).collect::<Vec<_>>()
+        );
+        let mut bias = vec![0.0; 2 * d];
+        let mut k = 5;
+        if self.bias_z {
+            bias[..d].copy_from_slice(x[k].data());
+            k += 1;
+        }
+        if self.bias_s {
+            bias[d..].copy_from_slice(x[k].data());
+        }
+        let mut a = mm::rows_of(&bias, rows);
+        mm::xwt(&mut a, x[0].data(), x[3].data(), rows, h, 2 * d);
+        mm::xwt(&mut a, x[1].data(), x[4].data(), rows, d, 2 * d);
+        let asd = x[2].data();
+        let (mut z, mut c, mut out) = (
+            vec![0.0; rows * d],
+            vec![0.0; rows * d],
+            vec![0.0; rows * d],
+        );
+        for b in 0..rows {
+            let a = &a[b * 2 * d..][..2 * d];
+            for j in 0..d {
+                let i = b * d + j;
+                let (zi, ci) = (sigmoid(a[j]), tanh(a[d + j]));
+                // z ⊙ As + (1 − z) ⊙ c = c + z ⊙ (As − c)
+                out[i] = ci + zi * (asd[i] - ci);
+                (z[i], c[i]) = (zi, ci);
+            }
+        }
+        (self.z, self.c) = (z, c);
+        Tensor::from_vec(out, ss)
+    }
+
+    fn backward(
+        &self,
+        x: &[&Tensor],
+        _: &Tensor,
+        g: &Tensor,
+        needs: &[bool],
+    ) -> Vec<Option<Tensor>> {
+        let (rows, h, d) = (
+            x[0].shape().rows(),
+            x[0].shape().last(),
+            x[1].shape().last(),
+        );
+        let (gd, asd) = (g.data(), x[2].data());
+        let mut da = vec![0.0; rows * 2 * d];
+        let mut das = vec![0.0; rows * d];
+        for b in 0..rows {
+            for j in 0..d {
+                let i = b * d + j;
+                let (z, c) = (self.z[i], self.c[i]);
+                da[b * 2 * d + j] = gd[i] * (asd[i] - c) * z * (1.0 - z);
+                da[b * 2 * d + d + j] = gd[i] * (1.0 - z) * (1.0 - c * c);
+                das[i] = gd[i] * z;
+            }
+        }
+        let gx = needs[0].then(|| {
+            let mut gx = vec![0.0; rows * h];
+            mm::gw(&mut gx, &da, x[3].data(), rows, h, 2 * d);
+            Tensor::from_vec(gx, x[0].shape())
+        });
+        let gs = needs[1].then(|| {
+            let mut gs = vec![0.0; rows * d];
+            mm::gw(&mut gs, &da, x[4].data(), rows, d, 2 * d);
+            Tensor::from_vec(gs, x[1].shape())
+        });
+        let gas = needs[2].then(|| Tensor::from_vec(das, x[2].shape()));
+        let gw = needs[3]
+            .then(|| Tensor::from_vec(mm::gtx(&da, x[0].data(), rows, h, 2 * d), x[3].shape()));
+        let gu = needs[4]
+            .then(|| Tensor::from_vec(mm::gtx(&da, x[1].data(), rows, d, 2 * d), x[4].shape()));
+        let mut out = vec![gx, gs, gas, gw, gu];
+        if x.len() > 5 {
+            let sums = mm::col_sums(&da, 2 * d);
+            let mut k = 5;
+            if self.bias_z {
+                out.push(needs[k].then(|| Tensor::from_slice(&sums[..d], x[k].shape())));
+                k += 1;
+            }
+            if self.bias_s {
+                out.push(needs[k].then(|| Tensor::from_slice(&sums[d..], x[k].shape())));
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nn::gradcheck::{assert_grads, rand_tensor};
+
+    fn inputs(rows: usize, h: usize, d: usize, n_bias: usize) -> Vec<Tensor> {
+        let mut v = vec![
+            rand_tensor(&[rows, h], -1.0, 1.0, 1),
+            rand_tensor(&[rows, d], -1.0, 1.0, 2),
+            rand_tensor(&[rows, d], -1.0, 1.0, 3),
+            rand_tensor(&[2 * d, h], -0.7, 0.7, 4),
+            rand_tensor(&[2 * d, d], -0.7, 0.7, 5),
+        ];
+        for k in 0..n_bias {
+            v.push(rand_tensor(&[d], -0.5, 0.5, 6 + k as u64));
+        }
+        v
+    }
+
+    #[test]
+    fn fused_gradients_match_finite_differences_for_every_bias_choice() {
+        for (bz, bs) in [(true, false), (false, true), (true, true), (false, false)] {
+            let n = bz as usize + bs as usize;
+            assert_grads(&inputs(3, 4, 5, n), |v| {
+                v[0].apply(Ls3cStep::new(bz, bs), &v[1..])
+            });
+        }
+    }
+}

@@ -1,0 +1,284 @@
+//! One fused step of a GRU cell with `torch.nn.GRUCell`'s equations, as a single op (two GEMMs
+//! and one elementwise pass forward, four GEMMs backward) instead of about fifteen small ones.
+//!
+//! With `gi = x·W_ihᵀ + b_ih`, `gh = h·W_hhᵀ + b_hh` split into r, z, n blocks:
+//! `r = σ(gi_r + gh_r)`, `z = σ(gi_z + gh_z)`, `n = tanh(gi_n + r ⊙ gh_n)`,
+//! `h' = (1 − z) ⊙ n + z ⊙ h`.
+//!
+//! Derivative, with `G = ∂L/∂h'`: `∂z = G ⊙ (h − n)`, `∂n = G ⊙ (1 − z)`,
+//! `a_n = ∂n ⊙ (1 − n²)`, `a_r = a_n ⊙ gh_n ⊙ r(1 − r)`, `a_z = ∂z ⊙ z(1 − z)`;
+//! `D_i = [a_r, a_z, a_n]`, `D_h = [a_r, a_z, a_n ⊙ r]`; then `∂x = D_i·W_ih`,
+//! `∂h = G ⊙ z + D_h·W_hh`, `∂W_ih = D_iᵀ·x`, `∂W_hh = D_hᵀ·h`, `∂b_ih = Σ D_i`, `∂b_hh = Σ D_h`.
+
+use super::conv2d::sum_rows;
+use super::math::{sigmoid, tanh};
+use crate::kernels::gemm::{gemm, Trans};
+use crate::threads::par_for;
+use crate::{Op, Tensor, Var};
+
+/// Fused GRU step; inputs `x [B, I]`, `h [B, H]`, `W_ih [3H, I]`, `W_hh [3H, H]`, `b_ih [3H]`,
+/// `b_hh [3H]`; output `h' [B, H]`.
+#[derive(Default)]
+pub struct GruCellOp {
+    // r, z, n and gh_n per row, [B, 4H], kept for backward.
+    saved: Vec<f32>,
+}
+
+impl Op for GruCellOp {
+    fn name(&self) -> &'static str {
+        "gru_cell"
+    }
+    fn forward(&mut self, x: &[&Tensor]) -> Tensor {
+        let (xs, hs, wi, wh) = (x[0].shape(), x[1].shape(), x[2].shape(), x[3].shape());
+        let (b, hd) = (hs.dims()[0], hs.last());
+        let d_in = xs.last();
+        assert!(
+            xs.rank() == 2
+                && hs.rank() == 2
+                && xs.dims()[0] == b
+                && wi.dims() == [3 * hd, d_in]
+                && wh.dims() == [3 * hd, hd]
+                && x[4].numel() == 3 * hd
+                && x[5].numel() == 3 * hd,
+            "op `gru_cell`: x {xs:?}, h {hs:?}, W_ih {wi:?}, W_hh {wh:?}, b_ih {:?}, b_hh {:?}",
+            x[4].shape(),
+            x[5].shape()
+        );
+        let mut gi = vec![0.0; b * 3 * hd];
+        let mut gh = vec![0.0; b * 3 * hd];
+        for (ri, rh) in gi.chunks_exact_mut(3 * hd).zip(gh.chunks_exact_mut(3 * hd)) {
+            ri.copy_from_slice(x[4].data());
+            rh.copy_from_slice(x[5].data());
+        }
+        gemm(
+            &mut gi,
+            x[0].data(),
+            Trans::No,
+            x[2].data(),
+            Trans::Yes,
+            b,
+            d_in,
+            3 * hd,
+            true,
+            par_for(6 * b * d_in * hd),
+        );
+        gemm(
+            &mut gh,
+            x[1].data(),
+            Trans::No,
+            x[3].data(),
+            Trans::Yes,
+            b,
+            hd,
+            3 * hd,
+            true,
+            par_for(6 * b * hd * hd),
+        );
+        self.saved = vec![0.0; b * 4 * hd];
+        let mut out = vec![0.0; b * hd];
+        for row in 0..b {
+            let (gi, gh) = (&gi[row * 3 * hd..][..3 * hd], &gh[row * 3 * hd..][..3 * hd]);
+            let h = &x[1].data()[row * hd..][..hd];
+            let s = &mut self.saved[row * 4 * hd..][..4 * hd];
+            let o = &mut out[row * hd..][..hd];
+            for j in 0..hd {
+                let r = sigmoid(gi[j] + gh[j]);
+                let z = sigmoid(gi[hd + j] + gh[hd + j]);
+                let n = tanh(gi[2 * hd + j] + r * gh[2 * hd + j]);
+                o[j] = n + z * (h[j] - n);
+                s[j] = r;
+                s[hd + j] = z;
+                s[2 * hd + j] = n;
+                s[3 * hd + j] = gh[2 * hd + j];
+            }
+        }
+        Tensor::from_vec(out, [b, hd])
+    }
+    fn backward(
+        &self,
+        x: &[&Tensor],
+        _: &Tensor,
+        g: &Tensor,
+        needs: &[bool],
+    ) -> Vec<Option<Tensor>> {
+        let (b, hd, d_in) = (x[1].dims()[0], x[1].shape().last(), x[0].shape().last());
+        let mut di = vec![0.0; b * 3 * hd];
+        let mut dh_gates = vec![0.0; b * 3 * hd];
+        let mut dh = vec![0.0; b * hd];
+        for row in 0..b {
+            let s = &self.saved[row * 4 * hd..][..4 * hd];
+            let (gr, h) = (&g.data()[row * hd..][..hd], &x[1].data()[row * hd..][..hd]);
+            let (di, dg) = (
+                &mut di[row * 3 * hd..][..3 * hd],
+                &mut dh_gates[row * 3 * hd..][..3 * hd],
+            );
+            for j in 0..hd {
+                let (r, z, n, ghn) = (s[j], s[hd + j], s[2 * hd + j], s[3 * hd + j]);
+                let gv = gr[j];
+                let a_n = gv * (1.0 - z) * (1.0 - n * n);
+                let a_r = a_n * ghn * r * (1.0 - r);
+                let a_z = gv * (h[j] - n) * z * (1.0 - z);
+                di[j] = a_r;
+                di[hd + j] = a_z;
+                di[2 * hd + j] = a_n;
+                dg[j] = a_r;
+                dg[hd + j] = a_z;
+                dg[2 * hd + j] = a_n * r;
+                dh[row * hd + j] = gv * z;
+            }
+        }
+        let gx = needs[0].then(|| {
+            let mut gx = vec![0.0; b * d_in];
+            gemm(
+                &mut gx,
+                &di,
+                Trans::No,
+                x[2].data(),
+                Trans::No,
+                b,
+                3 * hd,
+                d_in,
+                false,
+                par_for(6 * b * d_in * hd),
+            );
+            Tensor::from_vec(gx, x[0].shape())
+        });
+        let gh = needs[1].then(|| {
+            gemm(
+                &mut dh,
+                &dh_gates,
+                Trans::No,
+                x[3].data(),
+                Trans::No,
+                b,
+                3 * hd,
+                hd,
+                true,
+                par_for(6 * b * hd * hd),
+            );
+            Tensor::from_vec(std::mem::take(&mut dh), x[1].shape())
+        });
+        let gwi = needs[2].then(|| {
+            let mut w = vec![0.0; 3 * hd * d_in];
+            gemm(
+                &mut w,
+                &di,
+                Trans::Yes,
+                x[0].data(),
+                Trans::No,
+                3 * hd,
+                b,
+                d_in,
+                false,
+                par_for(6 * b * d_in * hd),
+            );
+            Tensor::from_vec(w, x[2].shape())
+        });
+        let gwh = needs[3].then(|| {
+            let mut w = vec![0.0; 3 * hd * hd];
+            gemm(
+                &mut w,
+                &dh_gates,
+                Trans::Yes,
+                x[1].data(),
+                Trans::No,
+                3 * hd,
+                b,
+                hd,
+                false,
+                par_for(6 * b * hd * hd),
+            );
+            Tensor::from_vec(w, x[3].shape())
+        });
+        let gbi = needs[4].then(|| Tensor::from_vec(sum_rows(&di, 3 * hd), x[4].shape()));
+        let gbh = needs[5].then(|| Tensor::from_vec(sum_rows(&dh_gates, 3 * hd), x[5].shape()));
+        vec![gx, gh, gwi, gwh, gbi, gbh]
+    }
+}
+
+/// One GRU step `h' = GRU(x, h)` with PyTorch `GRUCell` parameters, as one fused op.
+///
+/// # Panics
+/// If the shapes do not fit `x [B, I]`, `h [B, H]`, `W_ih [3H, I]`, `W_hh [3H, H]`,
+/// `b_ih [3H]`, `b_hh [3H]`.
+#[track_caller]
+pub fn gru_cell<'t>(
+    x: Var<'t>,
+    h: Var<'t>,
+    w_ih: Var<'t>,
+    w_hh: Var<'t>,
+    b_ih: Var<'t>,
+    b_hh: Var<'t>,
+) -> Var<'t> {
+    x.tape()
+        .apply(GruCellOp::default(), &[x, h, w_ih, w_hh, b_ih, b_hh])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::gru_cell;
+    use crate::gradcheck::*;
+    use crate::{concat, Var};
+
+    // The same step from elementary ops, as a reference.
+    fn composite<'t>(v: &[Var<'t>]) -> Var<'t> {
+        let hd = v[1].shape().last();
+        let gi = v[0].linear(v[2], Some(v[4])).split_last(&[hd, hd, hd]);
+        let gh = v[1].linear(v[3], Some(v[5])).split_last(&[hd, hd, hd]);
+        let r = (gi[0] + gh[0]).sigmoid();
+        let z = (gi[1] + gh[1]).sigmoid();
+        let n = (gi[2] + r * gh[2]).tanh();
+        n + z * (v[1] - n)
+    }
+
+    fn inputs() -> Vec<crate::Tensor> {
+        let (b, i, h) = (3, 4, 5);
+        vec![
+            rand_tensor(&[b, i], -1.0, 1.0, 1),
+            rand_tensor(&[b, h], -1.0, 1.0, 2),
+            rand_tensor(&[3 * h, i], -0.7, 0.7, 3),
+            rand_tensor(&[3 * h, h], -0.7, 0.7, 4),
+            rand_tensor(&[3 * h], -0.3, 0.3, 5),
+            rand_tensor(&[3 * h], -0.3, 0.3, 6),
+        ]
+    }
+
+    #[test]
+    fn grad_matches_finite_differences() {
+        assert_grads(&inputs(), |v| gru_cell(v[0], v[1], v[2], v[3], v[4], v[5]));
+    }
+
+    #[test]
+    fn matches_composite_values_and_gradients() {
+        let xs = inputs();
+        let run = |fused: bool| {
+            let t = crate::tape();
+            let v: Vec<Var<'_>> = xs.iter().map(|x| t.leaf(x.clone())).collect();
+            let y = if fused {
+                gru_cell(v[0], v[1], v[2], v[3], v[4], v[5])
+            } else {
+                composite(&v)
+            };
+            // A second step makes h' feed back into the cell, as in an RSSM loop.
+            let y2 = if fused {
+                gru_cell(v[0], y, v[2], v[3], v[4], v[5])
+            } else {
+                composite(&[v[0], y, v[2], v[3], v[4], v[5]])
+            };
+            let out = concat(&[y, y2]);
+            let val = out.value();
+            let g = t.backward(out.square().sum()).unwrap();
+            (
+                val,
+                v.iter()
+                    .map(|&x| g.wrt(x).unwrap().clone())
+                    .collect::<Vec<_>>(),
+            )
+        };
+        let ((y1, g1), (y2, g2)) = (run(true), run(false));
+        assert!(y1.max_abs_diff(&y2) < 1e-6);
+        for (a, b) in g1.iter().zip(&g2) {
+            assert!(a.max_abs_diff(b) < 1e-5);
+        }
+    }
+}
