@@ -1,6 +1,6 @@
-//! `cargo xtask bench sim|encode|nn`: speed figures, printed (and as JSON with `--json`).
+//! `cargo xtask bench sim|encode|nn|rssm|mlp`: speed figures, printed (and as JSON with `--json`).
 //!
-//! `sim` runs here; `encode` and `nn` run their crates' benchmark examples in release mode.
+//! `sim` runs here; the others run their crates' benchmark examples in release mode.
 
 use std::process::Command;
 use std::sync::Arc;
@@ -15,13 +15,15 @@ use crate::cli::Flags;
 
 pub fn run(args: &[String]) -> anyhow::Result<()> {
     let Some(what) = args.first() else {
-        bail!("bench what? sim | encode | nn");
+        bail!("bench what? sim | encode | nn | rssm | mlp");
     };
     match what.as_str() {
         "sim" => sim(&args[1..]),
         "encode" => example("lidar-encode", "bench_encode", &args[1..]),
         "nn" => example("nn", "world_model_step", &args[1..]),
-        other => bail!("unknown bench `{other}` (sim | encode | nn)"),
+        "rssm" => example("rssm", "bench_rssm", &args[1..]),
+        "mlp" => example("nn", "mlp_latency", &args[1..]),
+        other => bail!("unknown bench `{other}` (sim | encode | nn | rssm | mlp)"),
     }
 }
 

@@ -15,10 +15,10 @@ use baselines::classical::{
 use racing_sim::{run_episode, EnvParams, EpisodeMode, EpisodeSummary, Policy, RacingEnv, Track};
 
 /// Tracks of the paper's evaluation.
-const TRACKS: [&str; 3] = ["austria", "columbia", "treitlstrasse"];
+pub(crate) const TRACKS: [&str; 3] = ["austria", "columbia", "treitlstrasse"];
 
 /// Controllers in table order.
-const CONTROLLERS: [&str; 5] = [
+pub(crate) const CONTROLLERS: [&str; 5] = [
     "follow_the_gap",
     "disparity_extender",
     "pure_pursuit",
@@ -117,19 +117,7 @@ fn run_one(controller: &str, track: &Arc<Track>) -> anyhow::Result<Row> {
             (s, mpc.solve_time_stats(), Some(mpc.fallbacks()))
         }
         other => {
-            let mut policy: Box<dyn Policy> = match other {
-                "follow_the_gap" => Box::new(FollowTheGap::default()),
-                "disparity_extender" => Box::new(DisparityExtender::default()),
-                "pure_pursuit" => Box::new(PurePursuit::new(
-                    PurePursuitParams::default(),
-                    track.clone(),
-                )),
-                "vector_pursuit" => Box::new(VectorPursuit::new(
-                    VectorPursuitParams::default(),
-                    track.clone(),
-                )),
-                _ => unreachable!("checked against CONTROLLERS"),
-            };
+            let mut policy = driver(other, track)?;
             (episode(policy.as_mut())?, None, None)
         }
     };
@@ -140,6 +128,27 @@ fn run_one(controller: &str, track: &Arc<Track>) -> anyhow::Result<Row> {
         mpc_times,
         fallbacks,
         wall: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// The classical driver `name` (one of [`CONTROLLERS`]) with default parameters, for `track`.
+pub(crate) fn driver(name: &str, track: &Arc<Track>) -> anyhow::Result<Box<dyn Policy>> {
+    Ok(match name {
+        "follow_the_gap" => Box::new(FollowTheGap::default()),
+        "disparity_extender" => Box::new(DisparityExtender::default()),
+        "pure_pursuit" => Box::new(PurePursuit::new(
+            PurePursuitParams::default(),
+            track.clone(),
+        )),
+        "vector_pursuit" => Box::new(VectorPursuit::new(
+            VectorPursuitParams::default(),
+            track.clone(),
+        )),
+        "mpc" => Box::new(Mpc::new(MpcParams::default(), track.clone())),
+        other => bail!(
+            "unknown controller {other:?}; known: {}",
+            CONTROLLERS.join(", ")
+        ),
     })
 }
 

@@ -22,7 +22,9 @@ tasks:
   params [--cell gru|ls3c] [--obs lidar|image] [--json]   parameter count of every RSSM module
   bench sim [--json]                            simulator speed (steps/s, scan cost, VecEnv)
   bench encode [--json]                         LiDAR encoding speed (runs lidar-encode's bench)
-  bench nn [full|rssm] [--json]                 world-model step speed (runs nn's bench)
+  bench nn [full|rssm] [--json]                 world-model step speed beside PyTorch's workload (nn's bench)
+  bench mlp                                     acting latency of a 4x400 ELU MLP on one input
+  bench rssm [--json]                           RSSM observe fwd+bwd, GRU vs LS3C
 ";
 
 fn main() -> anyhow::Result<()> {
