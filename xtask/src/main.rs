@@ -9,6 +9,7 @@ mod encode;
 mod image;
 mod params;
 mod race;
+mod table5;
 mod tracks;
 
 const USAGE: &str = "\
@@ -20,6 +21,8 @@ tasks:
   encode --track NAME --pose X,Y,YAW --out DIR  PNGs of the three LiDAR encodings at one pose
   classical [--json] [--out FILE]               every classical controller on the three tracks (40 s, grid start)
   params [--cell gru|ls3c] [--obs lidar|image] [--json]   parameter count of every RSSM module
+  table5 [--budget STEPS] [--only classical] [--episodes N] [--out-dir DIR]
+                                                Table 5: the paper's numbers beside ours
   bench sim [--json]                            simulator speed (steps/s, scan cost, VecEnv)
   bench encode [--json]                         LiDAR encoding speed (runs lidar-encode's bench)
   bench nn [full|rssm] [--json]                 world-model step speed beside PyTorch's workload (nn's bench)
@@ -41,6 +44,7 @@ fn main() -> anyhow::Result<()> {
         "bench" => bench::run(rest),
         "classical" => classical::run(rest),
         "params" => params::run(rest),
+        "table5" => table5::run(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

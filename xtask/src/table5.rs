@@ -25,7 +25,13 @@ use crate::cli::Flags;
 const PAPER: &str = include_str!("../../experiments/paper/table5.csv");
 
 /// Method families, the values of `--only`.
-const FAMILIES: [&str; 5] = ["classical", "dreamer", "model-based", "model-free", "proposed"];
+const FAMILIES: [&str; 5] = [
+    "classical",
+    "dreamer",
+    "model-based",
+    "model-free",
+    "proposed",
+];
 
 /// One method's cell for one track: step at peak and progress at peak, as text.
 #[derive(Clone, Default)]
@@ -95,7 +101,10 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         None => FAMILIES.iter().map(|s| s.to_string()).collect(),
     };
     if let Some(bad) = only.iter().find(|f| !FAMILIES.contains(&f.as_str())) {
-        bail!("--only: unknown family {bad:?}; known: {}", FAMILIES.join(", "));
+        bail!(
+            "--only: unknown family {bad:?}; known: {}",
+            FAMILIES.join(", ")
+        );
     }
     let protocol = EvalProtocol {
         episodes,
@@ -143,7 +152,8 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     let md_path = out_dir.join("table5.md");
     std::fs::write(&md_path, &md).with_context(|| format!("writing {}", md_path.display()))?;
     let csv_path = out_dir.join("table5.csv");
-    std::fs::write(&csv_path, csv(&rows)).with_context(|| format!("writing {}", csv_path.display()))?;
+    std::fs::write(&csv_path, csv(&rows))
+        .with_context(|| format!("writing {}", csv_path.display()))?;
     print!("{md}");
     eprintln!(
         "wrote {} and {} in {wall:.1} s",
@@ -195,11 +205,14 @@ fn evaluate_classical(protocol: &EvalProtocol) -> anyhow::Result<Vec<Detail>> {
                         "{controller} on {}: progress {:.3}",
                         TRACKS[t], result.aggregate.progress.mean
                     );
-                    results_ref.lock().expect("no worker panicked").push(Detail {
-                        policy_key: controller,
-                        track: TRACKS[t],
-                        result,
-                    });
+                    results_ref
+                        .lock()
+                        .expect("no worker panicked")
+                        .push(Detail {
+                            policy_key: controller,
+                            track: TRACKS[t],
+                            result,
+                        });
                 }
                 Ok(())
             }));
@@ -226,14 +239,10 @@ fn thousands(s: &str) -> String {
     if s.is_empty() || !s.bytes().all(|b| b.is_ascii_digit()) {
         return s.to_string();
     }
-    let mut out = String::new();
-    for (i, c) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i) % 3 == 0 {
-            out.push(',');
-        }
-        out.push(c);
-    }
-    out
+    // Groups of three from the right.
+    let rev: Vec<char> = s.chars().rev().collect();
+    let groups: Vec<String> = rev.chunks(3).map(|g| g.iter().rev().collect()).collect();
+    groups.into_iter().rev().collect::<Vec<_>>().join(",")
 }
 
 fn markdown(
@@ -248,7 +257,9 @@ fn markdown(
     s += "Each track: step at peak and progress at peak, ours beside the paper's.\n\n";
     s += "| method | family | status |";
     for t in ["Austria", "Columbia", "Treitlstrasse"] {
-        s += &format!(" {t} step (ours) | {t} step (paper) | {t} progress (ours) | {t} progress (paper) |");
+        s += &format!(
+            " {t} step (ours) | {t} step (paper) | {t} progress (ours) | {t} progress (paper) |"
+        );
     }
     s += "\n|---|---|---|";
     s += &"---:|".repeat(12);
@@ -346,4 +357,48 @@ fn csv(rows: &[Row]) -> String {
         s += "\n";
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_table_has_every_row_in_order() {
+        let rows = paper_rows().unwrap();
+        let names: Vec<&str> = rows.iter().map(|r| r.method.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "dreamerv1+lidar",
+                "dreamerv1+lidaroccupancy",
+                "dreamerv2+lidar",
+                "dreamerv2+lidaroccupancy",
+                "dreamerv3+lidar",
+                "dreamerv3+lidaroccupancy",
+                "mbpo",
+                "pilco",
+                "d4pg",
+                "mpo",
+                "ppo",
+                "sac",
+                "proposed method",
+            ]
+        );
+        assert!(rows.iter().all(|r| r.family != "other"));
+        assert!(rows.iter().all(|r| r.ours.iter().all(Option::is_none)));
+        let austria = rows[0].paper[0].as_ref().unwrap();
+        assert_eq!(
+            (austria.step.as_str(), austria.progress.as_str()),
+            ("2963040", "1.1557")
+        );
+    }
+
+    #[test]
+    fn step_counts_get_thousands_separators() {
+        assert_eq!(thousands("2963040"), "2,963,040");
+        assert_eq!(thousands("260280"), "260,280");
+        assert_eq!(thousands("0"), "0");
+        assert_eq!(thousands("1.3090"), "1.3090");
+    }
 }

@@ -1,0 +1,38 @@
+//! eval: one evaluation protocol for every driver, the paper's Table 5 metrics, and the run
+//! directory all methods share.
+//!
+//! - [`protocol`]: the paper's evaluation (grid start, 40 s, no exploration noise, N episodes;
+//!   progress = max(laps + lap fraction) per episode, plus lap times, collisions, mean speed).
+//! - [`peak`]: evaluation curves → *progress at peak* and *step at peak*, aggregated over seeds.
+//! - [`run_dir`]: `config.toml`, `metrics.jsonl`, `eval.jsonl`, `checkpoints/`, `done`.
+//!
+//! Every driver implements [`Policy`] (re-exported from `racing-sim`); learned agents that can
+//! sample or take the mode of their action distribution also implement [`Stochastic`].
+//!
+//! ```no_run
+//! use std::sync::Arc;
+//! use eval::{EvalProtocol, Policy};
+//! use racing_sim::{EnvParams, Obs, Track};
+//!
+//! struct Straight;
+//! impl Policy for Straight {
+//!     fn name(&self) -> &str { "straight" }
+//!     fn act(&mut self, _: &Obs) -> [f32; 2] { [0.3, 0.0] }
+//! }
+//!
+//! let track = Arc::new(Track::load("austria")?);
+//! let result = EvalProtocol::default().evaluate(track, &EnvParams::default(), &mut Straight)?;
+//! println!("progress {:.3}", result.aggregate.progress.mean);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod error;
+pub mod peak;
+pub mod protocol;
+pub mod run_dir;
+
+pub use error::EvalError;
+pub use peak::{peak, CurvePoint, Peak, PeakAggregate, Stats};
+pub use protocol::{ActMode, EpisodeMetrics, EvalAggregate, EvalProtocol, Evaluation, Stochastic};
+pub use racing_sim::Policy;
+pub use run_dir::{append_jsonl, read_jsonl, EvalRecord, JsonLines, RunDir};
