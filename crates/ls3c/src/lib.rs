@@ -5,7 +5,8 @@
 //!   with a learnable structured transition `A` ([`Transition`]).
 //!
 //! Each cell has a fused step (one [`nn::Op`] per time step holding both matrix products and
-//! all gate arithmetic, with a hand-written backward: [`gru_op::GruStep`], [`ls3c_op::Ls3cStep`])
+//! all gate arithmetic, with a hand-written backward: `nn`'s [`nn::ops::gru_cell`] for the GRU,
+//! [`ls3c_op::Ls3cStep`] for LS3C)
 //! and a composed step built from `nn`'s elementary ops, used as the reference in gradient tests.
 //!
 //! ```
@@ -26,7 +27,6 @@
 
 mod any;
 mod gru;
-pub mod gru_op;
 mod ls3c;
 pub mod ls3c_op;
 mod mm;
