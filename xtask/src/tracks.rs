@@ -1,16 +1,10 @@
 //! `cargo xtask tracks [--json]`: each shipped track's length, widths and tightest radius,
 //! beside the paper's Table 4.
 
+use racing_sim::track::PAPER_TABLE4;
 use racing_sim::Track;
 
 use crate::cli::Flags;
-
-/// The paper's Table 4: (track, length m, min width m, min radius m).
-const TABLE4: [(&str, f32, f32, f32); 3] = [
-    ("austria", 79.45, 1.86, 2.78),
-    ("columbia", 61.20, 3.53, 7.68),
-    ("treitlstrasse", 51.65, 0.89, 3.55),
-];
 
 pub fn run(args: &[String]) -> anyhow::Result<()> {
     let flags = Flags::parse(args, &[], &["json"])?;
@@ -18,7 +12,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     for name in Track::names() {
         let track = Track::load(&name)?;
         let stats = track.stats();
-        let paper = TABLE4.iter().find(|(n, ..)| *n == name);
+        let paper = PAPER_TABLE4.iter().find(|p| p.track == name);
         rows.push(serde_json::json!({
             "track": name,
             "length_m": stats.length_m,
@@ -27,8 +21,8 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
             "mean_width_m": stats.mean_width_m,
             "min_radius_m": stats.min_radius_m,
             "wall_segments": track.n_wall_segments(),
-            "paper": paper.map(|(_, l, w, r)| serde_json::json!({
-                "length_m": l, "min_width_m": w, "min_radius_m": r,
+            "paper": paper.map(|p| serde_json::json!({
+                "length_m": p.length_m, "min_width_m": p.min_width_m, "min_radius_m": p.min_radius_m,
             })),
         }));
     }

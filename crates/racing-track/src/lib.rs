@@ -39,7 +39,7 @@ pub use centreline::{Centreline, Projection, CURVATURE_WINDOW_M, SPACING_M};
 pub use error::TrackError;
 pub use grid_map::GridMap;
 pub use load::tracks_dir;
-pub use stats::TrackStats;
+pub use stats::{PaperTrackRow, TrackStats, PAPER_TABLE4};
 pub use wall_index::WallIndex;
 
 /// A planar pose in the map frame: position in metres, yaw in radians (0 = +x, CCW positive).

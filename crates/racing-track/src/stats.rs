@@ -11,6 +11,42 @@ use serde::Serialize;
 use super::wavefront::{wavefront, STEP};
 use super::Track;
 
+/// One row of the paper's Table 4, as printed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PaperTrackRow {
+    /// Track name (the shipped directory name).
+    pub track: &'static str,
+    /// "Length" (m): racecar_gym's progress normaliser, compare with
+    /// [`TrackStats::progress_length_m`].
+    pub length_m: f32,
+    /// "Min width" (m).
+    pub min_width_m: f32,
+    /// "Min radius" (m).
+    pub min_radius_m: f32,
+}
+
+/// The paper's Table 4: the three evaluation tracks.
+pub const PAPER_TABLE4: [PaperTrackRow; 3] = [
+    PaperTrackRow {
+        track: "austria",
+        length_m: 79.45,
+        min_width_m: 1.86,
+        min_radius_m: 2.78,
+    },
+    PaperTrackRow {
+        track: "columbia",
+        length_m: 61.20,
+        min_width_m: 3.53,
+        min_radius_m: 7.68,
+    },
+    PaperTrackRow {
+        track: "treitlstrasse",
+        length_m: 51.65,
+        min_width_m: 0.89,
+        min_radius_m: 3.55,
+    },
+];
+
 /// Length, widths and tightest radius of a track.
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
 pub struct TrackStats {

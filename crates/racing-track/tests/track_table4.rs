@@ -11,7 +11,15 @@
 //!   else (a corner's overall radius, perhaps); we only check that ours is below Table 4 and
 //!   within ±15 % of what this crate measures with its 1 m window.
 
-use racing_track::{Track, TrackStats};
+use racing_track::{PaperTrackRow, Track, TrackStats, PAPER_TABLE4};
+
+/// What this crate measures (mid-line length, 1 m-window min radius), per Table 4 row, to catch
+/// regressions.
+const OURS: [(&str, f32, f32); 3] = [
+    ("austria", 94.2, 0.77),
+    ("columbia", 77.7, 2.96),
+    ("treitlstrasse", 60.2, 0.68),
+];
 
 struct Row {
     name: &'static str,
@@ -22,32 +30,25 @@ struct Row {
     our_min_radius: f32,
 }
 
-const ROWS: [Row; 3] = [
-    Row {
-        name: "austria",
-        table_length: 79.45,
-        table_min_width: 1.86,
-        table_min_radius: 2.78,
-        our_length: 94.2,
-        our_min_radius: 0.77,
-    },
-    Row {
-        name: "columbia",
-        table_length: 61.20,
-        table_min_width: 3.53,
-        table_min_radius: 7.68,
-        our_length: 77.7,
-        our_min_radius: 2.96,
-    },
-    Row {
-        name: "treitlstrasse",
-        table_length: 51.65,
-        table_min_width: 0.89,
-        table_min_radius: 3.55,
-        our_length: 60.2,
-        our_min_radius: 0.68,
-    },
-];
+fn rows() -> Vec<Row> {
+    PAPER_TABLE4
+        .iter()
+        .map(|p: &PaperTrackRow| {
+            let (_, our_length, our_min_radius) = *OURS
+                .iter()
+                .find(|(name, ..)| *name == p.track)
+                .expect("a measured row per Table 4 row");
+            Row {
+                name: p.track,
+                table_length: p.length_m,
+                table_min_width: p.min_width_m,
+                table_min_radius: p.min_radius_m,
+                our_length,
+                our_min_radius,
+            }
+        })
+        .collect()
+}
 
 fn close(value: f32, target: f32, rel: f32) -> bool {
     (value - target).abs() <= rel * target
@@ -55,7 +56,7 @@ fn close(value: f32, target: f32, rel: f32) -> bool {
 
 #[test]
 fn stats_match_table_4() {
-    for row in &ROWS {
+    for row in &rows() {
         let track = Track::load(row.name).unwrap();
         let s: TrackStats = track.stats();
         println!(
