@@ -12,7 +12,7 @@
 //! the *pseudo-angle* `q(x, y) = sign(y) · (1 − x / (|x| + |y|))` increases monotonically with
 //! the true angle, the rays' pseudo-angles are fixed in the sensor frame, and a table over
 //! `q ∈ [−2, 2]` finer than the ray spacing turns a vertex's `q` into "the number of rays before
-//! it" with at most one comparison. The result is exact up to f32 rounding of `q` (a ray within
+//! it" with at most one comparison (for the default 1080 rays). The result is exact up to f32 rounding of `q` (a ray within
 //! ~1e-7 of a vertex direction may go to the neighbouring segment, which shares the vertex).
 
 use glam::Vec2;
@@ -34,7 +34,8 @@ pub struct CastScratch {
 }
 
 /// Bins of the pseudo-angle lookup table over `[−2, 2]`: 1e-3 wide, below the smallest ray spacing
-/// in pseudo-angle (≥ 2.2e-3 for 1080 rays over 270°), so a bin holds at most one ray boundary.
+/// in pseudo-angle (≥ 2.2e-3 for 1080 rays over 270°), so a bin holds at most one ray boundary
+/// for the default scan.
 const PSEUDO_ANGLE_BINS: usize = 4096;
 
 /// Monotone stand-in for `atan2(y, x)`: `(−2, 2]`, 0 straight ahead, increasing counter-clockwise.
@@ -160,8 +161,9 @@ impl SegmentCaster {
         let bin_scale = PSEUDO_ANGLE_BINS as f32 / 4.0;
         let bin = (((q + 2.0) * bin_scale) as usize).min(PSEUDO_ANGLE_BINS - 1);
         let mut count = self.rays_before_bin[bin];
-        // At most one ray lies between the bin start and q.
-        if (count as usize) < self.ray_pseudo.len() && self.ray_pseudo[count as usize] < q {
+        // With the default 1080 rays a bin holds at most one ray, so this runs at most once; denser
+        // scans (a configurable `n_rays`) stay exact at the cost of a few more steps.
+        while (count as usize) < self.ray_pseudo.len() && self.ray_pseudo[count as usize] < q {
             count += 1;
         }
         count
@@ -335,7 +337,15 @@ mod tests {
 
     #[test]
     fn the_lookup_table_counts_the_rays_before_a_direction() {
-        let params = LidarParams::default();
+        for n_rays in [1080, 20_000] {
+            rays_before_matches_brute_force(LidarParams {
+                n_rays,
+                ..LidarParams::default()
+            });
+        }
+    }
+
+    fn rays_before_matches_brute_force(params: LidarParams) {
         let caster = SegmentCaster::new(params.clone(), &[], None);
         for k in 0..5000 {
             let a = -3.1 + k as f32 * 6.2 / 5000.0;
