@@ -15,8 +15,14 @@ use racing_sim::{EnvParams, EpisodeMode, Obs, Policy, Pose, RacingEnv, Track};
 const RADIUS: f32 = 5.0;
 
 /// A counter-clockwise circle of radius [`RADIUS`] about the origin, 1.2 m free on each side,
-/// starting at (R, 0) heading +y.
+/// starting at (R, 0) heading +y. Built once per test binary: tests run in parallel threads of one
+/// process, and each writing and deleting the same temp file made one fail to find it.
 fn circle_track() -> Arc<Track> {
+    static TRACK: std::sync::OnceLock<Arc<Track>> = std::sync::OnceLock::new();
+    TRACK.get_or_init(build_circle_track).clone()
+}
+
+fn build_circle_track() -> Arc<Track> {
     let n = 320;
     let mut csv = String::from("# x_m,y_m,w_tr_right_m,w_tr_left_m\n");
     for i in 0..n {
