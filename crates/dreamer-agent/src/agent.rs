@@ -1,0 +1,327 @@
+//! The agent: parameters, the three optimisers, one training step, and acting in the world.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use eval::{ActMode, Stochastic};
+use nn::dist::Normal;
+use nn::optim::{clip_grad_norm, Adam, AdamConfig};
+use nn::{ParamId, ParamStore, Tape, Tensor};
+use racing_sim::{Action, Obs, Policy, Track};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rssm::{Latent, State};
+
+use crate::behavior::Behavior;
+use crate::obs::ObsCodec;
+use crate::replay::Replay;
+use crate::world_model::{Batch, WorldModel};
+use crate::{AgentError, DreamerConfig};
+
+/// Named scalar losses of one training step (`model`, `image`, `reward`, `pcont`, `div`,
+/// `actor`, `value`, `return`, and the three gradient norms before clipping).
+pub type Losses = BTreeMap<String, f32>;
+
+/// A Dreamer agent.
+pub struct Agent {
+    /// Its settings.
+    pub config: DreamerConfig,
+    /// Every parameter.
+    pub store: ParamStore,
+    /// Encoder, RSSM, decoder, reward and discount heads.
+    pub world_model: WorldModel,
+    /// Actor and value.
+    pub behavior: Behavior,
+    /// The world model's Adam.
+    pub model_opt: Adam,
+    /// The actor's Adam.
+    pub actor_opt: Adam,
+    /// The value's Adam.
+    pub value_opt: Adam,
+    /// Time every op of the next training steps (see [`Agent::profile`]).
+    pub profiling: bool,
+    profile: BTreeMap<&'static str, nn::OpTime>,
+    codec: ObsCodec,
+    ids: [Vec<ParamId>; 3],
+    acting: Acting,
+}
+
+/// The recurrent state carried between `act` calls.
+struct Acting {
+    latent: Option<(Tensor, Tensor)>,
+    prev_action: Action,
+    mode: ActMode,
+    rng: ChaCha8Rng,
+    input: Vec<f32>,
+}
+
+impl Agent {
+    /// A freshly initialised agent for `track`, its weights drawn from `seed`.
+    ///
+    /// # Errors
+    /// [`AgentError::Config`] or [`AgentError::Obs`] for an unusable config.
+    pub fn new(config: &DreamerConfig, track: Arc<Track>, seed: u64) -> Result<Self, AgentError> {
+        config.validate()?;
+        let codec = ObsCodec::new(
+            config.model.obs,
+            &config.env,
+            track,
+            config.model.image_size,
+        )?;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut store = ParamStore::new();
+        let world_model = WorldModel::new(
+            config,
+            codec.input_frame(),
+            codec.target_frame(),
+            &mut store,
+            &mut rng,
+        );
+        let model_ids = store.ids();
+        let behavior = Behavior::new(config, world_model.feature_dim(), &mut store, &mut rng);
+        let actor_ids = store.ids_with_prefix("actor/");
+        let value_ids = store.ids_with_prefix("value/");
+        let t = &config.train;
+        let adam = |ids: &[ParamId], lr: f32| {
+            Adam::new(
+                ids.to_vec(),
+                AdamConfig {
+                    lr,
+                    eps: t.adam_eps,
+                    ..AdamConfig::default()
+                },
+            )
+        };
+        let acting = Acting {
+            latent: None,
+            prev_action: [0.0; 2],
+            mode: ActMode::Sample,
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_0ac7),
+            input: vec![0.0; codec.input_frame().len()],
+        };
+        Ok(Agent {
+            model_opt: adam(&model_ids, t.model_lr),
+            actor_opt: adam(&actor_ids, t.actor_lr),
+            value_opt: adam(&value_ids, t.value_lr),
+            config: config.clone(),
+            store,
+            world_model,
+            behavior,
+            codec,
+            ids: [model_ids, actor_ids, value_ids],
+            acting,
+            profiling: false,
+            profile: BTreeMap::new(),
+        })
+    }
+
+    /// Per-op times summed over the training steps run with [`Agent::profiling`] on.
+    pub fn profile(&self) -> &BTreeMap<&'static str, nn::OpTime> {
+        &self.profile
+    }
+
+    /// The observation codec.
+    pub fn codec(&self) -> &ObsCodec {
+        &self.codec
+    }
+
+    /// Parameter counts: `(world model, actor, value)`.
+    pub fn param_counts(&self) -> [usize; 3] {
+        self.ids
+            .clone()
+            .map(|ids| ids.iter().map(|&id| self.store.get(id).numel()).sum())
+    }
+
+    /// The acting generator's position (for checkpoints).
+    pub fn acting_rng(&self) -> &ChaCha8Rng {
+        &self.acting.rng
+    }
+
+    /// Restores the acting generator.
+    pub fn set_acting_rng(&mut self, rng: ChaCha8Rng) {
+        self.acting.rng = rng;
+    }
+
+    /// A batch of `train.batch` sequences of `train.length` steps from `replay`.
+    ///
+    /// # Errors
+    /// [`AgentError::Replay`] when the replay has no long enough episode.
+    pub fn sample_batch(&self, replay: &Replay, rng: &mut impl Rng) -> Result<Batch, AgentError> {
+        let (b, t_len) = (self.config.train.batch, self.config.train.length);
+        let seqs = replay.sample(b, t_len, rng)?;
+        let (li, lt) = (
+            self.codec.input_frame().len(),
+            self.codec.target_frame().len(),
+        );
+        let n_rays = replay.n_rays();
+        let rows = t_len * b;
+        let (mut input, mut target) = (vec![0.0; rows * li], vec![0.0; rows * lt]);
+        let (mut actions, mut rewards, mut discounts) =
+            (vec![0.0; rows * 2], vec![0.0; rows], vec![0.0; rows]);
+        let mut scan = vec![0.0; n_rays];
+        for (j, s) in seqs.iter().enumerate() {
+            let e = &replay.episodes()[s.episode];
+            for t in 0..t_len {
+                let (k, row) = (s.start + t, t * b + j);
+                e.scan(k, n_rays, &mut scan);
+                self.codec
+                    .input(&scan, &mut input[row * li..(row + 1) * li])?;
+                self.codec
+                    .target(&scan, e.pose(k), &mut target[row * lt..(row + 1) * lt])?;
+                actions[row * 2..row * 2 + 2].copy_from_slice(&e.actions[k]);
+                rewards[row] = e.rewards[k];
+                discounts[row] = e.discounts[k];
+            }
+        }
+        Ok(Batch {
+            length: t_len,
+            batch: b,
+            input: Tensor::from_vec(input, [rows, li]),
+            target: Tensor::from_vec(target, [rows, lt]),
+            actions: Tensor::from_vec(actions, [t_len, b, 2]),
+            rewards: Tensor::from_vec(rewards, [rows, 1]),
+            discounts: Tensor::from_vec(discounts, [rows, 1]),
+        })
+    }
+
+    /// One update of world model, actor and value on `batch`, each from its own loss with the
+    /// pre-update weights (as DreamerV1), each clipped to `train.grad_clip`.
+    ///
+    /// # Errors
+    /// [`AgentError::Diverged`] when a loss is not finite (the weights are then left untouched).
+    pub fn train_step(&mut self, batch: &Batch, rng: &mut impl Rng) -> Result<Losses, AgentError> {
+        let clip = self.config.train.grad_clip;
+        let mut losses = Losses::new();
+        let (mut g_model, mut g_actor, mut g_value) = {
+            let tape = Tape::new(&self.store);
+            tape.set_profiling(self.profiling);
+            let model = self.world_model.loss(&tape, batch, rng);
+            let start = model.observed.flatten();
+            let behavior = self.behavior.loss(&self.world_model, &start, rng);
+            losses.insert("model".into(), model.loss.item());
+            for (name, v) in &model.terms {
+                losses.insert((*name).into(), v.item());
+            }
+            losses.insert("actor".into(), behavior.actor.item());
+            losses.insert("value".into(), behavior.value.item());
+            losses.insert("return".into(), behavior.mean_return);
+            if let Some((name, v)) = losses.iter().find(|(_, v)| !v.is_finite()) {
+                return Err(AgentError::Diverged(format!("loss `{name}` is {v}")));
+            }
+            let g_model = tape.backward_retain(model.loss)?;
+            let g_actor = tape.backward_retain(behavior.actor)?;
+            let g_value = tape.backward(behavior.value)?;
+            if self.profiling {
+                for (op, t) in tape.profile() {
+                    let e = self.profile.entry(op).or_default();
+                    e.calls += t.calls;
+                    e.forward_s += t.forward_s;
+                    e.backward_s += t.backward_s;
+                }
+            }
+            (g_model, g_actor, g_value)
+        };
+        let [model_ids, actor_ids, value_ids] = &self.ids;
+        let norms = [
+            clip_grad_norm(&mut g_model, model_ids, clip),
+            clip_grad_norm(&mut g_actor, actor_ids, clip),
+            clip_grad_norm(&mut g_value, value_ids, clip),
+        ];
+        for (name, n) in ["model_grad_norm", "actor_grad_norm", "value_grad_norm"]
+            .iter()
+            .zip(norms)
+        {
+            if !n.is_finite() {
+                return Err(AgentError::Diverged(format!("{name} is {n}")));
+            }
+            losses.insert((*name).into(), n);
+        }
+        self.model_opt.step(&mut self.store, &g_model);
+        self.actor_opt.step(&mut self.store, &g_actor);
+        self.value_opt.step(&mut self.store, &g_value);
+        Ok(losses)
+    }
+
+    /// The next action for `obs`, updating the recurrent state (posterior filtering).
+    ///
+    /// # Errors
+    /// [`AgentError::Obs`] for a scan of the wrong length.
+    pub fn try_act(&mut self, obs: &Obs) -> Result<Action, AgentError> {
+        let Acting {
+            latent,
+            prev_action,
+            mode,
+            rng,
+            input,
+        } = &mut self.acting;
+        self.codec.input(&obs.scan, input)?;
+        let wm = &self.world_model;
+        let c = &wm.rssm.config;
+        let tape = Tape::inference(&self.store);
+        let (deter, stoch) = match latent.take() {
+            Some((d, s)) => (tape.constant(d), tape.constant(s)),
+            None => (
+                tape.constant(Tensor::zeros([1, c.deter])),
+                tape.constant(Tensor::zeros([1, c.stoch])),
+            ),
+        };
+        let prev = State {
+            deter,
+            stoch,
+            dist: Latent::Gaussian(Normal::new(stoch, stoch)),
+        };
+        let embed = wm
+            .encoder
+            .forward(tape.constant(Tensor::from_slice(input, [1, input.len()])));
+        let action_in = tape.constant(Tensor::from_slice(prev_action, [1, 2]));
+        let (mut post, _) = wm.rssm.obs_step(&prev, action_in, embed, rng);
+        let mean = post.dist.gaussian().mean;
+        if *mode == ActMode::Mode {
+            post.stoch = mean;
+        }
+        let dist = self.behavior.actor.dist(post.feature());
+        let action = match *mode {
+            ActMode::Mode => dist.mode().value(),
+            ActMode::Sample => {
+                let noise = Tensor::randn([1, 2], 1.0, rng);
+                dist.rsample(&noise).0.value()
+            }
+        };
+        let mut a = [action.data()[0], action.data()[1]];
+        if *mode == ActMode::Sample {
+            let sd = self.config.train.expl_noise;
+            for v in &mut a {
+                *v = (*v + sd * nn::standard_normal(rng)).clamp(-1.0, 1.0);
+            }
+        }
+        *latent = Some((post.deter.value(), post.stoch.value()));
+        *prev_action = a;
+        Ok(a)
+    }
+}
+
+impl Policy for Agent {
+    fn name(&self) -> &str {
+        "dreamer"
+    }
+
+    fn reset(&mut self) {
+        self.acting.latent = None;
+        self.acting.prev_action = [0.0; 2];
+    }
+
+    /// As [`Agent::try_act`]; a scan the codec refuses (never one from the simulator) brakes.
+    fn act(&mut self, obs: &Obs) -> Action {
+        self.try_act(obs).unwrap_or([-1.0, 0.0])
+    }
+}
+
+impl Stochastic for Agent {
+    fn act_mode(&self) -> ActMode {
+        self.acting.mode
+    }
+
+    fn set_act_mode(&mut self, mode: ActMode) {
+        self.acting.mode = mode;
+    }
+}

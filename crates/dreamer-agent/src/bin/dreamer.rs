@@ -1,0 +1,273 @@
+//! `dreamer`: train, evaluate and record Dreamer agents on the racing tracks.
+//!
+//! ```text
+//! dreamer train  --config cpu --track austria --seed 0 --out runs/NAME [--set k=v]... [--resume]
+//! dreamer eval   --checkpoint runs/NAME --track columbia [--episodes 5]
+//! dreamer record --checkpoint runs/NAME --track austria --out runs/NAME/record
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use dreamer_agent::checkpoint::{self, Counters};
+use dreamer_agent::train::{eval_protocol, Progress, TrainOptions, Trainer};
+use dreamer_agent::{Agent, DreamerConfig};
+use eval::{ActMode, Stochastic};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use racing_sim::record::{render_top_view, write_mcap, EpisodeLog, TopViewParams};
+use racing_sim::{run_episode, Track};
+
+#[derive(Parser)]
+#[command(
+    name = "dreamer",
+    about = "Train, evaluate and record Dreamer agents on racing-sim"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+    /// Compute threads (0 = all cores). Same seed and thread count give the same numbers.
+    #[arg(long, global = true, default_value_t = 0)]
+    threads: usize,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train an agent; writes config.toml, metrics.jsonl, eval.jsonl and checkpoints/ to --out.
+    Train(TrainArgs),
+    /// Evaluate a checkpoint with the paper's protocol (grid start, 40 s, mode action).
+    Eval(EvalArgs),
+    /// Record one evaluation episode of a checkpoint: an .mcap log and a PNG of the line.
+    Record(RecordArgs),
+}
+
+#[derive(Args)]
+struct TrainArgs {
+    /// A preset (paper, cpu, debug) or a TOML file.
+    #[arg(long, default_value = "cpu")]
+    config: String,
+    /// Track name (tracks/<name>) or folder.
+    #[arg(long, default_value = "austria")]
+    track: String,
+    /// Run seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Run directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// Overrides train.steps.
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Config overrides, `section.key=value` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Continue the run in --out from its newest checkpoint.
+    #[arg(long)]
+    resume: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// A run directory or a checkpoint folder.
+    #[arg(long)]
+    checkpoint: PathBuf,
+    /// Track to evaluate on (any track, not only the one trained on).
+    #[arg(long, default_value = "austria")]
+    track: String,
+    /// Episodes (default: the run's schedule.eval_episodes).
+    #[arg(long)]
+    episodes: Option<usize>,
+    /// Print the evaluation as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct RecordArgs {
+    /// A run directory or a checkpoint folder.
+    #[arg(long)]
+    checkpoint: PathBuf,
+    /// Track.
+    #[arg(long, default_value = "austria")]
+    track: String,
+    /// Output folder for episode.mcap and trajectory.png.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    if cli.threads > 0 {
+        nn::threads::set_threads(cli.threads);
+    }
+    match cli.command {
+        Command::Train(a) => train(a),
+        Command::Eval(a) => evaluate(a),
+        Command::Record(a) => record(a),
+    }
+}
+
+fn load_track(name: &str) -> Result<Arc<Track>> {
+    Ok(Arc::new(
+        Track::load(name).with_context(|| format!("loading track `{name}`"))?,
+    ))
+}
+
+/// The indicatif bar: agent steps, updates, last evaluation, steps/s.
+struct Bar {
+    bar: ProgressBar,
+    last_eval: Option<f32>,
+}
+
+impl Progress for Bar {
+    fn step(&mut self, c: &Counters, total: u64) {
+        if c.env_steps % 50 == 0 || c.env_steps == total {
+            self.bar.set_length(total);
+            self.bar.set_position(c.env_steps);
+            let eval = self
+                .last_eval
+                .map_or_else(|| "-".to_string(), |p| format!("{p:.3}"));
+            self.bar
+                .set_message(format!("updates {} | eval progress {eval}", c.train_steps));
+        }
+    }
+
+    fn eval(&mut self, _step: u64, progress: f32) {
+        self.last_eval = Some(progress);
+    }
+}
+
+fn train(a: TrainArgs) -> Result<()> {
+    let config = if a.resume {
+        DreamerConfig::default() // replaced by the run's saved config
+    } else {
+        DreamerConfig::load(&a.config, &a.sets)?
+    };
+    if a.resume && !a.sets.is_empty() {
+        bail!("--set cannot change a run being resumed (its config.toml is used)");
+    }
+    let opts = TrainOptions {
+        config,
+        track: load_track(&a.track)?,
+        seed: a.seed,
+        out: a.out.clone(),
+        resume: a.resume,
+        steps: a.steps,
+        stop_after: None,
+    };
+    let mut trainer = Trainer::new(&opts)?;
+    let [wm, actor, value] = trainer.agent.param_counts();
+    let cfg = &trainer.agent.config;
+    eprintln!(
+        "{}: {} + {:?} + {:?} on {}, seed {}; parameters: world model {wm}, actor {actor}, value {value}",
+        a.out.display(),
+        cfg.model.obs.name(),
+        cfg.rssm.cell,
+        cfg.rssm.divergence,
+        a.track,
+        a.seed
+    );
+    let bar = if a.quiet {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr_with_hz(4));
+        b.set_style(
+            ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:30}] {pos}/{len} steps ({per_sec}) {msg}",
+            )?
+            .progress_chars("=> "),
+        );
+        b
+    };
+    let mut progress = Bar {
+        bar,
+        last_eval: None,
+    };
+    let finished = trainer.run(None, &mut progress)?;
+    progress.bar.finish();
+    let curve = trainer.run_dir().eval_curve()?;
+    let best = curve.iter().map(|p| p.progress).fold(f32::NAN, f32::max);
+    eprintln!(
+        "{}: {} agent steps, {} updates, best evaluation progress {best:.3}",
+        if finished { "done" } else { "stopped" },
+        trainer.counters.env_steps,
+        trainer.counters.train_steps
+    );
+    Ok(())
+}
+
+fn load_agent(path: &Path, track: Arc<Track>) -> Result<Agent> {
+    let ckpt = checkpoint::resolve(path)?;
+    let config = checkpoint::config(&ckpt)?;
+    let mut agent = Agent::new(&config, track, 0)?;
+    checkpoint::load_weights(&ckpt, &mut agent, false)
+        .with_context(|| format!("loading {}", ckpt.display()))?;
+    agent.set_act_mode(ActMode::Mode);
+    Ok(agent)
+}
+
+fn evaluate(a: EvalArgs) -> Result<()> {
+    let track = load_track(&a.track)?;
+    let mut agent = load_agent(&a.checkpoint, track.clone())?;
+    let mut protocol = eval_protocol(&agent.config);
+    if let Some(n) = a.episodes {
+        protocol.episodes = n;
+    }
+    let mut env = protocol.env(track, &agent.config.env)?;
+    let result = protocol.run_in_mode(&mut env, &mut agent)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&result)?);
+        return Ok(());
+    }
+    println!("{} on {}:", a.checkpoint.display(), a.track);
+    for e in &result.episodes {
+        println!(
+            "  seed {:>3}: progress {:.3}, laps {}, {}, mean speed {:.2} m/s",
+            e.seed,
+            e.progress,
+            e.laps,
+            if e.collision {
+                "collision"
+            } else {
+                "no collision"
+            },
+            e.mean_speed
+        );
+    }
+    let agg = &result.aggregate;
+    println!(
+        "  mean progress {:.3} (min {:.3}, max {:.3}), collisions {}/{}",
+        agg.progress.mean, agg.progress.min, agg.progress.max, agg.collisions, agg.episodes
+    );
+    Ok(())
+}
+
+fn record(a: RecordArgs) -> Result<()> {
+    let track = load_track(&a.track)?;
+    let mut agent = load_agent(&a.checkpoint, track.clone())?;
+    let protocol = eval_protocol(&agent.config);
+    let mut env = protocol.env(track.clone(), &agent.config.env)?;
+    let mut log = EpisodeLog::default();
+    let summary = run_episode(&mut env, &mut agent, Some(protocol.seed), |action, step| {
+        log.push(action, step)
+    })?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let mcap = a.out.join("episode.mcap");
+    let png = a.out.join("trajectory.png");
+    let p = &agent.config.env;
+    write_mcap(&mcap, &log, &p.lidar, p.vehicle.lidar_offset)?;
+    render_top_view(&png, &track, &log, &TopViewParams::default())?;
+    println!(
+        "progress {:.3}, laps {}, collision {}; wrote {} and {}",
+        summary.best_lap_progress,
+        summary.laps,
+        summary.collision,
+        mcap.display(),
+        png.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,441 @@
+//! Every knob of a Dreamer run in one TOML file, with presets and `key=value` overrides.
+//!
+//! The defaults are the reference hyperparameters (DreamerV1 with racing_dreamer's overrides,
+//! `../shared/reference/algorithms.md` §2); `experiments/configs/paper.toml` spells them all out
+//! and `cpu.toml` is the laptop-sized default. A file and its overrides are merged as TOML values
+//! first and then read into [`DreamerConfig`] once, so an unknown key anywhere, in the file or in
+//! `--set`, is an error that names it.
+
+use std::path::Path;
+
+use racing_sim::EnvParams;
+use rssm::RssmConfig;
+use serde::{Deserialize, Serialize};
+
+use crate::AgentError;
+
+/// The presets shipped in `experiments/configs/`, embedded so the binary works anywhere.
+pub const PRESETS: [(&str, &str); 3] = [
+    (
+        "paper",
+        include_str!("../../../experiments/configs/paper.toml"),
+    ),
+    ("cpu", include_str!("../../../experiments/configs/cpu.toml")),
+    (
+        "debug",
+        include_str!("../../../experiments/configs/debug.toml"),
+    ),
+];
+
+/// What the world model sees and reconstructs (the paper's three observation models).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObsKind {
+    /// The normalised 1080-ray scan, identity encoder, Normal decoder over the rays.
+    #[default]
+    Lidar,
+    /// The scan in (identity encoder); the 64 x 64 local occupancy grid reconstructed
+    /// (Bernoulli, transposed-conv decoder).
+    Lidaroccupancy,
+    /// The Cartesian polar bar chart in and out (conv encoder, transposed-conv decoder).
+    Polarbarchart,
+}
+
+impl ObsKind {
+    /// The name used in configs and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            ObsKind::Lidar => "lidar",
+            ObsKind::Lidaroccupancy => "lidaroccupancy",
+            ObsKind::Polarbarchart => "polarbarchart",
+        }
+    }
+}
+
+/// Networks around the RSSM.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ModelConfig {
+    /// The observation model. Default `"lidar"`.
+    pub obs: ObsKind,
+    /// Side of the polar bar chart and occupancy images (px). Only 64 is supported: the conv
+    /// stacks are DreamerV1's (four stride-2 layers, 64 → 2 → 64). Default 64.
+    pub image_size: usize,
+    /// Channel depth `d` of the chart encoder and decoder (`d, 2d, 4d, 8d`). Default 32.
+    pub cnn_depth: usize,
+    /// Channel depth of the occupancy decoder (racing_dreamer: 8). Default 8.
+    pub occupancy_depth: usize,
+    /// Hidden widths of the LiDAR decoder (racing_dreamer: 256 linear, 512 ReLU). Default [256, 512].
+    pub lidar_decoder: Vec<usize>,
+    /// Width of the reward, discount, value and actor MLPs. Default 400.
+    pub units: usize,
+    /// Hidden layers of the reward head. Default 2.
+    pub reward_layers: usize,
+    /// Hidden layers of the discount head. Default 3.
+    pub pcont_layers: usize,
+    /// Hidden layers of the value head. Default 3.
+    pub value_layers: usize,
+    /// Hidden layers of the actor. Default 4.
+    pub actor_layers: usize,
+    /// Learn the discount (pcont) head. Default true (racing_dreamer).
+    pub pcont: bool,
+    /// Weight of the discount log-likelihood. Default 10.
+    pub pcont_scale: f32,
+    /// Actor std at zero pre-activation. Default 5.
+    pub actor_init_std: f32,
+    /// Floor of the actor std. Default 1e-4.
+    pub actor_min_std: f32,
+    /// Actor means are `s·tanh(μ/s)` with this `s`. Default 5.
+    pub actor_mean_scale: f32,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig {
+            obs: ObsKind::Lidar,
+            image_size: 64,
+            cnn_depth: 32,
+            occupancy_depth: 8,
+            lidar_decoder: vec![256, 512],
+            units: 400,
+            reward_layers: 2,
+            pcont_layers: 3,
+            value_layers: 3,
+            actor_layers: 4,
+            pcont: true,
+            pcont_scale: 10.0,
+            actor_init_std: 5.0,
+            actor_min_std: 1e-4,
+            actor_mean_scale: 5.0,
+        }
+    }
+}
+
+/// Which driver fills the replay before learning starts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PrefillPolicy {
+    /// Follow-the-gap with the exploration noise (racing_dreamer).
+    #[default]
+    FollowTheGap,
+    /// Uniform random actions (DreamerV1).
+    Random,
+}
+
+/// The training schedule and the optimisers.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Total environment (agent) steps. Default 5,000,000.
+    pub steps: u64,
+    /// Agent steps collected by the prefill driver before learning. Default 5000.
+    pub prefill: u64,
+    /// The prefill driver. Default follow-the-gap.
+    pub prefill_policy: PrefillPolicy,
+    /// Gradient updates right after prefill. Default 100.
+    pub pretrain: u64,
+    /// Sequences per batch. Default 50.
+    pub batch: usize,
+    /// Steps per sequence. Default 50.
+    pub length: usize,
+    /// Agent steps between training rounds. Default 1000.
+    pub train_every: u64,
+    /// Gradient updates per training round. Default 100.
+    pub train_steps: u64,
+    /// Imagination horizon. Default 15.
+    pub horizon: usize,
+    /// At most this many imagination starts per update, an evenly strided subset of the
+    /// batch's `batch·length` posterior states. Default 0 (all of them, as DreamerV1).
+    pub imag_starts: usize,
+    /// Discount γ (the constant one, and the pcont target's scale). Default 0.99.
+    pub gamma: f32,
+    /// λ of the λ-return. Default 0.95.
+    pub lambda: f32,
+    /// World-model learning rate. Default 6e-4.
+    pub model_lr: f32,
+    /// Actor learning rate. Default 8e-5.
+    pub actor_lr: f32,
+    /// Value learning rate. Default 8e-5.
+    pub value_lr: f32,
+    /// Adam ε. Default 1e-7 (Keras).
+    pub adam_eps: f32,
+    /// Global-norm gradient clip of each optimiser. Default 1.0 (racing_dreamer; DreamerV1 100).
+    pub grad_clip: f32,
+    /// Std of the Gaussian noise added to training actions. Default 0.3.
+    pub expl_noise: f32,
+    /// Replay capacity in agent steps; the oldest episodes go first. Default 2,000,000.
+    pub replay_capacity: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            steps: 5_000_000,
+            prefill: 5000,
+            prefill_policy: PrefillPolicy::FollowTheGap,
+            pretrain: 100,
+            batch: 50,
+            length: 50,
+            train_every: 1000,
+            train_steps: 100,
+            horizon: 15,
+            imag_starts: 0,
+            gamma: 0.99,
+            lambda: 0.95,
+            model_lr: 6e-4,
+            actor_lr: 8e-5,
+            value_lr: 8e-5,
+            adam_eps: 1e-7,
+            grad_clip: 1.0,
+            expl_noise: 0.3,
+            replay_capacity: 2_000_000,
+        }
+    }
+}
+
+/// Evaluation and checkpoints during training.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScheduleConfig {
+    /// Agent steps between evaluations (taken at the next episode end). Default 10,000.
+    pub eval_every: u64,
+    /// Episodes per evaluation (grid start, 40 s, mode action). Default 5.
+    pub eval_episodes: usize,
+    /// Agent steps between checkpoints (taken at the next episode end). Default 50,000.
+    pub checkpoint_every: u64,
+    /// Checkpoints kept (oldest removed first). Default 2.
+    pub keep_checkpoints: usize,
+}
+
+impl Default for ScheduleConfig {
+    fn default() -> Self {
+        ScheduleConfig {
+            eval_every: 10_000,
+            eval_episodes: 5,
+            checkpoint_every: 50_000,
+            keep_checkpoints: 2,
+        }
+    }
+}
+
+/// A whole run's settings: `[env]`, `[model]`, `[rssm]`, `[train]`, `[schedule]`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DreamerConfig {
+    /// The simulator (racing-sim's [`EnvParams`]).
+    pub env: EnvParams,
+    /// The networks around the RSSM.
+    pub model: ModelConfig,
+    /// The RSSM (`embed` and `action` are derived from `[model]` and replaced when built).
+    pub rssm: RssmConfig,
+    /// Schedule and optimisers.
+    pub train: TrainConfig,
+    /// Evaluation and checkpoints.
+    pub schedule: ScheduleConfig,
+}
+
+impl DreamerConfig {
+    /// A preset by name (`paper`, `cpu`, `debug`) or a TOML file by path, with `overrides`
+    /// (`section.key=value`, the value in TOML syntax; a bare word is read as a string).
+    ///
+    /// # Errors
+    /// [`AgentError::Config`] naming the file, the unknown preset, the malformed override or the
+    /// unknown/invalid key.
+    pub fn load(source: &str, overrides: &[String]) -> Result<Self, AgentError> {
+        let (origin, text) = match PRESETS.iter().find(|(name, _)| *name == source) {
+            Some((name, text)) => (format!("preset `{name}`"), (*text).to_string()),
+            None => {
+                let path = Path::new(source);
+                if path.extension().is_none() && !path.exists() {
+                    return Err(AgentError::Config(format!(
+                        "`{source}` is neither a preset ({}) nor a file",
+                        PRESETS.map(|(n, _)| n).join(", ")
+                    )));
+                }
+                let text = std::fs::read_to_string(path).map_err(|e| {
+                    AgentError::Config(format!("cannot read config {}: {e}", path.display()))
+                })?;
+                (path.display().to_string(), text)
+            }
+        };
+        Self::from_toml(&text, &origin, overrides)
+    }
+
+    /// Parses `text` (from `origin`, for messages) and applies `overrides`.
+    ///
+    /// # Errors
+    /// As [`DreamerConfig::load`].
+    pub fn from_toml(text: &str, origin: &str, overrides: &[String]) -> Result<Self, AgentError> {
+        let mut table: toml::Table = text
+            .parse()
+            .map_err(|e| AgentError::Config(format!("{origin}: {e}")))?;
+        for o in overrides {
+            apply_override(&mut table, o)?;
+        }
+        let config: DreamerConfig = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| AgentError::Config(format!("{origin}: {e}")))?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// The resolved config as TOML (saved as `config.toml` in the run directory).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a config always serialises")
+    }
+
+    /// Checks the values, naming the first bad one.
+    ///
+    /// # Errors
+    /// [`AgentError::Config`].
+    pub fn validate(&self) -> Result<(), AgentError> {
+        let bad = |key: &str, why: &str| Err(AgentError::Config(format!("{key}: {why}")));
+        let (m, t, s) = (&self.model, &self.train, &self.schedule);
+        self.env
+            .validate()
+            .map_err(|e| AgentError::Config(format!("env: {e}")))?;
+        if m.image_size != 64 {
+            return bad(
+                "model.image_size",
+                "only 64 is supported (DreamerV1's conv stacks)",
+            );
+        }
+        for (key, v) in [
+            ("model.cnn_depth", m.cnn_depth),
+            ("model.occupancy_depth", m.occupancy_depth),
+            ("model.units", m.units),
+            ("rssm.stoch", self.rssm.stoch),
+            ("rssm.deter", self.rssm.deter),
+            ("rssm.hidden", self.rssm.hidden),
+            ("train.batch", t.batch),
+            ("train.horizon", t.horizon),
+            ("schedule.eval_episodes", s.eval_episodes),
+            ("schedule.keep_checkpoints", s.keep_checkpoints),
+        ] {
+            if v == 0 {
+                return bad(key, "must be at least 1");
+            }
+        }
+        if t.length < 2 {
+            return bad("train.length", "must be at least 2");
+        }
+        if t.train_every == 0 || s.eval_every == 0 || s.checkpoint_every == 0 {
+            return bad("train.train_every / schedule.*_every", "must be at least 1");
+        }
+        for (key, v) in [
+            ("train.model_lr", t.model_lr),
+            ("train.actor_lr", t.actor_lr),
+            ("train.value_lr", t.value_lr),
+            ("train.adam_eps", t.adam_eps),
+            ("train.grad_clip", t.grad_clip),
+            ("model.actor_init_std", m.actor_init_std),
+            ("model.actor_mean_scale", m.actor_mean_scale),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(key, "must be a positive number");
+            }
+        }
+        if !(0.0..=1.0).contains(&t.gamma) || !(0.0..=1.0).contains(&t.lambda) {
+            return bad("train.gamma / train.lambda", "must be in [0, 1]");
+        }
+        if !(t.expl_noise.is_finite() && t.expl_noise >= 0.0) {
+            return bad("train.expl_noise", "must be a non-negative number");
+        }
+        if t.replay_capacity < t.length as u64 {
+            return bad("train.replay_capacity", "must hold at least one sequence");
+        }
+        Ok(())
+    }
+}
+
+/// Sets `a.b.c = value` in `table`, creating tables on the way.
+fn apply_override(table: &mut toml::Table, text: &str) -> Result<(), AgentError> {
+    let (key, raw) = text.split_once('=').ok_or_else(|| {
+        AgentError::Config(format!("override `{text}` is not of the form key=value"))
+    })?;
+    let (key, raw) = (key.trim(), raw.trim());
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(AgentError::Config(format!("override `{text}`: empty key")));
+    }
+    // A TOML value (`3`, `true`, `"x"`, `[1, 2]`), or else a bare string (`polarbarchart`).
+    let value = format!("v = {raw}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+    let mut here = table;
+    for part in &parts[..parts.len() - 1] {
+        let entry = here
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        here = entry.as_table_mut().ok_or_else(|| {
+            AgentError::Config(format!("override `{text}`: `{part}` is not a table"))
+        })?;
+    }
+    here.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_parse_and_paper_is_the_default() {
+        for (name, _) in PRESETS {
+            DreamerConfig::load(name, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
+        }
+        assert_eq!(
+            DreamerConfig::load("paper", &[]).unwrap(),
+            DreamerConfig::default()
+        );
+    }
+
+    #[test]
+    fn overrides_set_nested_keys_and_bare_words() {
+        let c = DreamerConfig::load(
+            "cpu",
+            &[
+                "model.obs=polarbarchart".into(),
+                "rssm.cell=ls3c".into(),
+                "train.batch = 7".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(c.model.obs, ObsKind::Polarbarchart);
+        assert_eq!(c.rssm.cell, ls3c::CellKind::Ls3c);
+        assert_eq!(c.train.batch, 7);
+    }
+
+    #[test]
+    fn unknown_keys_are_named() {
+        let e = DreamerConfig::from_toml("[train]\nbatchsize = 3\n", "x.toml", &[]).unwrap_err();
+        assert!(e.to_string().contains("batchsize"), "{e}");
+        let e = DreamerConfig::load("cpu", &["model.colour=1".into()]).unwrap_err();
+        assert!(e.to_string().contains("colour"), "{e}");
+        let e = DreamerConfig::from_toml("[nonsense]\n", "x.toml", &[]).unwrap_err();
+        assert!(e.to_string().contains("nonsense"), "{e}");
+    }
+
+    #[test]
+    fn bad_values_and_sources_fail_clearly() {
+        let e = DreamerConfig::load("cpu", &["model.obs=camera".into()]).unwrap_err();
+        assert!(e.to_string().contains("camera"), "{e}");
+        let e = DreamerConfig::load("cpu", &["train.gamma=1.5".into()]).unwrap_err();
+        assert!(e.to_string().contains("train.gamma"), "{e}");
+        let e = DreamerConfig::load("cpu", &["train.length=1".into()]).unwrap_err();
+        assert!(e.to_string().contains("train.length"), "{e}");
+        let e = DreamerConfig::load("nosuchpreset", &[]).unwrap_err();
+        assert!(e.to_string().contains("nosuchpreset"), "{e}");
+        let e = DreamerConfig::load("cpu", &["novalue".into()]).unwrap_err();
+        assert!(e.to_string().contains("key=value"), "{e}");
+    }
+
+    #[test]
+    fn resolved_config_round_trips() {
+        let c = DreamerConfig::load("cpu", &["rssm.divergence=dcd".into()]).unwrap();
+        let back = DreamerConfig::from_toml(&c.to_toml(), "resolved", &[]).unwrap();
+        assert_eq!(back, c);
+    }
+}

@@ -1,0 +1,347 @@
+//! The replay: whole episodes stored compactly, uniform sampling of fixed-length sequences.
+//!
+//! A step keeps its scan as u16 millimetres (2 bytes a ray; 15 m fits with 1 mm steps), the pose,
+//! the action that led to it (DreamerV1 stores `a_{t−1}` with `o_t`; zeros at the first step),
+//! the reward received on arriving and the discount flag (0 on a terminal step). Sequences never
+//! cross an episode boundary; every window of every episode is equally likely.
+
+use std::io::{Read, Write};
+use std::path::Path;
+
+use racing_sim::Pose;
+use rand::Rng;
+
+use crate::AgentError;
+
+const MAGIC: &[u8; 8] = b"LDRPLAY1";
+
+/// One stored episode (possibly still being collected).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Episode {
+    /// Scans, `len · n_rays` millimetres.
+    pub scans: Vec<u16>,
+    /// Poses `[x, y, yaw]`.
+    pub poses: Vec<[f32; 3]>,
+    /// The action that led to each step.
+    pub actions: Vec<[f32; 2]>,
+    /// The reward received on arriving at each step.
+    pub rewards: Vec<f32>,
+    /// 0 where the step is terminal, else 1.
+    pub discounts: Vec<f32>,
+}
+
+impl Episode {
+    /// Steps stored.
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+
+    /// Whether no step is stored.
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+
+    /// Appends a step.
+    pub fn push(
+        &mut self,
+        scan: &[f32],
+        pose: Pose,
+        action: [f32; 2],
+        reward: f32,
+        terminal: bool,
+    ) {
+        self.scans.extend(
+            scan.iter()
+                .map(|&r| (r.max(0.0) * 1000.0).round().min(u16::MAX as f32) as u16),
+        );
+        self.poses.push([pose.x, pose.y, pose.yaw]);
+        self.actions.push(action);
+        self.rewards.push(reward);
+        self.discounts.push(if terminal { 0.0 } else { 1.0 });
+    }
+
+    /// The scan of step `t` in metres, into `out`.
+    pub fn scan(&self, t: usize, n_rays: usize, out: &mut [f32]) {
+        for (o, &mm) in out
+            .iter_mut()
+            .zip(&self.scans[t * n_rays..(t + 1) * n_rays])
+        {
+            *o = mm as f32 / 1000.0;
+        }
+    }
+
+    /// The pose of step `t`.
+    pub fn pose(&self, t: usize) -> Pose {
+        let [x, y, yaw] = self.poses[t];
+        Pose { x, y, yaw }
+    }
+}
+
+/// Finished episodes, bounded in steps.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Replay {
+    n_rays: usize,
+    capacity: u64,
+    episodes: Vec<Episode>,
+    steps: u64,
+}
+
+/// Where a sampled sequence starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SeqIndex {
+    /// Episode index.
+    pub episode: usize,
+    /// First step.
+    pub start: usize,
+}
+
+impl Replay {
+    /// An empty replay for scans of `n_rays` holding at most `capacity` steps.
+    pub fn new(n_rays: usize, capacity: u64) -> Self {
+        Replay {
+            n_rays,
+            capacity,
+            episodes: Vec::new(),
+            steps: 0,
+        }
+    }
+
+    /// Rays per scan.
+    pub fn n_rays(&self) -> usize {
+        self.n_rays
+    }
+
+    /// Steps stored.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The stored episodes, oldest first.
+    pub fn episodes(&self) -> &[Episode] {
+        &self.episodes
+    }
+
+    /// Adds a finished episode, dropping the oldest ones past the capacity.
+    pub fn add(&mut self, episode: Episode) {
+        self.steps += episode.len() as u64;
+        self.episodes.push(episode);
+        while self.steps > self.capacity && self.episodes.len() > 1 {
+            let old = self.episodes.remove(0);
+            self.steps -= old.len() as u64;
+        }
+    }
+
+    /// Windows of `length` steps available.
+    pub fn windows(&self, length: usize) -> u64 {
+        self.episodes
+            .iter()
+            .map(|e| (e.len() + 1).saturating_sub(length) as u64)
+            .sum()
+    }
+
+    /// `n` sequence starts drawn uniformly over all windows of `length` steps.
+    ///
+    /// # Errors
+    /// [`AgentError::Replay`] when no episode is `length` steps long.
+    pub fn sample(
+        &self,
+        n: usize,
+        length: usize,
+        rng: &mut impl Rng,
+    ) -> Result<Vec<SeqIndex>, AgentError> {
+        let total = self.windows(length);
+        if total == 0 {
+            return Err(AgentError::Replay(format!(
+                "no stored episode has {length} steps ({} episodes, {} steps)",
+                self.episodes.len(),
+                self.steps
+            )));
+        }
+        Ok((0..n)
+            .map(|_| {
+                let mut k = rng.random_range(0..total);
+                for (i, e) in self.episodes.iter().enumerate() {
+                    let w = (e.len() + 1).saturating_sub(length) as u64;
+                    if k < w {
+                        return SeqIndex {
+                            episode: i,
+                            start: k as usize,
+                        };
+                    }
+                    k -= w;
+                }
+                unreachable!("k < total")
+            })
+            .collect())
+    }
+
+    /// Writes the replay to `out` (little-endian binary, `LDRPLAY1`).
+    pub fn write(&self, out: &mut impl Write) -> std::io::Result<()> {
+        out.write_all(MAGIC)?;
+        for v in [
+            self.n_rays as u64,
+            self.capacity,
+            self.episodes.len() as u64,
+        ] {
+            out.write_all(&v.to_le_bytes())?;
+        }
+        for e in &self.episodes {
+            out.write_all(&(e.len() as u64).to_le_bytes())?;
+            let mut buf = Vec::with_capacity(e.scans.len() * 2 + e.len() * 28);
+            buf.extend(e.scans.iter().flat_map(|v| v.to_le_bytes()));
+            let floats = e
+                .poses
+                .iter()
+                .flatten()
+                .chain(e.actions.iter().flatten())
+                .chain(&e.rewards)
+                .chain(&e.discounts);
+            buf.extend(floats.flat_map(|v| v.to_le_bytes()));
+            out.write_all(&buf)?;
+        }
+        Ok(())
+    }
+
+    /// Saves to `path` atomically.
+    ///
+    /// # Errors
+    /// [`AgentError::Io`].
+    pub fn save(&self, path: &Path) -> Result<(), AgentError> {
+        let mut bytes = Vec::new();
+        self.write(&mut bytes).expect("writing to memory");
+        nn::checkpoint::write_atomic(path, &bytes).map_err(|e| AgentError::io(path, e))
+    }
+
+    /// Reads a replay written by [`Replay::write`].
+    ///
+    /// # Errors
+    /// [`AgentError::Replay`] for a file that is not a replay or is truncated.
+    pub fn read(input: &mut impl Read) -> Result<Self, AgentError> {
+        let bad = |why: &str| AgentError::Replay(format!("malformed replay file: {why}"));
+        let mut magic = [0u8; 8];
+        input.read_exact(&mut magic).map_err(|_| bad("too short"))?;
+        if &magic != MAGIC {
+            return Err(bad("wrong magic (not an LDRPLAY1 file)"));
+        }
+        let mut u64_at = || -> Result<u64, AgentError> {
+            let mut b = [0u8; 8];
+            input.read_exact(&mut b).map_err(|_| bad("truncated"))?;
+            Ok(u64::from_le_bytes(b))
+        };
+        let (n_rays, capacity, n_eps) = (u64_at()? as usize, u64_at()?, u64_at()?);
+        let mut replay = Replay::new(n_rays, capacity);
+        for _ in 0..n_eps {
+            let mut b = [0u8; 8];
+            input.read_exact(&mut b).map_err(|_| bad("truncated"))?;
+            let len = u64::from_le_bytes(b) as usize;
+            if len > 1 << 24 {
+                return Err(bad("episode length out of range"));
+            }
+            let mut raw = vec![0u8; len * n_rays * 2 + len * 28];
+            input
+                .read_exact(&mut raw)
+                .map_err(|_| bad("truncated episode"))?;
+            let (scan_bytes, rest) = raw.split_at(len * n_rays * 2);
+            let scans = scan_bytes
+                .chunks_exact(2)
+                .map(|c| u16::from_le_bytes([c[0], c[1]]))
+                .collect();
+            let f: Vec<f32> = rest
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect();
+            let (poses, f) = f.split_at(3 * len);
+            let (actions, f) = f.split_at(2 * len);
+            let (rewards, discounts) = f.split_at(len);
+            replay.add(Episode {
+                scans,
+                poses: poses.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+                actions: actions.chunks_exact(2).map(|c| [c[0], c[1]]).collect(),
+                rewards: rewards.to_vec(),
+                discounts: discounts.to_vec(),
+            });
+        }
+        Ok(replay)
+    }
+
+    /// Loads a replay saved by [`Replay::save`].
+    ///
+    /// # Errors
+    /// [`AgentError::Io`] or [`AgentError::Replay`].
+    pub fn load(path: &Path) -> Result<Self, AgentError> {
+        let bytes = std::fs::read(path).map_err(|e| AgentError::io(path, e))?;
+        Replay::read(&mut bytes.as_slice())
+            .map_err(|e| AgentError::Replay(format!("{}: {e}", path.display())))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn episode(len: usize, n_rays: usize, tag: f32) -> Episode {
+        let mut e = Episode::default();
+        for t in 0..len {
+            let scan: Vec<f32> = (0..n_rays).map(|i| 0.5 + i as f32 * 0.25 + tag).collect();
+            let pose = Pose {
+                x: t as f32,
+                y: tag,
+                yaw: 0.1,
+            };
+            e.push(&scan, pose, [tag, -tag], t as f32, t + 1 == len);
+        }
+        e
+    }
+
+    #[test]
+    fn scans_round_trip_to_the_millimetre() {
+        let e = episode(3, 4, 1.0);
+        let mut out = [0.0; 4];
+        e.scan(2, 4, &mut out);
+        assert_eq!(out, [1.5, 1.75, 2.0, 2.25]);
+        assert_eq!(e.discounts, vec![1.0, 1.0, 0.0]);
+    }
+
+    #[test]
+    fn capacity_drops_oldest_episodes() {
+        let mut r = Replay::new(2, 25);
+        for k in 0..4 {
+            r.add(episode(10, 2, k as f32));
+        }
+        assert_eq!(r.steps(), 20);
+        assert_eq!(r.episodes()[0].poses[0][1], 2.0);
+    }
+
+    #[test]
+    fn sampling_is_uniform_over_windows_and_stays_inside_episodes() {
+        let mut r = Replay::new(1, 1000);
+        r.add(episode(4, 1, 0.0)); // 2 windows of 3
+        r.add(episode(2, 1, 1.0)); // too short
+        r.add(episode(9, 1, 2.0)); // 7 windows
+        assert_eq!(r.windows(3), 9);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let idx = r.sample(9000, 3, &mut rng).unwrap();
+        let first = idx.iter().filter(|i| i.episode == 0).count();
+        assert!(idx.iter().all(|i| i.episode != 1));
+        assert!(idx
+            .iter()
+            .all(|i| i.start + 3 <= r.episodes()[i.episode].len()));
+        assert!((first as f32 - 2000.0).abs() < 200.0, "{first}");
+        assert!(Replay::new(1, 10).sample(1, 3, &mut rng).is_err());
+    }
+
+    #[test]
+    fn save_and_load_give_the_same_replay() {
+        let mut r = Replay::new(3, 100);
+        r.add(episode(5, 3, 0.5));
+        r.add(episode(7, 3, 1.5));
+        let mut bytes = Vec::new();
+        r.write(&mut bytes).unwrap();
+        assert_eq!(Replay::read(&mut bytes.as_slice()).unwrap(), r);
+        let e = Replay::read(&mut &bytes[..bytes.len() - 3]).unwrap_err();
+        assert!(e.to_string().contains("truncated"), "{e}");
+        let e = Replay::read(&mut &b"NOTAREPLAYFILE.."[..]).unwrap_err();
+        assert!(e.to_string().contains("magic"), "{e}");
+    }
+}

@@ -1,0 +1,163 @@
+//! The world model: encoder → RSSM → decoder, reward and discount heads, and its loss
+//!
+//! `L = β·max(F, mean D(q ‖ p)) − mean ln p(o | s) − mean ln p(r | s) − c·mean ln p(γ·(1−d) | s)`
+//!
+//! (DreamerV1, with the divergence `D` chosen in `[rssm]`; algorithms.md §2).
+
+use nn::layers::Mlp;
+use nn::{ParamStore, Tape, Tensor, Var};
+use rand::Rng;
+use rssm::{Observed, Rssm, RssmConfig};
+
+use crate::networks::{dense_head, unit_normal_log_prob, Decoder, Encoder};
+use crate::obs::Frame;
+use crate::{DreamerConfig, ObsKind};
+
+/// A training batch, time-major: row `t·B + b` is step `t` of sequence `b`.
+#[derive(Clone, Debug)]
+pub struct Batch {
+    /// Sequence length `T`.
+    pub length: usize,
+    /// Sequences `B`.
+    pub batch: usize,
+    /// Encoder inputs `[T·B, input len]`.
+    pub input: Tensor,
+    /// Reconstruction targets `[T·B, target len]`.
+    pub target: Tensor,
+    /// The action that led to each step `[T, B, 2]`.
+    pub actions: Tensor,
+    /// Rewards `[T·B, 1]`.
+    pub rewards: Tensor,
+    /// Discount flags (0 = terminal) `[T·B, 1]`.
+    pub discounts: Tensor,
+}
+
+/// The world model's modules.
+#[derive(Clone, Debug)]
+pub struct WorldModel {
+    /// Observation → embedding.
+    pub encoder: Encoder,
+    /// The recurrent state-space model.
+    pub rssm: Rssm,
+    /// Feature → reconstruction.
+    pub decoder: Decoder,
+    /// Feature → reward mean.
+    pub reward: Mlp,
+    /// Feature → discount logit (when learned).
+    pub pcont: Option<Mlp>,
+    /// Weight of the discount term.
+    pub pcont_scale: f32,
+    /// γ, the discount target's scale.
+    pub gamma: f32,
+}
+
+/// The loss and what the behaviour learner starts from.
+pub struct ModelLoss<'t> {
+    /// The scalar to minimise.
+    pub loss: Var<'t>,
+    /// Named terms for the logs: `image` (−ln p(o|s)), `reward`, `pcont`, `div` (the raw mean
+    /// divergence before free nats).
+    pub terms: Vec<(&'static str, Var<'t>)>,
+    /// Posteriors and priors of the batch.
+    pub observed: Observed<'t>,
+}
+
+impl WorldModel {
+    /// Registers the world model's parameters under `encoder/`, `rssm/`, `decoder/`, `reward/`,
+    /// `pcont/`. `input` and `target` are the observation model's frames.
+    pub fn new(
+        config: &DreamerConfig,
+        input: Frame,
+        target: Frame,
+        store: &mut ParamStore,
+        rng: &mut impl Rng,
+    ) -> Self {
+        let m = &config.model;
+        let encoder = Encoder::new(input, m.cnn_depth, store, rng);
+        let rssm_config = RssmConfig {
+            embed: encoder.dim(),
+            action: 2,
+            ..config.rssm
+        };
+        let rssm = Rssm::new(&rssm_config, store, "rssm", rng);
+        let feature = rssm_config.stoch + rssm_config.deter;
+        let decoder = match (m.obs, target) {
+            (_, Frame::Vector(n)) => Decoder::vector(feature, &m.lidar_decoder, n, store, rng),
+            (ObsKind::Lidaroccupancy, Frame::Image(side)) => {
+                Decoder::image(feature, m.occupancy_depth, 8, side, store, rng)
+            }
+            (_, Frame::Image(side)) => Decoder::image(feature, m.cnn_depth, 32, side, store, rng),
+        };
+        let reward = dense_head("reward", feature, m.units, m.reward_layers, 1, store, rng);
+        let pcont = m
+            .pcont
+            .then(|| dense_head("pcont", feature, m.units, m.pcont_layers, 1, store, rng));
+        WorldModel {
+            encoder,
+            rssm,
+            decoder,
+            reward,
+            pcont,
+            pcont_scale: m.pcont_scale,
+            gamma: config.train.gamma,
+        }
+    }
+
+    /// Length of the model feature `[stoch, deter]`.
+    pub fn feature_dim(&self) -> usize {
+        self.rssm.config.stoch + self.rssm.config.deter
+    }
+
+    /// The loss on `batch`.
+    pub fn loss<'t>(&self, tape: &'t Tape<'t>, batch: &Batch, rng: &mut impl Rng) -> ModelLoss<'t> {
+        let (t_len, b) = (batch.length, batch.batch);
+        let embed = self.encoder.forward(tape.constant(batch.input.clone()));
+        let e = embed.dims()[1];
+        let observed = self.rssm.observe(
+            embed.reshape([t_len, b, e]),
+            tape.constant(batch.actions.clone()),
+            None,
+            rng,
+        );
+        let feat = observed.features();
+        let image = -self
+            .decoder
+            .log_prob(self.decoder.forward(feat), &batch.target)
+            .mean();
+        let reward = -unit_normal_log_prob(
+            self.reward.forward(feat),
+            tape.constant(batch.rewards.clone()),
+        )
+        .mean();
+        let div = self.rssm.divergence_loss(&observed);
+        let mut loss = image + reward + div.loss;
+        let mut terms = vec![("image", image), ("reward", reward)];
+        if let Some(head) = &self.pcont {
+            let target = tape.constant(batch.discounts.map(|d| d * self.gamma));
+            let logits = head.forward(feat);
+            let pcont = -(target * logits - logits.softplus()).mean();
+            loss = loss + pcont * self.pcont_scale;
+            terms.push(("pcont", pcont));
+        }
+        terms.push(("div", div.value));
+        ModelLoss {
+            loss,
+            terms,
+            observed,
+        }
+    }
+
+    /// The discount of imagined features: the pcont head's mean, or the constant γ.
+    ///
+    /// # Shapes
+    /// `feature: [N, F]` → `[N, 1]`.
+    pub fn discount<'t>(&self, feature: Var<'t>) -> Var<'t> {
+        match &self.pcont {
+            Some(head) => head.forward(feature).sigmoid(),
+            None => {
+                let n = feature.dims()[0];
+                feature.tape().constant(Tensor::full([n, 1], self.gamma))
+            }
+        }
+    }
+}

@@ -1,0 +1,221 @@
+//! End-to-end checks of training on the real Austria track with the tiny `debug` preset: the
+//! world-model loss falls, imagination gradients reach the actor (and only the right losses
+//! reach each module), resume reproduces an uninterrupted run, bad runs fail clearly.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use dreamer_agent::replay::{Episode, Replay};
+use dreamer_agent::train::{MetricsRecord, Silent, TrainOptions, Trainer};
+use dreamer_agent::{Agent, DreamerConfig};
+use eval::RunDir;
+use nn::Tape;
+use racing_sim::{EpisodeMode, RacingEnv, Track};
+use rand::SeedableRng;
+
+fn scratch(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dreamer-test-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn austria() -> Arc<Track> {
+    static TRACK: std::sync::OnceLock<Arc<Track>> = std::sync::OnceLock::new();
+    TRACK
+        .get_or_init(|| Arc::new(Track::load("austria").expect("austria")))
+        .clone()
+}
+
+fn options(out: PathBuf, sets: &[&str]) -> TrainOptions {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    TrainOptions {
+        config: DreamerConfig::load("debug", &sets).expect("debug preset"),
+        track: austria(),
+        seed: 3,
+        out,
+        resume: false,
+        steps: None,
+        stop_after: None,
+    }
+}
+
+#[test]
+fn world_model_loss_falls_on_a_tiny_run() {
+    let out = scratch("loss");
+    let opts = options(
+        out.clone(),
+        &[
+            "train.steps=2400",
+            "train.train_steps=20",
+            "schedule.eval_every=100000",
+        ],
+    );
+    let mut trainer = Trainer::new(&opts).unwrap();
+    assert!(trainer.run(None, &mut Silent).unwrap());
+    let metrics = RunDir::open(&out)
+        .unwrap()
+        .read_metrics::<MetricsRecord>()
+        .unwrap()
+        .records;
+    assert!(metrics.len() >= 10, "{} rounds", metrics.len());
+    let model = |r: &MetricsRecord| r.loss["model"];
+    let first = model(&metrics[0]);
+    let last: f32 = metrics[metrics.len() - 3..].iter().map(model).sum::<f32>() / 3.0;
+    assert!(last < 0.9 * first, "model loss {first} → {last}");
+    assert!(metrics
+        .iter()
+        .all(|r| r.loss.values().all(|v| v.is_finite())));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// A replay of a few short random-ish episodes and an agent of the `debug` preset.
+fn agent_and_replay(sets: &[&str]) -> (Agent, Replay) {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let config = DreamerConfig::load("debug", &sets).unwrap();
+    let agent = Agent::new(&config, austria(), 1).unwrap();
+    let mut env = RacingEnv::new(austria(), config.env.clone(), EpisodeMode::Train).unwrap();
+    let mut replay = Replay::new(config.env.lidar.n_rays, 10_000);
+    for k in 0..2 {
+        let mut obs = env.reset(Some(k));
+        let mut ep = Episode::default();
+        ep.push(&obs.scan, obs.pose, [0.0; 2], 0.0, false);
+        for t in 0..40 {
+            let a = [0.5, ((t as f32) * 0.3).sin() * 0.5];
+            let s = env.step(a).unwrap();
+            ep.push(&s.obs.scan, s.obs.pose, a, s.reward, s.terminated);
+            obs = s.obs;
+            if s.terminated {
+                break;
+            }
+        }
+        replay.add(ep);
+    }
+    (agent, replay)
+}
+
+#[test]
+fn imagination_gradients_reach_the_actor_and_only_the_right_losses_reach_each_module() {
+    for obs in ["lidar", "lidaroccupancy", "polarbarchart"] {
+        let (agent, replay) = agent_and_replay(&[&format!("model.obs={obs}"), "rssm.cell=gru"]);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let batch = agent.sample_batch(&replay, &mut rng).unwrap();
+        let tape = Tape::new(&agent.store);
+        let model = agent.world_model.loss(&tape, &batch, &mut rng);
+        let start = model.observed.flatten();
+        let behavior = agent.behavior.loss(&agent.world_model, &start, &mut rng);
+        let g_model = tape.backward_retain(model.loss).unwrap();
+        let g_actor = tape.backward_retain(behavior.actor).unwrap();
+        let g_value = tape.backward(behavior.value).unwrap();
+        let store = &agent.store;
+        let norm = |g: &nn::Grads, prefix: &str| -> Option<f64> {
+            let ids = store.ids_with_prefix(prefix);
+            let gs: Vec<_> = ids.iter().filter_map(|&id| g.param(id)).collect();
+            (!gs.is_empty()).then(|| {
+                gs.iter()
+                    .map(|t| t.data().iter().map(|v| (*v as f64).powi(2)).sum::<f64>())
+                    .sum::<f64>()
+                    .sqrt()
+            })
+        };
+        // The actor learns from the return through the imagined dynamics.
+        let actor = norm(&g_actor, "actor/").expect("actor gradient");
+        assert!(
+            actor > 0.0 && actor.is_finite(),
+            "{obs}: actor grad {actor}"
+        );
+        // That gradient passes through the RSSM and the reward head (pure dynamics backprop)...
+        assert!(norm(&g_actor, "rssm/img1").unwrap() > 0.0, "{obs}");
+        assert!(norm(&g_actor, "reward/").unwrap() > 0.0, "{obs}");
+        // ...but imagination starts are stopped: nothing reaches the encoder or the posterior.
+        assert!(
+            norm(&g_actor, "rssm/obs1").is_none_or(|n| n == 0.0),
+            "{obs}"
+        );
+        // The model loss does not touch actor or value; the value loss only the value.
+        assert!(norm(&g_model, "actor/").is_none(), "{obs}");
+        assert!(norm(&g_model, "value/").is_none(), "{obs}");
+        assert!(norm(&g_model, "decoder/").unwrap() > 0.0, "{obs}");
+        assert!(norm(&g_value, "value/").unwrap() > 0.0, "{obs}");
+        assert!(norm(&g_value, "actor/").is_none(), "{obs}");
+        assert!(norm(&g_value, "rssm/").is_none(), "{obs}");
+    }
+}
+
+/// `(step, updates, losses)` of one training round.
+type RoundLosses = (u64, u64, Vec<(String, f32)>);
+
+#[test]
+fn resume_after_a_stop_gives_the_same_metrics_as_an_uninterrupted_run() {
+    let (a, b) = (scratch("resume-a"), scratch("resume-b"));
+    let sets = ["train.steps=1700", "schedule.eval_every=300"];
+    Trainer::new(&options(a.clone(), &sets))
+        .unwrap()
+        .run(None, &mut Silent)
+        .unwrap();
+    let finished = Trainer::new(&options(b.clone(), &sets))
+        .unwrap()
+        .run(Some(1000), &mut Silent)
+        .unwrap();
+    assert!(!finished);
+    assert!(!RunDir::open(&b).unwrap().is_done());
+    let mut resumed = options(b.clone(), &[]);
+    resumed.resume = true;
+    assert!(Trainer::new(&resumed)
+        .unwrap()
+        .run(None, &mut Silent)
+        .unwrap());
+
+    let (ra, rb) = (RunDir::open(&a).unwrap(), RunDir::open(&b).unwrap());
+    let strip = |run: &RunDir| -> Vec<RoundLosses> {
+        run.read_metrics::<MetricsRecord>()
+            .unwrap()
+            .records
+            .into_iter()
+            .map(|r| (r.step, r.train_steps, r.loss.into_iter().collect()))
+            .collect()
+    };
+    let (ma, mb) = (strip(&ra), strip(&rb));
+    assert!(ma.len() > 5);
+    assert_eq!(ma, mb);
+    let evals = |run: &RunDir| -> Vec<(u64, f32)> {
+        run.read_eval()
+            .unwrap()
+            .records
+            .iter()
+            .map(|r| (r.step, r.progress))
+            .collect()
+    };
+    assert!(evals(&ra).len() >= 3);
+    assert_eq!(evals(&ra), evals(&rb));
+    for d in [a, b] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn bad_runs_fail_with_messages_that_name_the_problem() {
+    let out = scratch("bad");
+    // Resuming a run that does not exist.
+    let mut opts = options(out.clone(), &[]);
+    opts.resume = true;
+    let e = Trainer::new(&opts).err().expect("no run to resume");
+    assert!(e.to_string().contains(&out.display().to_string()), "{e}");
+    // Starting over an existing run.
+    let mut t = Trainer::new(&options(out.clone(), &["train.steps=450"])).unwrap();
+    t.run(None, &mut Silent).unwrap();
+    let e = Trainer::new(&options(out.clone(), &[]))
+        .err()
+        .expect("run exists");
+    assert!(e.to_string().contains("--resume"), "{e}");
+    // A checkpoint folder without a checkpoint.
+    let e = dreamer_agent::checkpoint::resolve(&out.join("nothing-here")).unwrap_err();
+    assert!(e.to_string().contains("no checkpoint"), "{e}");
+    // A corrupt weights file is named.
+    let ckpt = dreamer_agent::checkpoint::resolve(&out).unwrap();
+    std::fs::write(ckpt.join("weights.safetensors"), b"garbage").unwrap();
+    let config = dreamer_agent::checkpoint::config(&ckpt).unwrap();
+    let mut agent = Agent::new(&config, austria(), 0).unwrap();
+    let e = dreamer_agent::checkpoint::load_weights(&ckpt, &mut agent, true).unwrap_err();
+    assert!(e.to_string().contains("weights.safetensors"), "{e}");
+    let _ = std::fs::remove_dir_all(&out);
+}
