@@ -120,25 +120,10 @@ impl Behavior {
         let value = self.value.forward(feats);
         let at = |v: Var<'t>, t: usize| v.slice_rows(t * n, n);
 
-        // λ-returns over the first H − 1 steps.
-        let mut next = at(value, h - 1);
-        let mut returns = vec![next; h - 1];
-        for t in (0..h - 1).rev() {
-            let (r, g) = (at(reward, t), at(discount, t));
-            let v1 = at(value, t + 1);
-            next = r + g * (v1 * (1.0 - self.lambda) + next * self.lambda);
-            returns[t] = next;
-        }
-        // w_t = Π_{k<t} γ_k, stopped.
-        let g = discount.value();
-        let mut w = vec![1.0f32; (h - 1) * n];
-        for t in 1..h - 1 {
-            for i in 0..n {
-                w[t * n + i] = w[(t - 1) * n + i] * g.data()[(t - 1) * n + i];
-            }
-        }
+        let steps = |v: Var<'t>| (0..h).map(|t| at(v, t)).collect::<Vec<_>>();
+        let returns = lambda_returns(&steps(reward), &steps(discount), &steps(value), self.lambda);
         let tape = start.deter.tape();
-        let weights = tape.constant(Tensor::from_vec(w, [(h - 1) * n, 1]));
+        let weights = tape.constant(discount_weights(&discount.value(), h, n));
         let ret = concat_rows(&returns);
         let actor = -(weights * ret).mean();
 
@@ -154,6 +139,38 @@ impl Behavior {
             mean_return,
         }
     }
+}
+
+/// DreamerV1's λ-returns `V_t`, `t < H − 1`, from per-step `[N, 1]` rewards, discounts and
+/// values (`H` of each), bootstrapped with `v_{H−1}`:
+/// `V_t = r_t + γ_t·((1 − λ)·v_{t+1} + λ·V_{t+1})`, `V_{H−1} = v_{H−1}`.
+pub fn lambda_returns<'t>(
+    reward: &[Var<'t>],
+    discount: &[Var<'t>],
+    value: &[Var<'t>],
+    lambda: f32,
+) -> Vec<Var<'t>> {
+    let h = value.len();
+    let mut next = value[h - 1];
+    let mut out = vec![next; h - 1];
+    for t in (0..h - 1).rev() {
+        next = reward[t] + discount[t] * (value[t + 1] * (1.0 - lambda) + next * lambda);
+        out[t] = next;
+    }
+    out
+}
+
+/// `w_t = Π_{k<t} γ_k` for `t < H − 1` (`w_0 = 1`) from time-major discounts `[H·N, 1]`, as a
+/// constant `[(H − 1)·N, 1]` (the gradient is stopped).
+pub fn discount_weights(discount: &Tensor, h: usize, n: usize) -> Tensor {
+    let g = discount.data();
+    let mut w = vec![1.0f32; (h - 1) * n];
+    for t in 1..h - 1 {
+        for i in 0..n {
+            w[t * n + i] = w[(t - 1) * n + i] * g[(t - 1) * n + i];
+        }
+    }
+    Tensor::from_vec(w, [(h - 1) * n, 1])
 }
 
 /// The imagination starts: `state`'s rows with their gradient stopped, thinned to at most
@@ -185,5 +202,110 @@ pub fn select_starts<'t>(state: &State<'t>, max: usize) -> State<'t> {
         deter: pick(state.deter),
         stoch: pick(state.stoch),
         dist: Latent::Gaussian(Normal::new(pick(g.mean), pick(g.std))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fixture() -> serde_json::Value {
+        let text = include_str!("../tests/fixtures/behavior.json");
+        serde_json::from_str(text).unwrap()
+    }
+
+    fn floats(v: &serde_json::Value, key: &str) -> Vec<f32> {
+        v[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap() as f32)
+            .collect()
+    }
+
+    #[test]
+    fn lambda_returns_weights_and_actor_loss_match_numpy() {
+        let f = fixture();
+        let (h, n) = (
+            f["H"].as_u64().unwrap() as usize,
+            f["N"].as_u64().unwrap() as usize,
+        );
+        let store = nn::ParamStore::new();
+        let tape = nn::Tape::new(&store);
+        let per_step = |key: &str| -> Vec<Var<'_>> {
+            let d = floats(&f, key);
+            (0..h)
+                .map(|t| tape.constant(Tensor::from_slice(&d[t * n..(t + 1) * n], [n, 1])))
+                .collect()
+        };
+        let lambda = f["lambda"].as_f64().unwrap() as f32;
+        let ret = lambda_returns(
+            &per_step("reward"),
+            &per_step("discount"),
+            &per_step("value"),
+            lambda,
+        );
+        let got: Vec<f32> = ret.iter().flat_map(|v| v.value().data().to_vec()).collect();
+        for (g, w) in got.iter().zip(floats(&f, "returns")) {
+            assert!((g - w).abs() < 1e-4, "return {g} vs {w}");
+        }
+        let disc = Tensor::from_vec(floats(&f, "discount"), [h * n, 1]);
+        let weights = discount_weights(&disc, h, n);
+        for (g, w) in weights.data().iter().zip(floats(&f, "weights")) {
+            assert!((g - w).abs() < 1e-5, "weight {g} vs {w}");
+        }
+        let loss = -(tape.constant(weights) * concat_rows(&ret)).mean();
+        let want = f["actor_loss"].as_f64().unwrap() as f32;
+        assert!(
+            (loss.item() - want).abs() < 1e-4,
+            "{} vs {want}",
+            loss.item()
+        );
+    }
+
+    #[test]
+    fn actor_head_transform_matches_numpy() {
+        use rand::SeedableRng;
+        let f = fixture();
+        let n = f["N"].as_u64().unwrap() as usize;
+        let mut store = ParamStore::new();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        // A head whose output is its input: one 4 → 4 identity layer.
+        let mut net = dense_head("actor", 4, 4, 0, 4, &mut store, &mut rng);
+        let w = net.layers[0].weight;
+        let mut eye = vec![0.0; 16];
+        for i in 0..4 {
+            eye[i * 5] = 1.0;
+        }
+        store.set(w, Tensor::from_vec(eye, [4, 4]));
+        net.layers[0].bias = None;
+        let actor = Actor {
+            net,
+            mean_scale: 5.0,
+            raw_init_std: (5.0f32.exp() - 1.0).ln(),
+            min_std: 1e-4,
+        };
+        let tape = nn::Tape::new(&store);
+        let dist = actor.dist(tape.constant(Tensor::from_vec(floats(&f, "actor_raw"), [n, 4])));
+        for (g, w) in dist
+            .base
+            .mean
+            .value()
+            .data()
+            .iter()
+            .zip(floats(&f, "actor_mean"))
+        {
+            assert!((g - w).abs() < 1e-5, "mean {g} vs {w}");
+        }
+        for (g, w) in dist
+            .base
+            .std
+            .value()
+            .data()
+            .iter()
+            .zip(floats(&f, "actor_std"))
+        {
+            assert!((g - w).abs() < 1e-4, "std {g} vs {w}");
+        }
     }
 }
