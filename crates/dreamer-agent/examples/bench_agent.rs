@@ -23,6 +23,9 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let (mut config, mut sets, mut steps, mut track) =
         ("cpu".to_string(), vec![], 10, "austria".to_string());
+    if !args.iter().any(|a| a == "--no-mallopt") {
+        dreamer_agent::reuse_freed_memory();
+    }
     let mut profile = false;
     let mut i = 0;
     while i < args.len() {
@@ -33,6 +36,7 @@ fn main() -> anyhow::Result<()> {
             "--steps" => steps = v.parse()?,
             "--threads" => nn::threads::set_threads(v.parse()?),
             "--track" => track = v,
+            "--no-mallopt" => i -= 1,
             "--profile" => {
                 profile = true;
                 i -= 1;

@@ -208,9 +208,12 @@ impl Agent {
             if let Some((name, v)) = losses.iter().find(|(_, v)| !v.is_finite()) {
                 return Err(AgentError::Diverged(format!("loss `{name}` is {v}")));
             }
-            let g_model = tape.backward_retain(model.loss)?;
-            let g_actor = tape.backward_retain(behavior.actor)?;
-            let g_value = tape.backward(behavior.value)?;
+            // Each loss only for its own parameters: the actor's gradient flows through the
+            // dynamics and the heads without computing their weight gradients.
+            let [model_ids, actor_ids, value_ids] = &self.ids;
+            let g_model = tape.backward_retain_for(model.loss, model_ids)?;
+            let g_actor = tape.backward_retain_for(behavior.actor, actor_ids)?;
+            let g_value = tape.backward_for(behavior.value, value_ids)?;
             if self.profiling {
                 for (op, t) in tape.profile() {
                     let e = self.profile.entry(op).or_default();

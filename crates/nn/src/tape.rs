@@ -306,7 +306,33 @@ impl<'s> Tape<'s> {
     /// If `loss` has more than one element.
     #[track_caller]
     pub fn backward(&self, loss: Var<'_>) -> Result<Grads> {
-        self.run_backward(loss, true)
+        self.run_backward(loss, true, None)
+    }
+
+    /// Like [`Tape::backward`] but only for the parameters `params` (and leaves): gradients are
+    /// propagated only into nodes that depend on one of them, so e.g. an actor loss that flows
+    /// through a world model does not compute the world model's weight gradients.
+    ///
+    /// # Errors
+    /// As [`Tape::backward`].
+    ///
+    /// # Panics
+    /// As [`Tape::backward`].
+    #[track_caller]
+    pub fn backward_for(&self, loss: Var<'_>, params: &[ParamId]) -> Result<Grads> {
+        self.run_backward(loss, true, Some(params))
+    }
+
+    /// [`Tape::backward_for`] that keeps the graph, as [`Tape::backward_retain`].
+    ///
+    /// # Errors
+    /// As [`Tape::backward`].
+    ///
+    /// # Panics
+    /// As [`Tape::backward`].
+    #[track_caller]
+    pub fn backward_retain_for(&self, loss: Var<'_>, params: &[ParamId]) -> Result<Grads> {
+        self.run_backward(loss, false, Some(params))
     }
 
     /// Like [`Tape::backward`] but keeps the graph, so that a second loss on the same graph can be
@@ -319,13 +345,35 @@ impl<'s> Tape<'s> {
     /// As [`Tape::backward`].
     #[track_caller]
     pub fn backward_retain(&self, loss: Var<'_>) -> Result<Grads> {
-        self.run_backward(loss, false)
+        self.run_backward(loss, false, None)
     }
 
     #[track_caller]
-    fn run_backward(&self, loss: Var<'_>, free: bool) -> Result<Grads> {
+    fn run_backward(&self, loss: Var<'_>, free: bool, only: Option<&[ParamId]>) -> Result<Grads> {
         let mut nodes = self.nodes.borrow_mut();
         let root = loss.id;
+        // With `only`: whether each node depends on a wanted parameter (or a leaf); gradients
+        // flow only into those.
+        let relevant: Option<Vec<bool>> = only.map(|ids| {
+            let mut want = vec![false; self.store.len()];
+            for id in ids {
+                want[id.0] = true;
+            }
+            let mut rel = vec![false; root + 1];
+            for i in 0..=root {
+                let n = &nodes[i];
+                rel[i] = n.requires_grad
+                    && match n.kind {
+                        Kind::Param(p) => want[p.0],
+                        Kind::Leaf => true,
+                        Kind::Const => false,
+                        Kind::Op => n.inputs.iter().any(|&j| rel[j]),
+                    };
+            }
+            rel
+        });
+        let needs_grad =
+            |i: usize, n: &Node| n.requires_grad && relevant.as_ref().is_none_or(|r| r[i]);
         let lv = nodes[root].value.as_ref().expect("loss value freed");
         assert_eq!(
             lv.numel(),
@@ -338,7 +386,7 @@ impl<'s> Tape<'s> {
             params: vec![None; self.store.len()],
             leaves: Vec::new(),
         };
-        if nodes[root].requires_grad {
+        if needs_grad(root, &nodes[root]) {
             grads[root] = Some(Tensor::full(lv.shape(), 1.0));
         }
         for id in (0..=root).rev() {
@@ -359,7 +407,7 @@ impl<'s> Tape<'s> {
                     let needs: Vec<bool> = node
                         .inputs
                         .iter()
-                        .map(|&i| nodes[i].requires_grad)
+                        .map(|&i| needs_grad(i, &nodes[i]))
                         .collect();
                     let in_vals: Vec<&Tensor> = node
                         .inputs
