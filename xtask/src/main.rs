@@ -2,10 +2,12 @@
 //!
 //! One binary, one module per task, a `match` over the task name.
 
+mod ablate;
 mod bench;
 mod classical;
 mod cli;
 mod encode;
+mod figure7;
 mod image;
 mod params;
 mod race;
@@ -21,8 +23,12 @@ tasks:
   encode --track NAME --pose X,Y,YAW --out DIR  PNGs of the three LiDAR encodings at one pose
   classical [--json] [--out FILE]               every classical controller on the three tracks (40 s, grid start)
   params [--cell gru|ls3c] [--obs lidar|image] [--json]   parameter count of every RSSM module
-  table5 [--budget STEPS] [--only classical] [--episodes N] [--out-dir DIR]
+  table5 [--budget STEPS] [--only classical] [--episodes N] [--out-dir DIR] [--ablate-dir DIR]
                                                 Table 5: the paper's numbers beside ours
+  ablate [--only FILTER] [--budget STEPS] [--seeds N] [--config cpu|paper|PATH] [--jobs N]
+         [--out DIR] [--dry-run] [--report] [--executor local|slurm] [--slurm-cpus N]
+         [--slurm-mem M] [--slurm-time T] [--slurm-partition P] [--no-wait]
+                                                the paper's ablations (Figures 4-6) as dreamer runs
   bench sim [--json]                            simulator speed (steps/s, scan cost, VecEnv)
   bench encode [--json]                         LiDAR encoding speed (runs lidar-encode's bench)
   bench nn [full|rssm] [--json]                 world-model step speed beside PyTorch's workload (nn's bench)
@@ -45,6 +51,7 @@ fn main() -> anyhow::Result<()> {
         "classical" => classical::run(rest),
         "params" => params::run(rest),
         "table5" => table5::run(rest),
+        "ablate" => ablate::run(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

@@ -7,7 +7,10 @@
 //!
 //! Flags: `--budget STEPS` (training budget of learning methods), `--only FAMILIES` (comma list of
 //! classical, dreamer, model-based, model-free, proposed: which methods to run), `--episodes N`
-//! (default 5), `--out-dir DIR` (default `experiments/results`).
+//! (default 5), `--out-dir DIR` (default `experiments/results`), `--ablate-dir DIR` (default
+//! `experiments/results/ablate`: where Figure 7 finds the curves of the learning methods that are
+//! ablation runs; see [`crate::figure7`]). Figure 7 is written beside the tables where any
+//! method has a curve.
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -89,7 +92,11 @@ fn paper_rows() -> anyhow::Result<Vec<Row>> {
 
 /// Runs the task with the arguments after `table5`.
 pub fn run(args: &[String]) -> anyhow::Result<()> {
-    let flags = Flags::parse(args, &["budget", "only", "episodes", "out-dir"], &[])?;
+    let flags = Flags::parse(
+        args,
+        &["budget", "only", "episodes", "out-dir", "ablate-dir"],
+        &[],
+    )?;
     let budget = flags
         .value("budget")
         .map(|v| v.parse::<u64>().with_context(|| format!("--budget {v}")))
@@ -154,7 +161,20 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     let csv_path = out_dir.join("table5.csv");
     std::fs::write(&csv_path, csv(&rows))
         .with_context(|| format!("writing {}", csv_path.display()))?;
+    let ablate_dir = PathBuf::from(
+        flags
+            .value("ablate-dir")
+            .unwrap_or("experiments/results/ablate"),
+    );
+    let figure = crate::figure7::write(&out_dir, &crate::figure7::from_ablate(&ablate_dir)?)?;
     print!("{md}");
+    match figure.first() {
+        Some(svg) => eprintln!("wrote Figure 7: {} (and PNG)", svg.display()),
+        None => eprintln!(
+            "no Figure 7: no learning curve under {} (classical drivers do not learn)",
+            ablate_dir.display()
+        ),
+    }
     eprintln!(
         "wrote {} and {} in {wall:.1} s",
         md_path.display(),

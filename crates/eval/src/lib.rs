@@ -5,6 +5,7 @@
 //!   progress = max(laps + lap fraction) per episode, plus lap times, collisions, mean speed).
 //! - [`peak`]: evaluation curves → *progress at peak* and *step at peak*, aggregated over seeds.
 //! - [`run_dir`]: `config.toml`, `metrics.jsonl`, `eval.jsonl`, `checkpoints/`, `done`.
+//! - [`plot`]: progress and reward-loss curves as SVG and PNG, styled like the paper's figures.
 //!
 //! Every driver implements [`Policy`] (re-exported from `racing-sim`); learned agents that can
 //! sample or take the mode of their action distribution also implement [`Stochastic`].
@@ -28,6 +29,7 @@
 
 mod error;
 pub mod peak;
+pub mod plot;
 pub mod protocol;
 pub mod run_dir;
 

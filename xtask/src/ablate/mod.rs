@@ -1,0 +1,355 @@
+//! `cargo xtask ablate`: the paper's ablation sweep (Figures 4-6), input x cell x divergence x
+//! track x seed, each run a `dreamer train` process, and a report of the figures as tables and
+//! plots.
+//!
+//! Flags: `--only FILTER` (`figure4|figure5|figure6` and/or `key=value[|value]` over input, cell,
+//! divergence, track, seed, comma-separated), `--budget STEPS`, `--seeds N` (default 1),
+//! `--config cpu|paper|PATH` (default cpu: `experiments/configs/<name>.toml`), `--jobs N`
+//! (default 1), `--out DIR` (default `experiments/results/ablate`), `--dry-run`, `--report` (only
+//! rewrite the report), `--executor local|slurm`, and for Slurm `--slurm-cpus N`, `--slurm-mem M`,
+//! `--slurm-time T`, `--slurm-partition P`, `--slurm-poll SECONDS`, `--no-wait`.
+//!
+//! Resumable: a run whose directory has `done` is skipped, one whose directory exists without it
+//! is continued with `--resume`, the others start fresh.
+
+mod exec;
+mod grid;
+mod report;
+mod slurm;
+
+use std::path::Path;
+use std::time::Duration;
+
+use anyhow::{bail, Context};
+use serde::{Deserialize, Serialize};
+
+use crate::cli::Flags;
+use exec::{state, Job, Settings, State};
+use grid::{grid, Filter, Run};
+use report::Summary;
+
+/// Per-configuration defaults for `--dry-run`'s wall-time estimate where the output directory has
+/// no finished run to measure: `(config, env steps/s of one run, training budget in env steps)`.
+///
+/// Measured on the 2-core development VM (2 threads, other jobs running, so upper bounds on the
+/// time): `cpu` (polarbarchart + LS3C + DCD on Austria, `train.steps = 60_000`) ran at about 12
+/// agent steps/s over a whole run, prefill included (docs/dreamer.md); `paper` takes about 17.5 s
+/// per update with 100 updates per 1000 agent steps, about 0.57 agent steps/s, for its 5M steps.
+/// Once a sweep has finished runs, their own `step / wall_s` is used instead.
+pub const DEFAULT_ESTIMATES: [(&str, f64, u64); 2] =
+    [("cpu", 12.0, 60_000), ("paper", 0.57, 5_000_000)];
+
+/// What the output directory's runs were made with, kept in `<out>/ablate.json`: a second sweep
+/// into the same directory with another configuration or budget would mix incomparable runs (and
+/// skip "done" runs that are not), so it is refused.
+#[derive(Serialize, Deserialize, PartialEq, Debug)]
+struct SweepMeta {
+    config_text: String,
+    budget: Option<u64>,
+}
+
+const USAGE_FLAGS: [&str; 13] = [
+    "only",
+    "budget",
+    "seeds",
+    "config",
+    "jobs",
+    "out",
+    "executor",
+    "slurm-cpus",
+    "slurm-mem",
+    "slurm-time",
+    "slurm-partition",
+    "slurm-poll",
+    "threads",
+];
+
+/// Runs the task with the arguments after `ablate`.
+pub fn run(args: &[String]) -> anyhow::Result<()> {
+    run_with(args, &std::env::current_dir()?, None)
+}
+
+/// [`run`] with relative paths resolved against `cwd`, and `bin` (when given) in place of the
+/// located `dreamer` binary: the tests' fake, without touching the process-wide environment.
+fn run_with(args: &[String], cwd: &Path, bin: Option<&Path>) -> anyhow::Result<()> {
+    let locate = |build| match bin {
+        Some(b) => Ok(b.to_path_buf()),
+        None => exec::dreamer_bin(build),
+    };
+    let flags = Flags::parse(args, &USAGE_FLAGS, &["dry-run", "no-wait", "report"])?;
+    let seeds: u64 = flags.parsed("seeds", 1)?;
+    let jobs_n: usize = flags.parsed::<usize>("jobs", 1)?.max(1);
+    let budget = flags
+        .value("budget")
+        .map(|v| v.parse::<u64>().with_context(|| format!("--budget {v}")))
+        .transpose()?;
+    let filter = Filter::parse(flags.value("only").unwrap_or(""))?;
+    let dry_run = flags.switch("dry-run");
+    let out = cwd.join(flags.value("out").unwrap_or("experiments/results/ablate"));
+    let config_name = flags.value("config").unwrap_or("cpu");
+    let config = match config_name {
+        "cpu" | "paper" => cwd.join(format!("experiments/configs/{config_name}.toml")),
+        path => cwd.join(path),
+    };
+    let executor = flags.value("executor").unwrap_or("local");
+    if !matches!(executor, "local" | "slurm") {
+        bail!("--executor {executor}: expected local or slurm");
+    }
+
+    let runs: Vec<Run> = grid(seeds)
+        .into_iter()
+        .filter(|r| filter.accepts(r))
+        .collect();
+    if runs.is_empty() {
+        bail!("--only selects no run");
+    }
+    if flags.switch("report") {
+        return write_report(&out, &runs, config_name, budget);
+    }
+    let config_text = match std::fs::read_to_string(&config) {
+        Ok(t) => Some(t),
+        Err(_) if dry_run => None,
+        Err(e) => bail!(
+            "--config {config_name}: cannot read {}: {e}",
+            config.display()
+        ),
+    };
+    if let Some(text) = &config_text {
+        check_meta(&out, text, budget, dry_run)?;
+    }
+    let jobs: Vec<Job> = runs
+        .iter()
+        .filter_map(|run| {
+            let dir = out.join(run.name());
+            match state(&dir) {
+                State::Done => None,
+                s => Some(Job {
+                    run: run.clone(),
+                    dir,
+                    resume: s == State::Interrupted,
+                }),
+            }
+        })
+        .collect();
+
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let res = slurm::Resources {
+        cpus: flags.parsed("slurm-cpus", slurm::Resources::default().cpus)?,
+        mem: flags
+            .value("slurm-mem")
+            .map_or(slurm::Resources::default().mem, str::to_string),
+        time: flags
+            .value("slurm-time")
+            .map_or(slurm::Resources::default().time, str::to_string),
+        partition: flags.value("slurm-partition").map(str::to_string),
+    };
+    let threads = match executor {
+        "slurm" => res.cpus,
+        _ => flags.parsed("threads", (cores / jobs_n).max(1))?,
+    };
+
+    if dry_run {
+        print_plan(&out, &runs, &jobs, config_name, budget, jobs_n);
+        if executor == "slurm" && !jobs.is_empty() {
+            let settings = Settings {
+                bin: locate(false)?,
+                config,
+                budget,
+                threads,
+            };
+            print!("{}", slurm::script(&jobs, &settings, &res, &out));
+        }
+        return Ok(());
+    }
+    if jobs.is_empty() {
+        eprintln!("all {} selected runs are done", runs.len());
+        return write_report(&out, &runs, config_name, budget);
+    }
+    let settings = Settings {
+        bin: locate(true)?,
+        config,
+        budget,
+        threads,
+    };
+    let mut failed = Vec::new();
+    if executor == "local" {
+        eprintln!(
+            "{} runs on {jobs_n} workers, {threads} threads each",
+            jobs.len()
+        );
+        for o in exec::run_local(&jobs, &settings, &out, jobs_n) {
+            if let Err(e) = o.result {
+                failed.push(format!("{}: {e} (log: {})", o.name, o.log.display()));
+            }
+        }
+    } else {
+        std::fs::create_dir_all(out.join("logs"))?;
+        let path = out.join("ablate.sbatch");
+        std::fs::write(&path, slurm::script(&jobs, &settings, &res, &out))?;
+        let id = slurm::submit(&path)?;
+        eprintln!(
+            "submitted {} as slurm job {id} ({} array tasks)",
+            path.display(),
+            jobs.len()
+        );
+        if flags.switch("no-wait") {
+            eprintln!("not waiting; once it is finished: cargo xtask ablate --report (same flags)");
+            return Ok(());
+        }
+        let poll = Duration::from_secs_f64(flags.parsed("slurm-poll", 10.0)?);
+        slurm::wait(&id, &jobs, poll)?;
+        for j in jobs.iter().filter(|j| state(&j.dir) != State::Done) {
+            failed.push(format!(
+                "{}: no done marker after the slurm job (logs: {}, {}/slurm-{id}_*.out)",
+                j.run.name(),
+                j.dir.join("log.txt").display(),
+                out.join("logs").display()
+            ));
+        }
+    }
+    write_report(&out, &runs, config_name, budget)?;
+    if !failed.is_empty() {
+        bail!(
+            "{} of {} runs failed:\n  {}",
+            failed.len(),
+            jobs.len(),
+            failed.join("\n  ")
+        );
+    }
+    Ok(())
+}
+
+/// Refuses an output directory made with another configuration or budget; records them in a new
+/// one (not on a dry run, which writes nothing).
+fn check_meta(
+    out: &Path,
+    config_text: &str,
+    budget: Option<u64>,
+    dry_run: bool,
+) -> anyhow::Result<()> {
+    let path = out.join("ablate.json");
+    let meta = SweepMeta {
+        config_text: config_text.to_string(),
+        budget,
+    };
+    if let Ok(text) = std::fs::read_to_string(&path) {
+        let old: SweepMeta =
+            serde_json::from_str(&text).with_context(|| format!("reading {}", path.display()))?;
+        if old != meta {
+            bail!(
+                "{} holds runs made with another configuration or --budget (see {}); use another --out",
+                out.display(),
+                path.display()
+            );
+        }
+    } else if !dry_run {
+        std::fs::create_dir_all(out)?;
+        std::fs::write(&path, serde_json::to_string_pretty(&meta)?)?;
+    }
+    Ok(())
+}
+
+/// Env steps/s of one run, measured over the finished runs in `out` (total steps over total wall
+/// time of their last metrics lines), and how many runs that is.
+fn measured_speed(out: &Path) -> Option<(f64, usize)> {
+    let (mut steps, mut wall, mut n) = (0.0, 0.0, 0);
+    for run in grid(64) {
+        let dir = out.join(run.name());
+        if state(&dir) != State::Done {
+            continue;
+        }
+        if let Some((s, w)) = Summary::read(&run, &dir).last.filter(|&(_, w)| w > 0.0) {
+            steps += s as f64;
+            wall += w;
+            n += 1;
+        }
+    }
+    (n > 0).then(|| (steps / wall, n))
+}
+
+fn print_plan(
+    out: &Path,
+    runs: &[Run],
+    jobs: &[Job],
+    config: &str,
+    budget: Option<u64>,
+    workers: usize,
+) {
+    for r in runs {
+        let dir = out.join(r.name());
+        let action = match state(&dir) {
+            State::Done => "skip (done)",
+            State::Interrupted => "resume",
+            State::New => "start",
+        };
+        println!("{:<42} {action}", r.name());
+    }
+    if jobs.is_empty() {
+        println!(
+            "\nall {} selected runs are done: nothing to run",
+            runs.len()
+        );
+        return;
+    }
+    let default = DEFAULT_ESTIMATES.iter().find(|e| e.0 == config);
+    let Some(budget) = budget.or(default.map(|e| e.2)) else {
+        println!(
+            "\n{} to run; no --budget and no default budget for config {config}: no estimate",
+            jobs.len()
+        );
+        return;
+    };
+    let (speed, source) = match (measured_speed(out), default) {
+        (Some((v, n)), _) => (
+            v,
+            format!("measured over {n} finished runs in {}", out.display()),
+        ),
+        (None, Some(e)) => (
+            e.1,
+            format!("DEFAULT_ESTIMATES for `{config}` (an estimate, not a measurement)"),
+        ),
+        (None, None) => {
+            println!(
+                "\n{} to run; no finished run to measure and no default for config {config}",
+                jobs.len()
+            );
+            return;
+        }
+    };
+    let remaining: f64 = jobs
+        .iter()
+        .map(|j| {
+            let done = Summary::read(&j.run, &j.dir).last.map_or(0, |l| l.0);
+            budget.saturating_sub(done) as f64
+        })
+        .sum();
+    let wall = remaining / speed / workers.min(jobs.len()).max(1) as f64;
+    println!(
+        "\n{} of {} runs to run, {remaining:.0} env steps; at {speed:.1} env steps/s per run ({source}) \
+         on {workers} workers: about {:.1} h",
+        jobs.len(),
+        runs.len(),
+        wall / 3600.0
+    );
+}
+
+fn write_report(out: &Path, runs: &[Run], config: &str, budget: Option<u64>) -> anyhow::Result<()> {
+    let summaries: Vec<Summary> = runs
+        .iter()
+        .map(|r| Summary::read(r, &out.join(r.name())))
+        .collect();
+    let notes = format!(
+        "Configuration `{config}`, budget {}, {} selected runs, run directories under `{}`.\n",
+        budget.map_or("from the configuration".to_string(), |b| format!(
+            "{b} env steps"
+        )),
+        runs.len(),
+        out.display()
+    );
+    let path = report::write(out, &summaries, &notes)?;
+    eprintln!("wrote {}", path.display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod test;

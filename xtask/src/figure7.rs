@@ -1,0 +1,151 @@
+//! The paper's Figure 7 for `cargo xtask table5`: progress against env steps per method and
+//! track, with a vertical line at each curve's peak.
+//!
+//! Only methods with an evaluation curve are drawn. Today those are the rows of Table 5 that are
+//! points of the ablation grid, read from `cargo xtask ablate`'s run directories (seed 0):
+//! dreamerv1+lidar (lidar, GRU, KL), dreamerv1+lidaroccupancy (lidaroccupancy, GRU, KL) and the
+//! proposed method (polarbarchart, LS3C, DCD). The classical drivers do not learn (one
+//! evaluation at step 0), so they have no curve. Where no method has one, no plot is written.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use eval::plot::{self, Chart, Dash, Format, LineStyle};
+use eval::{CurvePoint, RunDir};
+
+use crate::classical::TRACKS;
+
+/// Table 5 rows that are ablation-grid points: `(method, run-directory prefix)`; the run
+/// directory is `<prefix>-<track>-s0`.
+pub const FROM_ABLATE: [(&str, &str); 3] = [
+    ("dreamerv1+lidar", "lidar-gru-kl"),
+    ("dreamerv1+lidaroccupancy", "lidaroccupancy-gru-kl"),
+    ("proposed method", "polarbarchart-ls3c-dcd"),
+];
+
+/// The paper's line styles: learning baselines (model-free, model-based) dotted, base Dreamers
+/// dashed, the proposed method solid; one colour per method.
+pub fn style(method_idx: usize, family: &str) -> LineStyle {
+    let dash = match family {
+        "proposed" => Dash::Solid,
+        "dreamer" => Dash::Dashed,
+        _ => Dash::Dotted,
+    };
+    LineStyle {
+        color: method_idx,
+        dash,
+    }
+}
+
+/// One method's curve per track (empty where it has none).
+pub struct MethodCurves {
+    /// The method's name, as in Table 5.
+    pub method: String,
+    /// Its line style.
+    pub style: LineStyle,
+    /// Per track of [`TRACKS`], its evaluation curve.
+    pub curves: [Vec<CurvePoint>; 3],
+}
+
+/// The curves of the [`FROM_ABLATE`] methods found under `ablate_dir`.
+pub fn from_ablate(ablate_dir: &Path) -> anyhow::Result<Vec<MethodCurves>> {
+    let mut methods = Vec::new();
+    for (i, (method, prefix)) in FROM_ABLATE.iter().enumerate() {
+        let mut curves: [Vec<CurvePoint>; 3] = Default::default();
+        for (t, track) in TRACKS.iter().enumerate() {
+            let dir = ablate_dir.join(format!("{prefix}-{track}-s0"));
+            if dir.join("config.toml").exists() {
+                curves[t] = RunDir::open(&dir)
+                    .and_then(|rd| rd.eval_curve())
+                    .with_context(|| format!("reading {}", dir.display()))?;
+            }
+        }
+        let family = if *method == "proposed method" {
+            "proposed"
+        } else {
+            "dreamer"
+        };
+        methods.push(MethodCurves {
+            method: method.to_string(),
+            style: style(i, family),
+            curves,
+        });
+    }
+    Ok(methods)
+}
+
+/// Writes `<out_dir>/figure7.svg` and `.png` (one panel per track) when any method has a
+/// curve; returns the files, or none.
+pub fn write(out_dir: &Path, methods: &[MethodCurves]) -> anyhow::Result<Vec<PathBuf>> {
+    if methods.iter().all(|m| m.curves.iter().all(Vec::is_empty)) {
+        return Ok(Vec::new());
+    }
+    let panels = ["Austria", "Columbia", "Treitlstrasse"]
+        .iter()
+        .enumerate()
+        .map(|(t, title)| {
+            let per_track: Vec<_> = methods
+                .iter()
+                .map(|m| (m.method.clone(), m.style, m.curves[t].clone()))
+                .collect();
+            plot::figure7_panel(title, &per_track)
+        })
+        .collect();
+    let chart = Chart {
+        title: "Figure 7: progress of the learning methods (vertical lines: peaks)".to_string(),
+        panels,
+    };
+    Ok(plot::write(
+        &chart,
+        &out_dir.join("figure7"),
+        &[Format::Svg, Format::Png],
+    )?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp_dir(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("xtask-fig7-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        dir
+    }
+
+    #[test]
+    fn nothing_is_plotted_without_curves() {
+        let dir = temp_dir("empty");
+        let methods = from_ablate(&dir).unwrap();
+        assert_eq!(methods.len(), 3);
+        assert!(write(&dir, &methods).unwrap().is_empty());
+        assert!(!dir.join("figure7.svg").exists());
+    }
+
+    #[test]
+    fn synthetic_curves_from_ablate_runs_are_plotted_with_peaks() {
+        let dir = temp_dir("synthetic");
+        // The proposed method on Columbia only; the others have no runs.
+        let rd = RunDir::create(dir.join("polarbarchart-ls3c-dcd-columbia-s0"), "x = 1\n").unwrap();
+        for (step, progress) in [(0, 0.1), (10_000, 1.56), (20_000, 1.2)] {
+            let line = format!("{{\"step\":{step},\"progress\":{progress},\"episodes\":[]}}\n");
+            let path = rd.eval_path();
+            let mut text = std::fs::read_to_string(&path).unwrap_or_default();
+            text += &line;
+            std::fs::write(&path, text).unwrap();
+        }
+        let methods = from_ablate(&dir).unwrap();
+        assert_eq!(methods[2].curves[1].len(), 3);
+        assert!(methods[0].curves.iter().all(Vec::is_empty));
+        assert_eq!(methods[2].style.dash, Dash::Solid);
+        assert_eq!(methods[0].style.dash, Dash::Dashed);
+        let files = write(&dir, &methods).unwrap();
+        assert_eq!(files.len(), 2);
+        let svg = std::fs::read_to_string(&files[0]).unwrap();
+        assert!(svg.contains("proposed method") && svg.contains("1.56"));
+        assert!(
+            !svg.contains("dreamerv1+lidar<"),
+            "a method without a curve has a legend entry"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
