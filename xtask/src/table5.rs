@@ -1,7 +1,9 @@
 //! `cargo xtask table5`: the paper's Table 5 with our numbers beside the paper's.
 //!
 //! Every row of the paper's table is listed; methods this project has not built yet are marked
-//! "not implemented" with empty cells for our numbers. Our classical drivers are evaluated with
+//! "not implemented" with empty cells for our numbers. The Dreamer rows that are points of the
+//! ablation grid (DreamerV1 + lidar / lidaroccupancy, the proposed method) take their numbers
+//! from the seed-0 runs of `cargo xtask ablate` where those exist. Our classical drivers are evaluated with
 //! the paper's protocol and added below the paper's rows. Writes `table5.md` and `table5.csv` to
 //! the output directory.
 //!
@@ -152,6 +154,27 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         }
         details = evaluations;
     }
+    // The Dreamer rows that are ablation grid points, from the runs `cargo xtask ablate` made.
+    let ablate_dir = PathBuf::from(
+        flags
+            .value("ablate-dir")
+            .unwrap_or("experiments/results/ablate"),
+    );
+    let learned = crate::figure7::from_ablate(&ablate_dir)?;
+    for m in &learned {
+        let Some(row) = rows.iter_mut().find(|r| r.method == m.method) else {
+            continue;
+        };
+        for (t, curve) in m.curves.iter().enumerate() {
+            if let Some(p) = peak(curve) {
+                row.ours[t] = Some(Cell {
+                    step: p.step.to_string(),
+                    progress: format!("{:.4}", p.progress),
+                });
+                row.status = "trained (ablate runs, seed 0)";
+            }
+        }
+    }
     let wall = start.elapsed().as_secs_f64();
 
     std::fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
@@ -161,12 +184,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     let csv_path = out_dir.join("table5.csv");
     std::fs::write(&csv_path, csv(&rows))
         .with_context(|| format!("writing {}", csv_path.display()))?;
-    let ablate_dir = PathBuf::from(
-        flags
-            .value("ablate-dir")
-            .unwrap_or("experiments/results/ablate"),
-    );
-    let figure = crate::figure7::write(&out_dir, &crate::figure7::from_ablate(&ablate_dir)?)?;
+    let figure = crate::figure7::write(&out_dir, &learned)?;
     print!("{md}");
     match figure.first() {
         Some(svg) => eprintln!("wrote Figure 7: {} (and PNG)", svg.display()),
