@@ -35,6 +35,35 @@ pub struct Counters {
     pub next_checkpoint: u64,
     /// Wall time spent before this process started (s).
     pub wall_s: f64,
+    /// Training episodes finished since the last training round.
+    #[serde(default)]
+    pub round_episodes: EpisodeStats,
+}
+
+/// Training episodes finished in a round (exploration noise on): a quick look at what the
+/// agent does between evaluations.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeStats {
+    /// How many ended.
+    pub count: u32,
+    /// How many ended on a wall hit.
+    pub crashes: u32,
+    /// Mean length (agent steps).
+    pub mean_length: f32,
+    /// Mean total reward.
+    pub mean_return: f32,
+}
+
+impl EpisodeStats {
+    /// Counts a finished episode.
+    pub fn add(&mut self, ep: &crate::replay::Episode) {
+        let n = self.count as f32;
+        let ret: f32 = ep.rewards.iter().sum();
+        self.mean_length = (self.mean_length * n + ep.len() as f32) / (n + 1.0);
+        self.mean_return = (self.mean_return * n + ret) / (n + 1.0);
+        self.count += 1;
+        self.crashes += u32::from(ep.discounts.last() == Some(&0.0));
+    }
 }
 
 /// A generator's position.

@@ -17,7 +17,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{Agent, Losses};
-use crate::checkpoint::{self, Counters, RngState, TrainState};
+use crate::checkpoint::{self, Counters, EpisodeStats, RngState, TrainState};
 use crate::replay::{Episode, Replay};
 use crate::{AgentError, DreamerConfig, PrefillPolicy};
 
@@ -36,6 +36,8 @@ pub struct MetricsRecord {
     pub loss: Losses,
     /// Seconds of the round spent in the simulator and acting, and in training.
     pub time: PhaseTimes,
+    /// The training episodes that ended since the previous round.
+    pub episodes: EpisodeStats,
 }
 
 /// Where the wall time of a round went.
@@ -299,6 +301,7 @@ impl Trainer {
             }
         }
         self.times.env_s += env_time.elapsed().as_secs_f64();
+        self.counters.round_episodes.add(&ep);
         self.replay.add(ep);
         self.counters.episodes += 1;
         Ok(())
@@ -333,6 +336,7 @@ impl Trainer {
             fps,
             loss: sums.into_iter().map(|(k, v)| (k, v / n as f32)).collect(),
             time: std::mem::take(&mut self.times),
+            episodes: std::mem::take(&mut self.counters.round_episodes),
         };
         self.run.append_metrics(&record)?;
         Ok(())

@@ -141,8 +141,8 @@ fn imagination_gradients_reach_the_actor_and_only_the_right_losses_reach_each_mo
     }
 }
 
-/// `(step, updates, losses)` of one training round.
-type RoundLosses = (u64, u64, Vec<(String, f32)>);
+/// `(step, updates, losses, training-episode stats)` of one training round.
+type RoundLosses = (u64, u64, Vec<(String, f32)>, String);
 
 #[test]
 fn resume_after_a_stop_gives_the_same_metrics_as_an_uninterrupted_run() {
@@ -171,7 +171,15 @@ fn resume_after_a_stop_gives_the_same_metrics_as_an_uninterrupted_run() {
             .unwrap()
             .records
             .into_iter()
-            .map(|r| (r.step, r.train_steps, r.loss.into_iter().collect()))
+            .map(|r| {
+                let episodes = serde_json::to_string(&r.episodes).unwrap();
+                (
+                    r.step,
+                    r.train_steps,
+                    r.loss.into_iter().collect(),
+                    episodes,
+                )
+            })
             .collect()
     };
     let (ma, mb) = (strip(&ra), strip(&rb));
