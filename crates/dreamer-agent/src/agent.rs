@@ -245,7 +245,30 @@ impl Agent {
         Ok(losses)
     }
 
-    /// The next action for `obs`, updating the recurrent state (posterior filtering).
+    /// An actor-space action (`[-1, 1]²`) as the simulator's `[motor, steering]`: the motor is
+    /// mapped linearly onto `model.motor_range`.
+    pub fn to_env(&self, a: [f32; 2]) -> Action {
+        let [lo, hi] = self.config.model.motor_range;
+        [lo + (a[0].clamp(-1.0, 1.0) + 1.0) * 0.5 * (hi - lo), a[1]]
+    }
+
+    /// The inverse of [`Agent::to_env`], clamped to `[-1, 1]` (a motor outside the range maps to
+    /// its nearest end): how another driver's action (the prefill's) enters the replay.
+    pub fn to_actor(&self, env: Action) -> [f32; 2] {
+        let [lo, hi] = self.config.model.motor_range;
+        [
+            (2.0 * (env[0] - lo) / (hi - lo) - 1.0).clamp(-1.0, 1.0),
+            env[1].clamp(-1.0, 1.0),
+        ]
+    }
+
+    /// The actor-space action of the latest [`Agent::try_act`] (what the replay stores).
+    pub fn last_action(&self) -> [f32; 2] {
+        self.acting.prev_action
+    }
+
+    /// The next action for `obs` (for the simulator, see [`Agent::to_env`]), updating the
+    /// recurrent state (posterior filtering).
     ///
     /// # Errors
     /// [`AgentError::Obs`] for a scan of the wrong length.
@@ -299,7 +322,7 @@ impl Agent {
         }
         *latent = Some((post.deter.value(), post.stoch.value()));
         *prev_action = a;
-        Ok(a)
+        Ok(self.to_env(a))
     }
 }
 

@@ -87,6 +87,9 @@ pub struct ModelConfig {
     pub actor_min_std: f32,
     /// Actor means are `s·tanh(μ/s)` with this `s`. Default 5.
     pub actor_mean_scale: f32,
+    /// The motor command range the actor's `[-1, 1]` maps to, linearly. Default [0.005, 1]
+    /// (racing_dreamer: the agent never brakes, so standing still is not an action it can learn).
+    pub motor_range: [f32; 2],
 }
 
 impl Default for ModelConfig {
@@ -107,6 +110,7 @@ impl Default for ModelConfig {
             actor_init_std: 5.0,
             actor_min_std: 1e-4,
             actor_mean_scale: 5.0,
+            motor_range: [0.005, 1.0],
         }
     }
 }
@@ -334,6 +338,13 @@ impl DreamerConfig {
             if !(v.is_finite() && v > 0.0) {
                 return bad(key, "must be a positive number");
             }
+        }
+        let [lo, hi] = m.motor_range;
+        if !(-1.0 <= lo && lo < hi && hi <= 1.0) {
+            return bad(
+                "model.motor_range",
+                "must be [lo, hi] with -1 <= lo < hi <= 1",
+            );
         }
         if !(0.0..=1.0).contains(&t.gamma) || !(0.0..=1.0).contains(&t.lambda) {
             return bad("train.gamma / train.lambda", "must be in [0, 1]");

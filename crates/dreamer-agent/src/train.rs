@@ -237,7 +237,9 @@ impl Trainer {
                 for v in &mut a {
                     *v = (*v + t.expl_noise * nn::standard_normal(&mut self.rng)).clamp(-1.0, 1.0);
                 }
-                let step = self.env.step(a)?;
+                // Stored as the actor would have acted, and driven as that maps back.
+                let a = self.agent.to_actor(a);
+                let step = self.env.step(self.agent.to_env(a))?;
                 ep.push(
                     &step.obs.scan,
                     step.obs.pose,
@@ -277,8 +279,9 @@ impl Trainer {
         ep.push(&obs.scan, obs.pose, [0.0; 2], 0.0, false);
         let mut env_time = Instant::now();
         loop {
-            let a = self.agent.try_act(&obs)?;
-            let step = self.env.step(a)?;
+            let env_action = self.agent.try_act(&obs)?;
+            let a = self.agent.last_action();
+            let step = self.env.step(env_action)?;
             ep.push(
                 &step.obs.scan,
                 step.obs.pose,
