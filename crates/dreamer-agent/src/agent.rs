@@ -315,15 +315,20 @@ impl Agent {
         };
         let mut a = [action.data()[0], action.data()[1]];
         if *mode == ActMode::Sample {
-            let sd = self.config.train.expl_noise;
-            for v in &mut a {
-                *v = (*v + sd * nn::standard_normal(rng)).clamp(-1.0, 1.0);
-            }
+            a = explore(a, self.config.train.expl_noise, rng);
         }
         *latent = Some((post.deter.value(), post.stoch.value()));
         *prev_action = a;
         Ok(self.to_env(a))
     }
+}
+
+/// `a` plus N(0, `sd`²) exploration noise on each component, clipped to `[-1, 1]`.
+pub fn explore(mut a: [f32; 2], sd: f32, rng: &mut impl Rng) -> [f32; 2] {
+    for v in &mut a {
+        *v = (*v + sd * nn::standard_normal(rng)).clamp(-1.0, 1.0);
+    }
+    a
 }
 
 impl Policy for Agent {

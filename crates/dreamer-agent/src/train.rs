@@ -11,12 +11,12 @@ use std::time::Instant;
 
 use baselines::classical::FollowTheGap;
 use eval::{ActMode, EvalProtocol, EvalRecord, RunDir, Stochastic};
-use racing_sim::{EpisodeMode, Policy, RacingEnv, Track};
+use racing_sim::{EpisodeMode, Obs, Policy, RacingEnv, Step, Track};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{Agent, Losses};
+use crate::agent::{explore, Agent, Losses};
 use crate::checkpoint::{self, Counters, EpisodeStats, RngState, TrainState};
 use crate::replay::{Episode, Replay};
 use crate::{AgentError, DreamerConfig, PrefillPolicy};
@@ -227,35 +227,24 @@ impl Trainer {
             let mut ep = Episode::default();
             ep.push(&obs.scan, obs.pose, [0.0; 2], 0.0, false);
             loop {
-                let mut a = match t.prefill_policy {
+                let a = match t.prefill_policy {
                     PrefillPolicy::FollowTheGap => ftg.act(&obs),
                     PrefillPolicy::Random => [
                         self.rng.random_range(-1.0..1.0),
                         self.rng.random_range(-1.0..1.0),
                     ],
                 };
-                for v in &mut a {
-                    *v = (*v + t.expl_noise * nn::standard_normal(&mut self.rng)).clamp(-1.0, 1.0);
-                }
+                let a = explore(a, t.expl_noise, &mut self.rng);
                 // Stored as the actor would have acted, and driven as that maps back.
                 let a = self.agent.to_actor(a);
                 let step = self.env.step(self.agent.to_env(a))?;
-                ep.push(
-                    &step.obs.scan,
-                    step.obs.pose,
-                    a,
-                    step.reward,
-                    step.terminated,
-                );
-                self.counters.env_steps += 1;
-                progress.step(&self.counters, self.total);
-                obs = step.obs;
-                if step.terminated || step.truncated {
+                let done = step.terminated || step.truncated;
+                obs = self.record_step(&mut ep, a, step, progress);
+                if done {
                     break;
                 }
             }
-            self.replay.add(ep);
-            self.counters.episodes += 1;
+            self.finish_episode(ep);
         }
         self.times.env_s += started.elapsed().as_secs_f64();
         self.train_round(t.pretrain)?;
@@ -282,16 +271,8 @@ impl Trainer {
             let env_action = self.agent.try_act(&obs)?;
             let a = self.agent.last_action();
             let step = self.env.step(env_action)?;
-            ep.push(
-                &step.obs.scan,
-                step.obs.pose,
-                a,
-                step.reward,
-                step.terminated,
-            );
-            self.counters.env_steps += 1;
-            progress.step(&self.counters, self.total);
-            obs = step.obs;
+            let done = step.terminated || step.truncated;
+            obs = self.record_step(&mut ep, a, step, progress);
             if self.counters.env_steps >= self.counters.next_train {
                 self.times.env_s += env_time.elapsed().as_secs_f64();
                 let n = self.agent.config.train.train_steps;
@@ -299,15 +280,41 @@ impl Trainer {
                 self.counters.next_train += train_every;
                 env_time = Instant::now();
             }
-            if step.terminated || step.truncated || self.counters.env_steps >= self.total {
+            if done || self.counters.env_steps >= self.total {
                 break;
             }
         }
         self.times.env_s += env_time.elapsed().as_secs_f64();
         self.counters.round_episodes.add(&ep);
+        self.finish_episode(ep);
+        Ok(())
+    }
+
+    /// Appends `step` (reached with actor-space action `a`) to `ep`, counts it, and returns the
+    /// observation to act on next.
+    fn record_step(
+        &mut self,
+        ep: &mut Episode,
+        a: [f32; 2],
+        step: Step,
+        progress: &mut dyn Progress,
+    ) -> Obs {
+        ep.push(
+            &step.obs.scan,
+            step.obs.pose,
+            a,
+            step.reward,
+            step.terminated,
+        );
+        self.counters.env_steps += 1;
+        progress.step(&self.counters, self.total);
+        step.obs
+    }
+
+    /// Stores a finished episode.
+    fn finish_episode(&mut self, ep: Episode) {
         self.replay.add(ep);
         self.counters.episodes += 1;
-        Ok(())
     }
 
     /// `n` gradient updates, logged as one metrics line.
