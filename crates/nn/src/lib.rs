@@ -32,6 +32,7 @@
 pub mod checkpoint;
 pub mod dist;
 pub mod error;
+mod grad_part;
 pub mod gradcheck;
 mod grads;
 pub mod kernels;
@@ -44,6 +45,7 @@ mod tensor;
 pub mod threads;
 
 pub use error::{NnError, Result};
+pub use grad_part::GradPart;
 pub use grads::Grads;
 pub use ops::concat::concat;
 pub use ops::concat_rows::concat_rows;

@@ -8,6 +8,7 @@ use std::cell::{Cell, RefCell};
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+use crate::grad_part::{GradAcc, GradPart};
 use crate::grads::Grads;
 use crate::{NnError, ParamId, ParamStore, Result, Shape, Tensor};
 
@@ -58,6 +59,24 @@ pub trait Op: 'static {
         grad_out: &Tensor,
         needs_grad: &[bool],
     ) -> Vec<Option<Tensor>>;
+
+    /// [`Op::backward`] with each gradient in whichever [`GradPart`] form is cheapest to produce;
+    /// the tape calls this one. The default wraps `backward`'s dense gradients. Ops whose weight
+    /// gradient is an outer product (`Gᵀ·x`) return it as [`GradPart::Outer`] so that the tape can
+    /// sum all the steps of a recurrent loop with one GEMM; such ops implement `backward` with
+    /// [`GradPart::into_dense`].
+    fn backward_parts(
+        &self,
+        inputs: &[&Tensor],
+        output: &Tensor,
+        grad_out: &Tensor,
+        needs_grad: &[bool],
+    ) -> Vec<Option<GradPart>> {
+        self.backward(inputs, output, grad_out, needs_grad)
+            .into_iter()
+            .map(|g| g.map(GradPart::Dense))
+            .collect()
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -381,22 +400,30 @@ impl<'s> Tape<'s> {
             "backward: loss must have one element, got shape {:?}",
             lv.shape()
         );
-        let mut grads: Vec<Option<Tensor>> = vec![None; root + 1];
+        let mut grads: Vec<Option<GradAcc>> = (0..=root).map(|_| None).collect();
         let mut out = Grads {
             params: vec![None; self.store.len()],
             leaves: Vec::new(),
         };
         if needs_grad(root, &nodes[root]) {
-            grads[root] = Some(Tensor::full(lv.shape(), 1.0));
+            let mut acc = GradAcc::default();
+            acc.add(
+                GradPart::Dense(Tensor::full(lv.shape(), 1.0)),
+                "loss",
+                0,
+                lv.shape(),
+            );
+            grads[root] = Some(acc);
         }
         for id in (0..=root).rev() {
-            let Some(g) = grads[id].take() else {
+            let Some(acc) = grads[id].take() else {
                 if free && nodes[id].kind == Kind::Op {
                     nodes[id].op = None;
                     nodes[id].value = None;
                 }
                 continue;
             };
+            let g = acc.finish(nodes[id].value.as_ref().expect("node value").shape());
             match nodes[id].kind {
                 Kind::Param(p) => out.params[p.0] = Some(g),
                 Kind::Leaf => out.leaves.push((id, g)),
@@ -416,7 +443,7 @@ impl<'s> Tape<'s> {
                         .collect();
                     let out_val = node.value.as_ref().expect("output value freed");
                     let t0 = self.profile.borrow().is_some().then(Instant::now);
-                    let in_grads = op.backward(&in_vals, out_val, &g, &needs);
+                    let in_grads = op.backward_parts(&in_vals, out_val, &g, &needs);
                     self.record_time(op.name(), false, t0);
                     assert_eq!(
                         in_grads.len(),
@@ -434,28 +461,16 @@ impl<'s> Tape<'s> {
                             continue;
                         }
                         let want = nodes[i].value.as_ref().expect("input value").shape();
-                        assert_eq!(
-                            gi.numel(),
-                            want.numel(),
-                            "op `{name}`: gradient {k} has shape {:?}, input has {want:?}",
-                            gi.shape()
-                        );
-                        if self.nan_check.get() && !gi.all_finite() {
+                        if self.nan_check.get() && gi.tensors().iter().any(|t| !t.all_finite()) {
                             return Err(NnError::NonFiniteGradient {
                                 op: name,
                                 input: k,
-                                shape: gi.dims().to_vec(),
+                                shape: want.dims().to_vec(),
                             });
                         }
-                        let gi = if gi.shape() == want {
-                            gi
-                        } else {
-                            gi.reshape(want)
-                        };
-                        match &mut grads[i] {
-                            Some(acc) => acc.add_assign_scaled(&gi, 1.0),
-                            slot => *slot = Some(gi),
-                        }
+                        grads[i]
+                            .get_or_insert_with(GradAcc::default)
+                            .add(gi, name, k, want);
                     }
                     if free {
                         nodes[id].op = None;

@@ -35,12 +35,15 @@ pub fn par() -> Par {
     }
 }
 
+/// Products below this many FLOPs run on one thread ([`par_for`]).
+const PAR_MIN_FLOPS: usize = 8_000_000;
+
 /// The parallelism to use for a kernel of about `flops` floating point operations: sequential below
 /// a size where splitting costs more than it gains.
 pub fn par_for(flops: usize) -> Par {
     // Measured with faer on this project's shapes: a 16×200×600 product takes ~40 µs on one
     // core, about what waking a second thread costs, so only larger products are split.
-    if flops < 8_000_000 {
+    if flops < PAR_MIN_FLOPS {
         Par::Seq
     } else {
         par()

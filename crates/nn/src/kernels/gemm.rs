@@ -44,6 +44,13 @@ pub fn gemm(
         }
         return;
     }
+    if m == 1 && ta == Trans::No && tb == Trans::Yes {
+        // One row times a row-major `[n, k]` matrix, transposed: `n` dot products. This is a
+        // layer's forward pass at batch 1 (acting), where faer's general path is slower.
+        if row_times_transposed(c, a, b, k, accumulate) {
+            return;
+        }
+    }
     let am = match ta {
         Trans::No => MatRef::from_row_major_slice(a, m, k),
         Trans::Yes => MatRef::from_row_major_slice(a, k, m).transpose(),
@@ -59,6 +66,80 @@ pub fn gemm(
         Accum::Replace
     };
     matmul(cm, beta, am, bm, 1.0f32, par);
+    super::vzeroupper::clear_upper_state();
+}
+
+/// `c[j] (+)= Σ_p a[p]·b[j·k + p]` for `j < c.len()`: `n` dot products. Returns false (and
+/// does nothing) where no specialised kernel exists for this CPU.
+fn row_times_transposed(c: &mut [f32], a: &[f32], b: &[f32], k: usize, accumulate: bool) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma")
+    {
+        // SAFETY: the CPU has AVX-512F; the slices have the lengths the kernel reads
+        // (asserted by the caller: a has k values, b has c.len()·k).
+        unsafe { dots_avx512(c, a, b, k, accumulate) };
+        return true;
+    }
+    false
+}
+
+/// Four rows of `b` at a time, sixteen lanes each, the tail of `k` under a mask.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,fma")]
+unsafe fn dots_avx512(c: &mut [f32], a: &[f32], b: &[f32], k: usize, accumulate: bool) {
+    use std::arch::x86_64::*;
+    let n = c.len();
+    let body = k / 16 * 16;
+    let tail_mask: __mmask16 = ((1u32 << (k - body)) - 1) as __mmask16;
+    let (ap, bp) = (a.as_ptr(), b.as_ptr());
+    let load_x = |p: usize| _mm512_loadu_ps(ap.add(p));
+    let mut j = 0;
+    while j + 4 <= n {
+        let rows = [
+            bp.add(j * k),
+            bp.add((j + 1) * k),
+            bp.add((j + 2) * k),
+            bp.add((j + 3) * k),
+        ];
+        let mut acc = [_mm512_setzero_ps(); 4];
+        let mut p = 0;
+        while p < body {
+            let x = load_x(p);
+            for r in 0..4 {
+                acc[r] = _mm512_fmadd_ps(x, _mm512_loadu_ps(rows[r].add(p)), acc[r]);
+            }
+            p += 16;
+        }
+        if body < k {
+            let x = _mm512_maskz_loadu_ps(tail_mask, ap.add(body));
+            for r in 0..4 {
+                let w = _mm512_maskz_loadu_ps(tail_mask, rows[r].add(body));
+                acc[r] = _mm512_fmadd_ps(x, w, acc[r]);
+            }
+        }
+        for r in 0..4 {
+            let v = _mm512_reduce_add_ps(acc[r]);
+            c[j + r] = if accumulate { c[j + r] + v } else { v };
+        }
+        j += 4;
+    }
+    while j < n {
+        let row = bp.add(j * k);
+        let mut acc = _mm512_setzero_ps();
+        let mut p = 0;
+        while p < body {
+            acc = _mm512_fmadd_ps(load_x(p), _mm512_loadu_ps(row.add(p)), acc);
+            p += 16;
+        }
+        if body < k {
+            let x = _mm512_maskz_loadu_ps(tail_mask, ap.add(body));
+            let w = _mm512_maskz_loadu_ps(tail_mask, row.add(body));
+            acc = _mm512_fmadd_ps(x, w, acc);
+        }
+        let v = _mm512_reduce_add_ps(acc);
+        c[j] = if accumulate { c[j] + v } else { v };
+        j += 1;
+    }
 }
 
 #[cfg(test)]
@@ -99,6 +180,38 @@ mod tests {
                 gemm(&mut c, aa, ta, bb, tb, m, k, n, true, Par::Seq);
                 for (x, w) in c.iter().zip(&want) {
                     assert!((x - 1.0 - w).abs() < 1e-5, "{ta:?} {tb:?}");
+                }
+            }
+        }
+    }
+
+    // Batch-1 products take the dot-product kernel: every remainder of 4 rows and 16 lanes.
+    #[test]
+    fn single_row_products_match_naive() {
+        for (k, n) in [(1, 1), (15, 3), (16, 4), (17, 5), (230, 7), (400, 9)] {
+            let a: Vec<f32> = (0..k).map(|i| (i as f32 * 0.37).sin()).collect();
+            let b: Vec<f32> = (0..k * n).map(|i| (i as f32 * 0.11).cos()).collect();
+            let want = naive(&a, &transpose(&b, n, k), 1, k, n);
+            for accumulate in [false, true] {
+                let mut c = vec![0.5; n];
+                gemm(
+                    &mut c,
+                    &a,
+                    Trans::No,
+                    &b,
+                    Trans::Yes,
+                    1,
+                    k,
+                    n,
+                    accumulate,
+                    Par::Seq,
+                );
+                let base = if accumulate { 0.5 } else { 0.0 };
+                for (x, w) in c.iter().zip(&want) {
+                    assert!(
+                        (x - base - w).abs() < 1e-4 * w.abs().max(1.0),
+                        "k {k} n {n}"
+                    );
                 }
             }
         }

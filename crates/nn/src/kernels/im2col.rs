@@ -3,6 +3,8 @@
 //! A column row holds one output pixel's receptive field in `(ky, kx, c)` order, which matches the
 //! `[c_out, kh, kw, c_in]` weight layout of [`crate::layers::Conv2d`], so convolution is one GEMM.
 
+use super::simd::widest;
+
 /// Geometry of a 2-D convolution over NHWC images.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ConvGeom {
@@ -64,22 +66,27 @@ impl ConvGeom {
 
 /// Unfolds one image (`h·w·c` values) into `oh·ow` rows of `kh·kw·c`.
 pub fn im2col(img: &[f32], g: &ConvGeom, cols: &mut [f32]) {
-    let (c, rl) = (g.c, g.row_len());
+    widest(|| im2col_body(img, g, cols));
+}
+
+#[inline(always)]
+fn im2col_body(img: &[f32], g: &ConvGeom, cols: &mut [f32]) {
+    let (c, rl, run) = (g.c, g.row_len(), g.kw * g.c);
     for oy in 0..g.oh {
         for ox in 0..g.ow {
             let row = &mut cols[(oy * g.ow + ox) * rl..][..rl];
             for ky in 0..g.kh {
                 let iy = (oy * g.stride + ky) as isize - g.pad as isize;
-                let dst = &mut row[ky * g.kw * c..][..g.kw * c];
+                let dst = &mut row[ky * run..][..run];
                 if iy < 0 || iy >= g.h as isize {
                     dst.fill(0.0);
                     continue;
                 }
                 let ix0 = (ox * g.stride) as isize - g.pad as isize;
                 if ix0 >= 0 && ix0 as usize + g.kw <= g.w {
-                    // The whole kernel row is inside the image: one contiguous copy.
+                    // The whole kernel row is inside the image: one contiguous run.
                     let src = (iy as usize * g.w + ix0 as usize) * c;
-                    dst.copy_from_slice(&img[src..src + g.kw * c]);
+                    copy_run(dst, &img[src..src + run]);
                 } else {
                     for kx in 0..g.kw {
                         let ix = ix0 + kx as isize;
@@ -88,7 +95,7 @@ pub fn im2col(img: &[f32], g: &ConvGeom, cols: &mut [f32]) {
                             d.fill(0.0);
                         } else {
                             let src = (iy as usize * g.w + ix as usize) * c;
-                            d.copy_from_slice(&img[src..src + c]);
+                            copy_run(d, &img[src..src + c]);
                         }
                     }
                 }
@@ -97,19 +104,47 @@ pub fn im2col(img: &[f32], g: &ConvGeom, cols: &mut [f32]) {
     }
 }
 
+/// `dst.copy_from_slice(src)`, with the short runs of few-channel images (a 4-tap row of a
+/// one-channel image is 16 bytes) copied inline instead of by a `memcpy` call each.
+#[inline(always)]
+fn copy_run(dst: &mut [f32], src: &[f32]) {
+    match dst.len() {
+        1 => dst[0] = src[0],
+        4 => dst[..4].copy_from_slice(&src[..4]),
+        8 => dst[..8].copy_from_slice(&src[..8]),
+        16 => dst[..16].copy_from_slice(&src[..16]),
+        _ => dst.copy_from_slice(src),
+    }
+}
+
 /// Folds rows back, adding each into its place of `img` (which the caller zeroes or pre-fills).
 pub fn col2im(cols: &[f32], g: &ConvGeom, img: &mut [f32]) {
-    let (c, rl) = (g.c, g.row_len());
+    widest(|| col2im_body(cols, g, img));
+}
+
+#[inline(always)]
+fn col2im_body(cols: &[f32], g: &ConvGeom, img: &mut [f32]) {
+    let (c, rl, run) = (g.c, g.row_len(), g.kw * g.c);
     for oy in 0..g.oh {
         for ox in 0..g.ow {
             let row = &cols[(oy * g.ow + ox) * rl..][..rl];
+            let ix0 = (ox * g.stride) as isize - g.pad as isize;
+            let inside = ix0 >= 0 && ix0 as usize + g.kw <= g.w;
             for ky in 0..g.kh {
                 let iy = (oy * g.stride + ky) as isize - g.pad as isize;
                 if iy < 0 || iy >= g.h as isize {
                     continue;
                 }
+                if inside {
+                    // The whole kernel row lands on one contiguous run of the image.
+                    let dst = &mut img[(iy as usize * g.w + ix0 as usize) * c..][..run];
+                    for (d, s) in dst.iter_mut().zip(&row[ky * run..][..run]) {
+                        *d += s;
+                    }
+                    continue;
+                }
                 for kx in 0..g.kw {
-                    let ix = (ox * g.stride + kx) as isize - g.pad as isize;
+                    let ix = ix0 + kx as isize;
                     if ix < 0 || ix >= g.w as isize {
                         continue;
                     }

@@ -1,6 +1,8 @@
 //! Raw kernels on slices, shared by the ops: GEMM on faer, im2col/col2im, deterministic parallel
-//! loops.
+//! loops, run-time selection of the vector width, and the vector-state reset that keeps scalar code fast after a GEMM.
 
 pub mod gemm;
 pub mod im2col;
 pub mod par_loop;
+pub mod simd;
+pub mod vzeroupper;

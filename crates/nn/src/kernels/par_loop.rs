@@ -4,20 +4,26 @@
 //! whatever the scheduling; with element-independent work the result is identical for any thread
 //! count.
 
+use super::simd::widest;
+use super::vzeroupper::clear_upper_state;
 use rayon::prelude::*;
 
 /// Below this many elements loops run on the calling thread.
 pub const PAR_MIN: usize = 1 << 16;
 const CHUNK: usize = 1 << 14;
 
-/// Fills `out[i] = f(i)` chunk by chunk, in parallel when large.
+/// Fills `out[i] = f(i)` chunk by chunk, in parallel when large, each chunk compiled for the
+/// widest vector extension (see [`widest`]).
 pub fn fill_indexed(out: &mut [f32], f: impl Fn(usize, &mut [f32]) + Sync) {
     if out.len() < PAR_MIN || crate::threads::threads() == 1 {
-        f(0, out);
+        widest(|| f(0, out));
     } else {
         out.par_chunks_mut(CHUNK)
             .enumerate()
-            .for_each(|(c, chunk)| f(c * CHUNK, chunk));
+            .for_each(|(c, chunk)| {
+                clear_upper_state();
+                widest(|| f(c * CHUNK, chunk))
+            });
     }
 }
 
@@ -84,5 +90,11 @@ pub fn split_items<R: Send>(
         rest = tail;
         start = end;
     }
-    parts.into_par_iter().map(|(r, o)| f(r, o)).collect()
+    parts
+        .into_par_iter()
+        .map(|(r, o)| {
+            clear_upper_state();
+            f(r, o)
+        })
+        .collect()
 }

@@ -8,6 +8,7 @@
 use crate::kernels::gemm::{gemm, Trans};
 use crate::kernels::im2col::{col2im, im2col, ConvGeom};
 use crate::kernels::par_loop::split_items;
+use crate::kernels::simd::widest;
 use crate::threads::par_for;
 use crate::{Op, Tensor, Var};
 use faer::Par;
@@ -36,28 +37,57 @@ pub struct Conv2dOp {
 
 /// `max(v, 0)` in place.
 pub(crate) fn relu_in_place(v: &mut [f32]) {
-    v.iter_mut().for_each(|x| *x = x.max(0.0));
+    widest(|| v.iter_mut().for_each(|x| *x = x.max(0.0)));
 }
 
 /// `g ⊙ [y > 0]` into `dst`.
 pub(crate) fn mask_by_output(dst: &mut [f32], g: &[f32], y: &[f32]) {
-    for ((d, &g), &y) in dst.iter_mut().zip(g).zip(y) {
-        *d = if y > 0.0 { g } else { 0.0 };
-    }
+    widest(|| {
+        for ((d, &g), &y) in dst.iter_mut().zip(g).zip(y) {
+            *d = if y > 0.0 { g } else { 0.0 };
+        }
+    });
 }
 
 /// Column sums of `g ⊙ [y > 0]` (or of `g` without the mask).
 pub(crate) fn bias_grad(g: &[f32], y: &[f32], width: usize, relu: bool) -> Vec<f32> {
-    if !relu {
-        return sum_rows(g, width);
-    }
-    let mut s = vec![0.0; width];
-    for (gr, yr) in g.chunks_exact(width).zip(y.chunks_exact(width)) {
-        for ((a, &g), &y) in s.iter_mut().zip(gr).zip(yr) {
-            *a += if y > 0.0 { g } else { 0.0 };
+    column_sums(g, relu.then_some(y), width)
+}
+
+/// Column sums of `g` viewed as `[rows, width]`, of `g ⊙ [y > 0]` with a mask `y`. A narrow
+/// matrix is summed as blocks of `r` rows side by side (`r·width ≥ 16` lanes), whose `r` partial
+/// sums are folded at the end: the loop vectorises even for one channel. The order of the sums
+/// depends only on the shape.
+pub(crate) fn column_sums(g: &[f32], mask: Option<&[f32]>, width: usize) -> Vec<f32> {
+    let width = width.max(1);
+    let wide = width * 16usize.div_ceil(width);
+    let full = g.len() / wide * wide;
+    let mut acc = vec![0.0; wide];
+    let add_rows = |acc: &mut [f32], g: &[f32], mask: Option<&[f32]>, w: usize| match mask {
+        None => {
+            for row in g.chunks_exact(w) {
+                for (a, &v) in acc.iter_mut().zip(row) {
+                    *a += v;
+                }
+            }
+        }
+        Some(y) => {
+            for (row, yr) in g.chunks_exact(w).zip(y.chunks_exact(w)) {
+                for ((a, &v), &y) in acc.iter_mut().zip(row).zip(yr) {
+                    *a += if y > 0.0 { v } else { 0.0 };
+                }
+            }
+        }
+    };
+    widest(|| add_rows(&mut acc, &g[..full], mask.map(|y| &y[..full]), wide));
+    let mut sums = vec![0.0; width];
+    for part in acc.chunks_exact(width) {
+        for (s, &p) in sums.iter_mut().zip(part) {
+            *s += p;
         }
     }
-    s
+    add_rows(&mut sums, &g[full..], mask.map(|y| &y[full..]), width);
+    sums
 }
 
 fn geometry(x: &Tensor, w: &Tensor, p: ConvParams) -> (usize, ConvGeom, usize) {
@@ -73,8 +103,14 @@ fn geometry(x: &Tensor, w: &Tensor, p: ConvParams) -> (usize, ConvGeom, usize) {
     )
 }
 
-pub(crate) fn images_per_chunk(values_per_image: usize) -> usize {
-    (CHUNK_VALUES / values_per_image.max(1)).max(1)
+/// How many of `n` images to unfold at a time: at most [`CHUNK_VALUES`] values of columns, and
+/// a number of chunks that the threads share evenly (512 images of 3,200 values would otherwise
+/// be chunks of 327 and 185 images, one thread idle for a third of the time).
+pub(crate) fn images_per_chunk(n: usize, values_per_image: usize) -> usize {
+    let most = (CHUNK_VALUES / values_per_image.max(1)).max(1);
+    let workers = crate::threads::threads().max(1);
+    let chunks = n.div_ceil(most).next_multiple_of(workers);
+    n.div_ceil(chunks.max(1)).clamp(1, most)
 }
 
 /// Adds per-worker partial sums in order.
@@ -87,14 +123,9 @@ pub(crate) fn reduce_partials(parts: Vec<Option<Vec<f32>>>) -> Option<Vec<f32>> 
     Some(acc)
 }
 
+/// Column sums of `g` viewed as `[rows, width]`.
 pub(crate) fn sum_rows(g: &[f32], width: usize) -> Vec<f32> {
-    let mut s = vec![0.0; width];
-    for row in g.chunks_exact(width) {
-        for (a, b) in s.iter_mut().zip(row) {
-            *a += b;
-        }
-    }
-    s
+    column_sums(g, None, width)
 }
 
 impl Op for Conv2dOp {
@@ -120,7 +151,7 @@ impl Op for Conv2dOp {
             y.chunks_exact_mut(c_out)
                 .for_each(|r| r.copy_from_slice(b.data()));
         }
-        let per = images_per_chunk(cpi);
+        let per = images_per_chunk(n, cpi);
         let (xd, wd, has_bias) = (x[0].data(), x[1].data(), x.len() > 2);
         split_items(n, per, &mut y, pix * c_out, |range, y| {
             let par = if range.len() == n {
@@ -174,7 +205,7 @@ impl Op for Conv2dOp {
         let (xd, wd, gd) = (x[0].data(), x[1].data(), gy.data());
         let mut gx = needs[0].then(|| vec![0.0; xd.len()]);
         let need_w = needs[1];
-        let per = images_per_chunk(cpi);
+        let per = images_per_chunk(n, cpi);
         let (gx_buf, gx_per): (&mut [f32], usize) = match gx.as_mut() {
             Some(v) => (v.as_mut_slice(), hwc),
             None => (&mut [], 0),

@@ -67,7 +67,7 @@ impl Op for ConvTranspose2dOp {
             y.chunks_exact_mut(c_out)
                 .for_each(|r| r.copy_from_slice(b.data()));
         }
-        let per = images_per_chunk(cpi);
+        let per = images_per_chunk(n, cpi);
         let (xd, wd) = (x[0].data(), x[1].data());
         split_items(n, per, &mut y, out_img, |range, y| {
             let par = if range.len() == n {
@@ -122,7 +122,7 @@ impl Op for ConvTranspose2dOp {
         let (xd, wd, gd) = (x[0].data(), x[1].data(), gy.data());
         let mut gx = needs[0].then(|| vec![0.0; xd.len()]);
         let need_w = needs[1];
-        let per = images_per_chunk(cpi);
+        let per = images_per_chunk(n, cpi);
         let (gx_buf, gx_per): (&mut [f32], usize) = match gx.as_mut() {
             Some(v) => (v.as_mut_slice(), pix_in * c_in),
             None => (&mut [], 0),

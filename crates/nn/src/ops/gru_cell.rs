@@ -8,13 +8,15 @@
 //! Derivative, with `G = ∂L/∂h'`: `∂z = G ⊙ (h − n)`, `∂n = G ⊙ (1 − z)`,
 //! `a_n = ∂n ⊙ (1 − n²)`, `a_r = a_n ⊙ gh_n ⊙ r(1 − r)`, `a_z = ∂z ⊙ z(1 − z)`;
 //! `D_i = [a_r, a_z, a_n]`, `D_h = [a_r, a_z, a_n ⊙ r]`; then `∂x = D_i·W_ih`,
-//! `∂h = G ⊙ z + D_h·W_hh`, `∂W_ih = D_iᵀ·x`, `∂W_hh = D_hᵀ·h`, `∂b_ih = Σ D_i`, `∂b_hh = Σ D_h`.
+//! `∂h = G ⊙ z + D_h·W_hh`, `∂W_ih = D_iᵀ·x`, `∂W_hh = D_hᵀ·h` (left to the tape as outer
+//! products, see [`GradPart::Outer`]), `∂b_ih = Σ D_i`, `∂b_hh = Σ D_h`.
 
 use super::conv2d::sum_rows;
 use super::math::{sigmoid, tanh};
 use crate::kernels::gemm::{gemm, Trans};
+use crate::kernels::simd::widest;
 use crate::threads::par_for;
-use crate::{Op, Tensor, Var};
+use crate::{GradPart, Op, Tensor, Var};
 
 /// Fused GRU step; inputs `x [B, I]`, `h [B, H]`, `W_ih [3H, I]`, `W_hh [3H, H]`, `b_ih [3H]`,
 /// `b_hh [3H]`; output `h' [B, H]`.
@@ -76,57 +78,57 @@ impl Op for GruCellOp {
         );
         self.saved = vec![0.0; b * 4 * hd];
         let mut out = vec![0.0; b * hd];
-        for row in 0..b {
-            let (gi, gh) = (&gi[row * 3 * hd..][..3 * hd], &gh[row * 3 * hd..][..3 * hd]);
-            let h = &x[1].data()[row * hd..][..hd];
-            let s = &mut self.saved[row * 4 * hd..][..4 * hd];
-            let o = &mut out[row * hd..][..hd];
-            for j in 0..hd {
-                let r = sigmoid(gi[j] + gh[j]);
-                let z = sigmoid(gi[hd + j] + gh[hd + j]);
-                let n = tanh(gi[2 * hd + j] + r * gh[2 * hd + j]);
-                o[j] = n + z * (h[j] - n);
-                s[j] = r;
-                s[hd + j] = z;
-                s[2 * hd + j] = n;
-                s[3 * hd + j] = gh[2 * hd + j];
+        let h_all = x[1].data();
+        widest(|| {
+            for (row, o) in out.chunks_exact_mut(hd).enumerate() {
+                let (gi, gh) = (&gi[row * 3 * hd..][..3 * hd], &gh[row * 3 * hd..][..3 * hd]);
+                let h = &h_all[row * hd..][..hd];
+                let s = &mut self.saved[row * 4 * hd..][..4 * hd];
+                gates_forward(gi, gh, h, s, o);
             }
-        }
+        });
         Tensor::from_vec(out, [b, hd])
     }
     fn backward(
         &self,
         x: &[&Tensor],
-        _: &Tensor,
+        y: &Tensor,
         g: &Tensor,
         needs: &[bool],
     ) -> Vec<Option<Tensor>> {
+        let parts = self.backward_parts(x, y, g, needs);
+        parts
+            .into_iter()
+            .zip(x)
+            .map(|(p, xi)| p.map(|p| p.into_dense(xi.shape())))
+            .collect()
+    }
+    /// `∂W_ih` and `∂W_hh` are returned as outer products for the tape to sum over all steps.
+    fn backward_parts(
+        &self,
+        x: &[&Tensor],
+        _: &Tensor,
+        g: &Tensor,
+        needs: &[bool],
+    ) -> Vec<Option<GradPart>> {
         let (b, hd, d_in) = (x[1].dims()[0], x[1].shape().last(), x[0].shape().last());
         let mut di = vec![0.0; b * 3 * hd];
         let mut dh_gates = vec![0.0; b * 3 * hd];
         let mut dh = vec![0.0; b * hd];
-        for row in 0..b {
-            let s = &self.saved[row * 4 * hd..][..4 * hd];
-            let (gr, h) = (&g.data()[row * hd..][..hd], &x[1].data()[row * hd..][..hd]);
-            let (di, dg) = (
-                &mut di[row * 3 * hd..][..3 * hd],
-                &mut dh_gates[row * 3 * hd..][..3 * hd],
-            );
-            for j in 0..hd {
-                let (r, z, n, ghn) = (s[j], s[hd + j], s[2 * hd + j], s[3 * hd + j]);
-                let gv = gr[j];
-                let a_n = gv * (1.0 - z) * (1.0 - n * n);
-                let a_r = a_n * ghn * r * (1.0 - r);
-                let a_z = gv * (h[j] - n) * z * (1.0 - z);
-                di[j] = a_r;
-                di[hd + j] = a_z;
-                di[2 * hd + j] = a_n;
-                dg[j] = a_r;
-                dg[hd + j] = a_z;
-                dg[2 * hd + j] = a_n * r;
-                dh[row * hd + j] = gv * z;
+        widest(|| {
+            for row in 0..b {
+                let s = &self.saved[row * 4 * hd..][..4 * hd];
+                let (gr, h) = (&g.data()[row * hd..][..hd], &x[1].data()[row * hd..][..hd]);
+                gates_backward(
+                    s,
+                    gr,
+                    h,
+                    &mut di[row * 3 * hd..][..3 * hd],
+                    &mut dh_gates[row * 3 * hd..][..3 * hd],
+                    &mut dh[row * hd..][..hd],
+                );
             }
-        }
+        });
         let gx = needs[0].then(|| {
             let mut gx = vec![0.0; b * d_in];
             gemm(
@@ -158,41 +160,84 @@ impl Op for GruCellOp {
             );
             Tensor::from_vec(std::mem::take(&mut dh), x[1].shape())
         });
-        let gwi = needs[2].then(|| {
-            let mut w = vec![0.0; 3 * hd * d_in];
-            gemm(
-                &mut w,
-                &di,
-                Trans::Yes,
-                x[0].data(),
-                Trans::No,
-                3 * hd,
-                b,
-                d_in,
-                false,
-                par_for(6 * b * d_in * hd),
-            );
-            Tensor::from_vec(w, x[2].shape())
+        let gwi = needs[2].then(|| GradPart::Outer {
+            a: Tensor::from_vec(di.clone(), [b, 3 * hd]),
+            b: x[0].clone(),
         });
-        let gwh = needs[3].then(|| {
-            let mut w = vec![0.0; 3 * hd * hd];
-            gemm(
-                &mut w,
-                &dh_gates,
-                Trans::Yes,
-                x[1].data(),
-                Trans::No,
-                3 * hd,
-                b,
-                hd,
-                false,
-                par_for(6 * b * hd * hd),
-            );
-            Tensor::from_vec(w, x[3].shape())
+        let gwh = needs[3].then(|| GradPart::Outer {
+            a: Tensor::from_vec(dh_gates.clone(), [b, 3 * hd]),
+            b: x[1].clone(),
         });
         let gbi = needs[4].then(|| Tensor::from_vec(sum_rows(&di, 3 * hd), x[4].shape()));
         let gbh = needs[5].then(|| Tensor::from_vec(sum_rows(&dh_gates, 3 * hd), x[5].shape()));
-        vec![gx, gh, gwi, gwh, gbi, gbh]
+        let dense = |t: Option<Tensor>| t.map(GradPart::Dense);
+        vec![dense(gx), dense(gh), gwi, gwh, dense(gbi), dense(gbh)]
+    }
+}
+
+/// The gates of one row: `gi`, `gh` are `[r | z | n]` pre-activations, `saved` receives
+/// `[r | z | n | gh_n]` and `out` the new state. Plain slice loops, so that they vectorise.
+#[inline(always)]
+fn gates_forward(gi: &[f32], gh: &[f32], h: &[f32], saved: &mut [f32], out: &mut [f32]) {
+    let hd = h.len();
+    let (gi_r, gi_z, gi_n) = (&gi[..hd], &gi[hd..2 * hd], &gi[2 * hd..3 * hd]);
+    let (gh_r, gh_z, gh_n) = (&gh[..hd], &gh[hd..2 * hd], &gh[2 * hd..3 * hd]);
+    let (r, rest) = saved.split_at_mut(hd);
+    let (z, rest) = rest.split_at_mut(hd);
+    let (n, ghn) = rest.split_at_mut(hd);
+    for ((r, &a), &b) in r.iter_mut().zip(gi_r).zip(gh_r) {
+        *r = sigmoid(a + b);
+    }
+    for ((z, &a), &b) in z.iter_mut().zip(gi_z).zip(gh_z) {
+        *z = sigmoid(a + b);
+    }
+    for (((n, &a), &b), &r) in n.iter_mut().zip(gi_n).zip(gh_n).zip(&*r) {
+        *n = tanh(a + r * b);
+    }
+    ghn.copy_from_slice(gh_n);
+    for (((o, &n), &z), &h) in out.iter_mut().zip(&*n).zip(&*z).zip(h) {
+        *o = n + z * (h - n);
+    }
+}
+
+/// The gate gradients of one row (see the module docs): `di = [a_r | a_z | a_n]`,
+/// `dg = [a_r | a_z | a_n ⊙ r]`, `dh = G ⊙ z`.
+#[inline(always)]
+fn gates_backward(
+    saved: &[f32],
+    g: &[f32],
+    h: &[f32],
+    di: &mut [f32],
+    dg: &mut [f32],
+    dh: &mut [f32],
+) {
+    let hd = h.len();
+    let (r, z, n, ghn) = (
+        &saved[..hd],
+        &saved[hd..2 * hd],
+        &saved[2 * hd..3 * hd],
+        &saved[3 * hd..4 * hd],
+    );
+    let (di_r, rest) = di.split_at_mut(hd);
+    let (di_z, di_n) = rest.split_at_mut(hd);
+    let (dg_r, rest) = dg.split_at_mut(hd);
+    let (dg_z, dg_n) = rest.split_at_mut(hd);
+    for (((a_n, &g), &z), &n) in di_n.iter_mut().zip(g).zip(z).zip(n) {
+        *a_n = g * (1.0 - z) * (1.0 - n * n);
+    }
+    for (((a_r, &a_n), &ghn), &r) in di_r.iter_mut().zip(&*di_n).zip(ghn).zip(r) {
+        *a_r = a_n * ghn * r * (1.0 - r);
+    }
+    for ((((a_z, &g), &h), &n), &z) in di_z.iter_mut().zip(g).zip(h).zip(n).zip(z) {
+        *a_z = g * (h - n) * z * (1.0 - z);
+    }
+    dg_r.copy_from_slice(di_r);
+    dg_z.copy_from_slice(di_z);
+    for ((d, &a_n), &r) in dg_n.iter_mut().zip(&*di_n).zip(r) {
+        *d = a_n * r;
+    }
+    for ((d, &g), &z) in dh.iter_mut().zip(g).zip(z) {
+        *d = g * z;
     }
 }
 

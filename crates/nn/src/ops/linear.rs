@@ -1,11 +1,13 @@
 //! Fused affine map `y = x·Wᵀ + b` with `W` stored `[out, in]` (PyTorch's layout).
 //!
 //! Derivative: `∂L/∂x = G·W`, `∂L/∂W = Gᵀ·x`, `∂L/∂b = Σ_rows G`, where `G = ∂L/∂y` viewed as
-//! `[rows, out]`.
+//! `[rows, out]`. `∂L/∂W` goes to the tape as that outer product, unevaluated (see
+//! [`GradPart::Outer`]).
 
+use super::conv2d::sum_rows;
 use crate::kernels::gemm::{gemm, Trans};
 use crate::threads::par_for;
-use crate::{Op, Tensor, Var};
+use crate::{GradPart, Op, Tensor, Var};
 
 /// `x·Wᵀ (+ b)`; inputs are `x [.., in]`, `W [out, in]` and optionally `b [out]`.
 pub struct LinearOp;
@@ -51,13 +53,27 @@ impl Op for LinearOp {
     fn backward(
         &self,
         x: &[&Tensor],
-        _: &Tensor,
+        y: &Tensor,
         g: &Tensor,
         needs: &[bool],
     ) -> Vec<Option<Tensor>> {
+        let parts = self.backward_parts(x, y, g, needs);
+        parts
+            .into_iter()
+            .zip(x)
+            .map(|(p, xi)| p.map(|p| p.into_dense(xi.shape())))
+            .collect()
+    }
+    /// `∂W` is returned as the outer product `Gᵀ·x` for the tape to sum over all uses of `W`.
+    fn backward_parts(
+        &self,
+        x: &[&Tensor],
+        _: &Tensor,
+        g: &Tensor,
+        needs: &[bool],
+    ) -> Vec<Option<GradPart>> {
         let ws = x[1].shape();
         let (rows, d_in, d_out) = (x[0].shape().rows(), ws.dims()[1], ws.dims()[0]);
-        let par = par_for(2 * rows * d_in * d_out);
         let gx = needs[0].then(|| {
             let mut gx = vec![0.0; rows * d_in];
             gemm(
@@ -70,36 +86,18 @@ impl Op for LinearOp {
                 d_out,
                 d_in,
                 false,
-                par,
+                par_for(2 * rows * d_in * d_out),
             );
-            Tensor::from_vec(gx, x[0].shape())
+            GradPart::Dense(Tensor::from_vec(gx, x[0].shape()))
         });
-        let gw = needs[1].then(|| {
-            let mut gw = vec![0.0; d_out * d_in];
-            gemm(
-                &mut gw,
-                g.data(),
-                Trans::Yes,
-                x[0].data(),
-                Trans::No,
-                d_out,
-                rows,
-                d_in,
-                false,
-                par,
-            );
-            Tensor::from_vec(gw, ws)
+        let gw = needs[1].then(|| GradPart::Outer {
+            a: g.clone(),
+            b: x[0].clone(),
         });
         let mut out = vec![gx, gw];
         if x.len() > 2 {
             out.push(needs[2].then(|| {
-                let mut gb = vec![0.0; d_out];
-                for row in g.data().chunks_exact(d_out) {
-                    for (a, b) in gb.iter_mut().zip(row) {
-                        *a += b;
-                    }
-                }
-                Tensor::from_vec(gb, x[2].shape())
+                GradPart::Dense(Tensor::from_vec(sum_rows(g.data(), d_out), x[2].shape()))
             }));
         }
         out

@@ -1,18 +1,21 @@
 //! Scalar helpers shared by several ops. They are branch-free so that elementwise loops over them
-//! vectorise; `exp` here is a polynomial accurate to about 2 ulp, replacing libm calls that do not.
+//! vectorise; `exp` and `ln(1 + u)` here are polynomials accurate to about 2 ulp, replacing libm
+//! calls that do not.
 
 const LOG2E: f32 = std::f32::consts::LOG2_E;
 const LN2_HI: f32 = 0.693_145_75;
 const LN2_LO: f32 = 1.428_606_8e-6;
 // 1.5·2²³: adding and subtracting it rounds an f32 of magnitude < 2²² to the nearest integer.
 const ROUND_MAGIC: f32 = 12_582_912.0;
+const ROUND_BITS: u32 = 0x4B40_0000;
 
 /// `eˣ`, clamped to the finite range (inputs beyond ±87 saturate to `e^±87`); relative error
 /// below 3e-7.
 #[inline(always)]
 pub fn exp(x: f32) -> f32 {
     let x = x.clamp(-87.0, 88.0);
-    let n = (x * LOG2E + ROUND_MAGIC) - ROUND_MAGIC;
+    let shifted = x * LOG2E + ROUND_MAGIC;
+    let n = shifted - ROUND_MAGIC;
     let r = x - n * LN2_HI - n * LN2_LO;
     // Taylor series of e^r to degree 7 on |r| ≤ ln2/2: truncation error below 1e-8.
     let p = 1.0
@@ -21,7 +24,9 @@ pub fn exp(x: f32) -> f32 {
                 + r * (1.0 / 6.0
                     + r * (1.0 / 24.0
                         + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
-    f32::from_bits(((n as i32 + 127) << 23) as u32) * p
+    // The low mantissa bits of `shifted` = 1.5·2²³ + n hold n itself (|n| ≤ 127), so the scale
+    // 2ⁿ comes from integer ops alone, which vectorise (a float-to-int cast does not, cheaply).
+    f32::from_bits(shifted.to_bits().wrapping_sub(ROUND_BITS - 127) << 23) * p
 }
 
 /// `eˣ − 1`, accurate near 0 through its Taylor series there.
@@ -58,7 +63,34 @@ pub fn tanh(x: f32) -> f32 {
 /// `ln(1 + eˣ)` without overflow: `max(x, 0) + ln(1 + e^(−|x|))`.
 #[inline(always)]
 pub fn softplus(x: f32) -> f32 {
-    x.max(0.0) + exp(-x.abs()).ln_1p()
+    x.max(0.0) + ln_1p_unit(exp(-x.abs()))
+}
+
+/// `ln(1 + u)` for `u ∈ [0, 1]`, branch-free (libm's `log1pf` is a call that does not vectorise).
+/// With `1 + u = 2ᵉ·m`, `m ∈ (√½, √2]`, `ln(1 + u) = e·ln 2 + 2·atanh(s)` where
+/// `s = (m − 1)/(m + 1)` is `u/(2 + u)` (e = 0) or `(u − 1)/(u + 3)` (e = 1), both free of
+/// cancellation; `|s| ≤ 0.172`, so the atanh series to `s¹³` is exact to below 1e-12.
+#[inline(always)]
+fn ln_1p_unit(u: f32) -> f32 {
+    let halve = u > std::f32::consts::SQRT_2 - 1.0;
+    let s = if halve {
+        (u - 1.0) / (u + 3.0)
+    } else {
+        u / (2.0 + u)
+    };
+    let s2 = s * s;
+    let atanh = s
+        * (1.0
+            + s2 * (1.0 / 3.0
+                + s2 * (1.0 / 5.0
+                    + s2 * (1.0 / 7.0
+                        + s2 * (1.0 / 9.0 + s2 * (1.0 / 11.0 + s2 * (1.0 / 13.0)))))));
+    let ln_m = 2.0 * atanh;
+    if halve {
+        ln_m + std::f32::consts::LN_2
+    } else {
+        ln_m
+    }
 }
 
 #[cfg(test)]
@@ -87,5 +119,14 @@ mod tests {
             assert!(rel(softplus(x), sp) < 1e-6, "softplus({x})");
         }
         assert!(exp(-1000.0) >= 0.0 && exp(1000.0).is_finite());
+        for i in 0..=10_000 {
+            let u = i as f32 * 1e-4;
+            let want = (u as f64).ln_1p();
+            assert!(
+                (ln_1p_unit(u) as f64 - want).abs() <= 2.5e-7 * want.max(1e-30),
+                "ln_1p_unit({u})"
+            );
+        }
+        assert_eq!(ln_1p_unit(0.0), 0.0);
     }
 }

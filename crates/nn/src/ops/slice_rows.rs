@@ -2,7 +2,7 @@
 //!
 //! Derivative: the output gradient fills the selected rows, zeros elsewhere.
 
-use crate::{Op, Tensor, Var};
+use crate::{GradPart, Op, Tensor, Var};
 
 /// A block of the first axis.
 pub struct SliceRows {
@@ -30,12 +30,25 @@ impl Op for SliceRows {
             s.with_dim(0, self.len),
         )
     }
-    fn backward(&self, x: &[&Tensor], _: &Tensor, g: &Tensor, _: &[bool]) -> Vec<Option<Tensor>> {
-        let s = x[0].shape();
-        let row = s.numel() / s.dims()[0].max(1);
-        let mut gx = vec![0.0; s.numel()];
-        gx[self.start * row..(self.start + self.len) * row].copy_from_slice(g.data());
-        vec![Some(Tensor::from_vec(gx, s))]
+    fn backward(&self, x: &[&Tensor], y: &Tensor, g: &Tensor, n: &[bool]) -> Vec<Option<Tensor>> {
+        let parts = self.backward_parts(x, y, g, n);
+        parts
+            .into_iter()
+            .map(|p| p.map(|p| p.into_dense(x[0].shape())))
+            .collect()
+    }
+    /// The rows' gradient goes to the tape as it is, to be added into those rows only.
+    fn backward_parts(
+        &self,
+        _: &[&Tensor],
+        _: &Tensor,
+        g: &Tensor,
+        _: &[bool],
+    ) -> Vec<Option<GradPart>> {
+        vec![Some(GradPart::Rows {
+            start: self.start,
+            grad: g.clone(),
+        })]
     }
 }
 

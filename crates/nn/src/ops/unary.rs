@@ -27,9 +27,10 @@ impl<F: UnaryFn> Op for Unary<F> {
         let (xd, yd, gd) = (x[0].data(), y.data(), g.data());
         let mut out = vec![0.0; xd.len()];
         par_loop::fill_indexed(&mut out, |start, chunk| {
-            for (k, o) in chunk.iter_mut().enumerate() {
-                let i = start + k;
-                *o = gd[i] * self.0.df(xd[i], yd[i]);
+            let n = chunk.len();
+            let (xs, ys, gs) = (&xd[start..][..n], &yd[start..][..n], &gd[start..][..n]);
+            for (((o, &x), &y), &g) in chunk.iter_mut().zip(xs).zip(ys).zip(gs) {
+                *o = g * self.0.df(x, y);
             }
         });
         vec![Some(Tensor::from_vec(out, x[0].shape()))]

@@ -4,6 +4,7 @@
 
 use std::collections::BTreeMap;
 
+use crate::kernels::simd::widest;
 use crate::{Grads, ParamId, ParamStore, Tensor};
 
 /// Hyperparameters of [`Adam`].
@@ -138,21 +139,40 @@ fn update(
     bc2_sqrt: f32,
 ) {
     let pd = p.data_mut();
-    for (((w, &gr), m), v) in pd
+    let params = pd
         .iter_mut()
         .zip(g.data())
         .zip(st.m.iter_mut())
-        .zip(st.v.iter_mut())
-    {
-        let gr = if c.weight_decay != 0.0 {
-            gr + c.weight_decay * *w
+        .zip(st.v.iter_mut());
+    // Elementwise, so compiled for the widest vectors; the weight-decay test is hoisted out of
+    // the loop for the same reason.
+    let decay = c.weight_decay;
+    widest(|| {
+        if decay != 0.0 {
+            for (((w, &gr), m), v) in params {
+                adam_element(w, gr + decay * *w, m, v, c, step_size, bc2_sqrt);
+            }
         } else {
-            gr
-        };
-        *m = c.beta1 * *m + (1.0 - c.beta1) * gr;
-        *v = c.beta2 * *v + (1.0 - c.beta2) * gr * gr;
-        *w -= step_size * *m / (v.sqrt() / bc2_sqrt + c.eps);
-    }
+            for (((w, &gr), m), v) in params {
+                adam_element(w, gr, m, v, c, step_size, bc2_sqrt);
+            }
+        }
+    });
+}
+
+#[inline(always)]
+fn adam_element(
+    w: &mut f32,
+    gr: f32,
+    m: &mut f32,
+    v: &mut f32,
+    c: AdamConfig,
+    step_size: f32,
+    bc2_sqrt: f32,
+) {
+    *m = c.beta1 * *m + (1.0 - c.beta1) * gr;
+    *v = c.beta2 * *v + (1.0 - c.beta2) * gr * gr;
+    *w -= step_size * *m / (v.sqrt() / bc2_sqrt + c.eps);
 }
 
 #[cfg(test)]

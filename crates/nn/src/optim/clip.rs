@@ -1,16 +1,29 @@
 //! Global-norm gradient clipping (PyTorch's `clip_grad_norm_`).
 
+use crate::kernels::simd::widest;
 use crate::{Grads, ParamId};
 
 /// The L2 norm of the gradients of `ids` taken together (missing gradients count as zero).
 pub fn grad_norm(grads: &Grads, ids: &[ParamId]) -> f32 {
-    let s: f64 = ids
-        .iter()
-        .filter_map(|&id| grads.param(id))
-        .flat_map(|g| g.data().iter())
-        .map(|&v| v as f64 * v as f64)
-        .sum();
-    s.sqrt() as f32
+    // Sixteen f64 partial sums in a fixed order: the loop vectorises, and the result is the
+    // same on every CPU and thread count.
+    const LANES: usize = 16;
+    let mut acc = [0f64; LANES];
+    widest(|| {
+        for g in ids.iter().filter_map(|&id| grads.param(id)) {
+            let chunks = g.data().chunks_exact(LANES);
+            let tail = chunks.remainder();
+            for c in chunks {
+                for (a, &v) in acc.iter_mut().zip(c) {
+                    *a += v as f64 * v as f64;
+                }
+            }
+            for (a, &v) in acc.iter_mut().zip(tail) {
+                *a += v as f64 * v as f64;
+            }
+        }
+    });
+    acc.iter().sum::<f64>().sqrt() as f32
 }
 
 /// Scales the gradients of `ids` by `min(1, max_norm / (norm + 1e-6))` and returns the norm
@@ -21,7 +34,8 @@ pub fn clip_grad_norm(grads: &mut Grads, ids: &[ParamId], max_norm: f32) -> f32 
     if coef < 1.0 {
         for &id in ids {
             if let Some(g) = grads.param_mut(id) {
-                g.data_mut().iter_mut().for_each(|v| *v *= coef);
+                let g = g.data_mut();
+                widest(|| g.iter_mut().for_each(|v| *v *= coef));
             }
         }
     }

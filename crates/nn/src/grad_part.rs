@@ -1,0 +1,225 @@
+//! Gradient contributions in the form an op can produce them cheaply, and their accumulation.
+//!
+//! A weight shared by the `T` steps of a recurrent loop receives `T` contributions `Gₜᵀ·xₜ`, each
+//! a product with an inner dimension of only the batch size (16 in the paper's RSSM). Computed one
+//! by one, every contribution reads and writes the whole weight-sized gradient for a few FLOPs per
+//! element. Returned as [`GradPart::Outer`] they are kept until the weight's node is reached in the
+//! reverse sweep (all its contributions are in by then) and summed by one GEMM over the stacked
+//! rows: `Σₜ Gₜᵀ·xₜ = [G₁; …; G_T]ᵀ·[x₁; …; x_T]`. Likewise a row slice's gradient
+//! ([`GradPart::Rows`]) is added into its rows instead of being spread over a zero-filled
+//! full-size tensor per step.
+
+use crate::kernels::gemm::{gemm, Trans};
+use crate::threads::par_for;
+use crate::{Shape, Tensor};
+
+/// One input's gradient, as returned by [`crate::Op::backward_parts`].
+#[derive(Clone, Debug)]
+pub enum GradPart {
+    /// The whole gradient, with the input's number of elements.
+    Dense(Tensor),
+    /// The gradient of rows `start..start + n` of the input's first axis, where `grad` holds `n`
+    /// such rows; zero elsewhere.
+    Rows {
+        /// First row.
+        start: usize,
+        /// The rows' gradient.
+        grad: Tensor,
+    },
+    /// `aᵀ·b` for `a: [n, p]` and `b: [n, q]` (both viewed as matrices with the last axis as
+    /// columns), for an input of `p·q` elements such as a `[p, q]` weight.
+    Outer {
+        /// The left factor, e.g. the output gradient `G`.
+        a: Tensor,
+        /// The right factor, e.g. the layer's input `x`.
+        b: Tensor,
+    },
+}
+
+impl GradPart {
+    /// The tensors whose values make up this part (for the NaN check).
+    pub(crate) fn tensors(&self) -> Vec<&Tensor> {
+        match self {
+            GradPart::Dense(t) | GradPart::Rows { grad: t, .. } => vec![t],
+            GradPart::Outer { a, b } => vec![a, b],
+        }
+    }
+
+    /// The dense gradient for an input of shape `shape`.
+    ///
+    /// # Panics
+    /// If the part does not fit `shape`.
+    #[track_caller]
+    pub fn into_dense(self, shape: Shape) -> Tensor {
+        let mut acc = GradAcc::default();
+        acc.add(self, "into_dense", 0, shape);
+        acc.finish(shape)
+    }
+}
+
+/// The sum of the gradient parts one node has received so far.
+#[derive(Default)]
+pub(crate) struct GradAcc {
+    dense: Option<Tensor>,
+    outer: Vec<(Tensor, Tensor)>,
+}
+
+impl GradAcc {
+    /// Adds `part` for a node of shape `shape`; `op` and `input` name the producer in panics.
+    #[track_caller]
+    pub(crate) fn add(&mut self, part: GradPart, op: &str, input: usize, shape: Shape) {
+        match part {
+            GradPart::Dense(g) => {
+                assert_eq!(
+                    g.numel(),
+                    shape.numel(),
+                    "op `{op}`: gradient {input} has shape {:?}, input has {shape:?}",
+                    g.shape()
+                );
+                match &mut self.dense {
+                    Some(acc) => acc.add_assign_scaled(&g, 1.0),
+                    slot => {
+                        *slot = Some(if g.shape() == shape {
+                            g
+                        } else {
+                            g.reshape(shape)
+                        })
+                    }
+                }
+            }
+            GradPart::Rows { start, grad } => {
+                let row = shape.numel() / shape.dims().first().copied().unwrap_or(1).max(1);
+                let (lo, n) = (start * row, grad.numel());
+                assert!(
+                    shape.rank() > 0 && grad.numel() % row.max(1) == 0 && lo + n <= shape.numel(),
+                    "op `{op}`: gradient {input} for rows from {start} has shape {:?}, input has {shape:?}",
+                    grad.shape()
+                );
+                let acc = self.dense.get_or_insert_with(|| Tensor::zeros(shape));
+                for (a, &g) in acc.data_mut()[lo..lo + n].iter_mut().zip(grad.data()) {
+                    *a += g;
+                }
+            }
+            GradPart::Outer { a, b } => {
+                let (p, q) = (a.shape().last(), b.shape().last());
+                assert!(
+                    a.shape().rows() == b.shape().rows() && p * q == shape.numel(),
+                    "op `{op}`: gradient {input} as outer product of {:?} and {:?}, input has {shape:?}",
+                    a.shape(),
+                    b.shape()
+                );
+                self.outer.push((a, b));
+            }
+        }
+    }
+
+    /// The total gradient, of shape `shape`.
+    pub(crate) fn finish(self, shape: Shape) -> Tensor {
+        let GradAcc { dense, outer } = self;
+        if outer.is_empty() {
+            return dense.unwrap_or_else(|| Tensor::zeros(shape));
+        }
+        let (p, q) = (outer[0].0.shape().last(), outer[0].1.shape().last());
+        let n: usize = outer.iter().map(|(a, _)| a.shape().rows()).sum();
+        let (mut out, accumulate) = match dense {
+            Some(d) => (d.into_vec(), true),
+            None => (vec![0.0; p * q], false),
+        };
+        let stack = |pick: fn(&(Tensor, Tensor)) -> &Tensor| -> std::borrow::Cow<'_, [f32]> {
+            if outer.len() == 1 {
+                return pick(&outer[0]).data().into();
+            }
+            let mut all = Vec::with_capacity(n * pick(&outer[0]).shape().last());
+            for t in &outer {
+                all.extend_from_slice(pick(t).data());
+            }
+            all.into()
+        };
+        let (a, b) = (stack(|t| &t.0), stack(|t| &t.1));
+        gemm(
+            &mut out,
+            &a,
+            Trans::Yes,
+            &b,
+            Trans::No,
+            p,
+            n,
+            q,
+            accumulate,
+            par_for(2 * n * p * q),
+        );
+        Tensor::from_vec(out, shape)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn t(v: &[f32], shape: &[usize]) -> Tensor {
+        Tensor::from_vec(v.to_vec(), Shape::new(shape))
+    }
+
+    #[test]
+    fn parts_sum_to_the_dense_gradient() {
+        let shape = Shape::new(&[2, 3]);
+        let mut acc = GradAcc::default();
+        acc.add(GradPart::Dense(t(&[1.; 6], &[2, 3])), "t", 0, shape);
+        acc.add(
+            GradPart::Rows {
+                start: 1,
+                grad: t(&[1., 2., 3.], &[1, 3]),
+            },
+            "t",
+            0,
+            shape,
+        );
+        // aᵀ·b with a = [[1, 0], [0, 2]] (2 rows, p = 2), b = [[1, 1, 1], [1, 0, 0]] (q = 3).
+        acc.add(
+            GradPart::Outer {
+                a: t(&[1., 0.], &[1, 2]),
+                b: t(&[1., 1., 1.], &[1, 3]),
+            },
+            "t",
+            0,
+            shape,
+        );
+        acc.add(
+            GradPart::Outer {
+                a: t(&[0., 2.], &[1, 2]),
+                b: t(&[1., 0., 0.], &[1, 3]),
+            },
+            "t",
+            0,
+            shape,
+        );
+        let g = acc.finish(shape);
+        assert_eq!(g.data(), &[2., 2., 2., 4., 3., 4.]);
+        assert_eq!(g.dims(), &[2, 3]);
+    }
+
+    #[test]
+    fn rows_alone_start_from_zero() {
+        let g = GradPart::Rows {
+            start: 2,
+            grad: t(&[5., 6.], &[1, 2]),
+        }
+        .into_dense(Shape::new(&[3, 2]));
+        assert_eq!(g.data(), &[0., 0., 0., 0., 5., 6.]);
+    }
+
+    #[test]
+    #[should_panic(expected = "op `t`: gradient 1 as outer product")]
+    fn outer_of_the_wrong_size_names_the_op() {
+        let mut acc = GradAcc::default();
+        acc.add(
+            GradPart::Outer {
+                a: t(&[1., 0.], &[1, 2]),
+                b: t(&[1., 1.], &[1, 2]),
+            },
+            "t",
+            1,
+            Shape::new(&[2, 3]),
+        );
+    }
+}
