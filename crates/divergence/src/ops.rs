@@ -12,9 +12,11 @@ pub struct SafeSqrt;
 
 impl UnaryFn for SafeSqrt {
     const NAME: &'static str = "safe_sqrt";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         x.max(0.0).sqrt()
     }
+    #[inline(always)]
     fn df(&self, _x: f32, y: f32) -> f32 {
         if y > 0.0 {
             0.5 / y
@@ -32,9 +34,11 @@ pub struct OneMinusExp;
 
 impl UnaryFn for OneMinusExp {
     const NAME: &'static str = "one_minus_exp";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         -x.exp_m1()
     }
+    #[inline(always)]
     fn df(&self, _x: f32, y: f32) -> f32 {
         y - 1.0
     }

@@ -262,12 +262,14 @@ impl RecurrentCell for Ls3cCell {
     fn step<'t>(&self, x: Var<'t>, s: Var<'t>) -> Var<'t> {
         let t = x.tape();
         let a_s = self.transition(s);
-        let mut inputs = vec![x, s, a_s, t.param(self.w), t.param(self.u)];
+        let (w, u) = (t.param(self.w), t.param(self.u));
+        let mut inputs = vec![x, s, a_s, w, u];
         inputs.extend(self.biases(x));
-        t.apply(
-            Ls3cStep::new(self.b_z.is_some(), self.b_s.is_some()),
-            &inputs,
-        )
+        let mut op = Ls3cStep::new(self.b_z.is_some(), self.b_s.is_some());
+        if nn::ops::linear::SMALL_BATCH.contains(&x.shape().rows()) {
+            op.weights_t = Some((t.transposed(w), t.transposed(u)));
+        }
+        t.apply(op, &inputs)
     }
 
     #[track_caller]

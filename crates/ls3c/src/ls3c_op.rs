@@ -8,11 +8,13 @@
 //!
 //! Backward, for `G = ∂L/∂s'`:
 //! `∂As = G ⊙ z`, `∂a_z = G ⊙ (As − c) ⊙ z(1 − z)`, `∂a_s = G ⊙ (1 − z) ⊙ (1 − c²)`,
-//! `∂a = [∂a_z, ∂a_s]`; `∂x = ∂a·W`, `∂W = ∂aᵀ·x`, `∂s = ∂a·U`, `∂U = ∂aᵀ·s`,
+//! `∂a = [∂a_z, ∂a_s]`; `∂x = ∂a·W`, `∂W = ∂aᵀ·x`, `∂s = ∂a·U`, `∂U = ∂aᵀ·s` (the last two
+//! left to the tape as outer products, see [`GradPart::Outer`]),
 //! `∂b_z = Σ_rows ∂a_z`, `∂b_s = Σ_rows ∂a_s`.
 
+use nn::kernels::simd::widest;
 use nn::ops::math::{sigmoid, tanh};
-use nn::{Op, Tensor};
+use nn::{GradPart, Op, Tensor};
 
 use crate::mm;
 
@@ -24,6 +26,9 @@ pub struct Ls3cStep {
     pub bias_z: bool,
     /// Whether a candidate bias `b_s` follows (after `b_z` when both are present).
     pub bias_s: bool,
+    /// `Wᵀ` and `Uᵀ` for small batches, so the products read them without repacking (see
+    /// [`nn::Tape::transposed`] and [`nn::ops::linear::SMALL_BATCH`]).
+    pub weights_t: Option<(Tensor, Tensor)>,
     z: Vec<f32>,
     c: Vec<f32>,
 }
@@ -70,24 +75,46 @@ impl Op for Ls3cStep {
             bias[d..].copy_from_slice(x[k].data());
         }
         let mut a = mm::rows_of(&bias, rows);
-        mm::xwt(&mut a, x[0].data(), x[3].data(), rows, h, 2 * d);
-        mm::xwt(&mut a, x[1].data(), x[4].data(), rows, d, 2 * d);
+        match &self.weights_t {
+            Some((w_t, u_t)) => {
+                mm::xw(&mut a, x[0].data(), w_t.data(), rows, h, 2 * d);
+                mm::xw(&mut a, x[1].data(), u_t.data(), rows, d, 2 * d);
+            }
+            None => {
+                mm::xwt(&mut a, x[0].data(), x[3].data(), rows, h, 2 * d);
+                mm::xwt(&mut a, x[1].data(), x[4].data(), rows, d, 2 * d);
+            }
+        }
         let asd = x[2].data();
         let (mut z, mut c, mut out) = (
             vec![0.0; rows * d],
             vec![0.0; rows * d],
             vec![0.0; rows * d],
         );
-        for b in 0..rows {
-            let a = &a[b * 2 * d..][..2 * d];
-            for j in 0..d {
-                let i = b * d + j;
-                let (zi, ci) = (sigmoid(a[j]), tanh(a[d + j]));
-                // z ⊙ As + (1 − z) ⊙ c = c + z ⊙ (As − c)
-                out[i] = ci + zi * (asd[i] - ci);
-                (z[i], c[i]) = (zi, ci);
-            }
-        }
+        widest(
+            #[inline(always)]
+            || {
+                for ((((a, z), c), out), asd) in a
+                    .chunks_exact(2 * d)
+                    .zip(z.chunks_exact_mut(d))
+                    .zip(c.chunks_exact_mut(d))
+                    .zip(out.chunks_exact_mut(d))
+                    .zip(asd.chunks_exact(d))
+                {
+                    let (a_z, a_s) = a.split_at(d);
+                    for (z, &a) in z.iter_mut().zip(a_z) {
+                        *z = sigmoid(a);
+                    }
+                    for (c, &a) in c.iter_mut().zip(a_s) {
+                        *c = tanh(a);
+                    }
+                    // z ⊙ As + (1 − z) ⊙ c = c + z ⊙ (As − c)
+                    for (((o, &z), &c), &s) in out.iter_mut().zip(&*z).zip(&*c).zip(asd) {
+                        *o = c + z * (s - c);
+                    }
+                }
+            },
+        );
         (self.z, self.c) = (z, c);
         Tensor::from_vec(out, ss)
     }
@@ -95,10 +122,26 @@ impl Op for Ls3cStep {
     fn backward(
         &self,
         x: &[&Tensor],
-        _: &Tensor,
+        y: &Tensor,
         g: &Tensor,
         needs: &[bool],
     ) -> Vec<Option<Tensor>> {
+        let parts = self.backward_parts(x, y, g, needs);
+        parts
+            .into_iter()
+            .zip(x)
+            .map(|(p, xi)| p.map(|p| p.into_dense(xi.shape())))
+            .collect()
+    }
+
+    /// `∂W` and `∂U` go to the tape as outer products, summed over all steps in one GEMM each.
+    fn backward_parts(
+        &self,
+        x: &[&Tensor],
+        _: &Tensor,
+        g: &Tensor,
+        needs: &[bool],
+    ) -> Vec<Option<GradPart>> {
         let (rows, h, d) = (
             x[0].shape().rows(),
             x[0].shape().last(),
@@ -107,15 +150,30 @@ impl Op for Ls3cStep {
         let (gd, asd) = (g.data(), x[2].data());
         let mut da = vec![0.0; rows * 2 * d];
         let mut das = vec![0.0; rows * d];
-        for b in 0..rows {
-            for j in 0..d {
-                let i = b * d + j;
-                let (z, c) = (self.z[i], self.c[i]);
-                da[b * 2 * d + j] = gd[i] * (asd[i] - c) * z * (1.0 - z);
-                da[b * 2 * d + d + j] = gd[i] * (1.0 - z) * (1.0 - c * c);
-                das[i] = gd[i] * z;
-            }
-        }
+        widest(
+            #[inline(always)]
+            || {
+                for (((((da, das), g), s), z), c) in da
+                    .chunks_exact_mut(2 * d)
+                    .zip(das.chunks_exact_mut(d))
+                    .zip(gd.chunks_exact(d))
+                    .zip(asd.chunks_exact(d))
+                    .zip(self.z.chunks_exact(d))
+                    .zip(self.c.chunks_exact(d))
+                {
+                    let (da_z, da_s) = da.split_at_mut(d);
+                    for ((((o, &g), &s), &z), &c) in da_z.iter_mut().zip(g).zip(s).zip(z).zip(c) {
+                        *o = g * (s - c) * z * (1.0 - z);
+                    }
+                    for (((o, &g), &z), &c) in da_s.iter_mut().zip(g).zip(z).zip(c) {
+                        *o = g * (1.0 - z) * (1.0 - c * c);
+                    }
+                    for ((o, &g), &z) in das.iter_mut().zip(g).zip(z) {
+                        *o = g * z;
+                    }
+                }
+            },
+        );
         let gx = needs[0].then(|| {
             let mut gx = vec![0.0; rows * h];
             mm::gw(&mut gx, &da, x[3].data(), rows, h, 2 * d);
@@ -127,20 +185,30 @@ impl Op for Ls3cStep {
             Tensor::from_vec(gs, x[1].shape())
         });
         let gas = needs[2].then(|| Tensor::from_vec(das, x[2].shape()));
-        let gw = needs[3]
-            .then(|| Tensor::from_vec(mm::gtx(&da, x[0].data(), rows, h, 2 * d), x[3].shape()));
-        let gu = needs[4]
-            .then(|| Tensor::from_vec(mm::gtx(&da, x[1].data(), rows, d, 2 * d), x[4].shape()));
-        let mut out = vec![gx, gs, gas, gw, gu];
+        let da_t = Tensor::from_vec(da, [rows, 2 * d]);
+        let gw = needs[3].then(|| GradPart::Outer {
+            a: da_t.clone(),
+            b: x[0].reshape([rows, h]),
+        });
+        let gu = needs[4].then(|| GradPart::Outer {
+            a: da_t.clone(),
+            b: x[1].reshape([rows, d]),
+        });
+        let dense = |t: Option<Tensor>| t.map(GradPart::Dense);
+        let mut out = vec![dense(gx), dense(gs), dense(gas), gw, gu];
         if x.len() > 5 {
-            let sums = mm::col_sums(&da, 2 * d);
+            let sums = mm::col_sums(da_t.data(), 2 * d);
             let mut k = 5;
             if self.bias_z {
-                out.push(needs[k].then(|| Tensor::from_slice(&sums[..d], x[k].shape())));
+                out.push(
+                    needs[k].then(|| GradPart::Dense(Tensor::from_slice(&sums[..d], x[k].shape()))),
+                );
                 k += 1;
             }
             if self.bias_s {
-                out.push(needs[k].then(|| Tensor::from_slice(&sums[d..], x[k].shape())));
+                out.push(
+                    needs[k].then(|| GradPart::Dense(Tensor::from_slice(&sums[d..], x[k].shape()))),
+                );
             }
         }
         out

@@ -1,5 +1,6 @@
-//! The three row-major matrix products of a dense layer `y = x·Wᵀ` (`W` stored `[out, in]`) and
-//! its adjoints, on `nn`'s faer GEMM.
+//! The row-major matrix products of a dense layer `y = x·Wᵀ` (`W` stored `[out, in]`) and its
+//! input gradient, on `nn`'s faer GEMM (the weight gradient `Gᵀ·x` is left to the tape, see
+//! [`nn::GradPart::Outer`]).
 
 use nn::kernels::gemm::{gemm, Trans};
 use nn::threads::par_for;
@@ -10,29 +11,16 @@ pub(crate) fn xwt(y: &mut [f32], x: &[f32], w: &[f32], rows: usize, d_in: usize,
     gemm(y, x, Trans::No, w, Trans::Yes, rows, d_in, d_out, true, par);
 }
 
+/// `y [rows, out] (+)= x [rows, in] · Wt` with `Wt = Wᵀ` stored `[in, out]`.
+pub(crate) fn xw(y: &mut [f32], x: &[f32], wt: &[f32], rows: usize, d_in: usize, d_out: usize) {
+    let par = par_for(2 * rows * d_in * d_out);
+    gemm(y, x, Trans::No, wt, Trans::No, rows, d_in, d_out, true, par);
+}
+
 /// `gx [rows, in] (+)= G [rows, out] · W`: the gradient with respect to `x`.
 pub(crate) fn gw(gx: &mut [f32], g: &[f32], w: &[f32], rows: usize, d_in: usize, d_out: usize) {
     let par = par_for(2 * rows * d_in * d_out);
     gemm(gx, g, Trans::No, w, Trans::No, rows, d_out, d_in, true, par);
-}
-
-/// `gW [out, in] = Gᵀ · x`: the gradient with respect to `W`.
-pub(crate) fn gtx(g: &[f32], x: &[f32], rows: usize, d_in: usize, d_out: usize) -> Vec<f32> {
-    let par = par_for(2 * rows * d_in * d_out);
-    let mut out = vec![0.0; d_out * d_in];
-    gemm(
-        &mut out,
-        g,
-        Trans::Yes,
-        x,
-        Trans::No,
-        d_out,
-        rows,
-        d_in,
-        false,
-        par,
-    );
-    out
 }
 
 /// Column sums of a `[rows, n]` matrix: the gradient of a broadcast bias.

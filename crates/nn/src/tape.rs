@@ -103,6 +103,8 @@ pub struct Tape<'s> {
     grad_enabled: Cell<bool>,
     nan_check: Cell<bool>,
     profile: RefCell<Option<BTreeMap<&'static str, OpTime>>>,
+    // Transposed values of 2-D nodes, by node id (see `Tape::transposed`).
+    transposed: RefCell<BTreeMap<usize, Tensor>>,
 }
 
 /// Time spent in one kind of op, collected when [`Tape::set_profiling`] is on.
@@ -135,6 +137,7 @@ impl<'s> Tape<'s> {
             grad_enabled: Cell::new(true),
             nan_check: Cell::new(false),
             profile: RefCell::new(None),
+            transposed: RefCell::new(BTreeMap::new()),
         }
     }
 
@@ -191,6 +194,34 @@ impl<'s> Tape<'s> {
                 e.backward_s += dt;
             }
         }
+    }
+
+    /// The value of the 2-D node `v`, transposed, computed once per node: a weight that many small
+    /// products use (the steps of a recurrent loop) is transposed once so that every product reads
+    /// it in the layout faer's kernels take without repacking. Node values never change, so the
+    /// copy stays valid for the tape's life.
+    ///
+    /// # Panics
+    /// If `v` is not 2-D.
+    #[track_caller]
+    pub fn transposed(&self, v: Var<'_>) -> Tensor {
+        if let Some(t) = self.transposed.borrow().get(&v.id) {
+            return t.clone();
+        }
+        let x = self.value_of(v.id);
+        let d = x.dims();
+        assert_eq!(
+            d.len(),
+            2,
+            "transposed: node of shape {:?} is not 2-D",
+            x.shape()
+        );
+        let t = Tensor::from_vec(
+            crate::ops::transpose::transpose_data(x.data(), 1, d[0], d[1]),
+            [d[1], d[0]],
+        );
+        self.transposed.borrow_mut().insert(v.id, t.clone());
+        t
     }
 
     /// Number of nodes recorded so far.
@@ -481,6 +512,7 @@ impl<'s> Tape<'s> {
         }
         if free {
             nodes.clear();
+            self.transposed.borrow_mut().clear();
             self.param_nodes
                 .borrow_mut()
                 .iter_mut()

@@ -66,7 +66,10 @@ impl ConvGeom {
 
 /// Unfolds one image (`h·w·c` values) into `oh·ow` rows of `kh·kw·c`.
 pub fn im2col(img: &[f32], g: &ConvGeom, cols: &mut [f32]) {
-    widest(|| im2col_body(img, g, cols));
+    widest(
+        #[inline(always)]
+        || im2col_body(img, g, cols),
+    );
 }
 
 #[inline(always)]
@@ -119,7 +122,10 @@ fn copy_run(dst: &mut [f32], src: &[f32]) {
 
 /// Folds rows back, adding each into its place of `img` (which the caller zeroes or pre-fills).
 pub fn col2im(cols: &[f32], g: &ConvGeom, img: &mut [f32]) {
-    widest(|| col2im_body(cols, g, img));
+    widest(
+        #[inline(always)]
+        || col2im_body(cols, g, img),
+    );
 }
 
 #[inline(always)]

@@ -16,13 +16,19 @@ const CHUNK: usize = 1 << 14;
 /// widest vector extension (see [`widest`]).
 pub fn fill_indexed(out: &mut [f32], f: impl Fn(usize, &mut [f32]) + Sync) {
     if out.len() < PAR_MIN || crate::threads::threads() == 1 {
-        widest(|| f(0, out));
+        widest(
+            #[inline(always)]
+            || f(0, out),
+        );
     } else {
         out.par_chunks_mut(CHUNK)
             .enumerate()
             .for_each(|(c, chunk)| {
                 clear_upper_state();
-                widest(|| f(c * CHUNK, chunk))
+                widest(
+                    #[inline(always)]
+                    || f(c * CHUNK, chunk),
+                )
             });
     }
 }
@@ -30,12 +36,16 @@ pub fn fill_indexed(out: &mut [f32], f: impl Fn(usize, &mut [f32]) + Sync) {
 /// Maps `x` to a new vector elementwise, in parallel when large.
 pub fn map(x: &[f32], f: impl Fn(f32) -> f32 + Sync) -> Vec<f32> {
     let mut out = vec![0.0; x.len()];
-    fill_indexed(&mut out, |start, chunk| {
-        let n = chunk.len();
-        for (o, &v) in chunk.iter_mut().zip(&x[start..start + n]) {
-            *o = f(v);
-        }
-    });
+    fill_indexed(
+        &mut out,
+        #[inline(always)]
+        |start, chunk| {
+            let n = chunk.len();
+            for (o, &v) in chunk.iter_mut().zip(&x[start..start + n]) {
+                *o = f(v);
+            }
+        },
+    );
     out
 }
 
@@ -43,16 +53,20 @@ pub fn map(x: &[f32], f: impl Fn(f32) -> f32 + Sync) -> Vec<f32> {
 pub fn zip(a: &[f32], b: &[f32], f: impl Fn(f32, f32) -> f32 + Sync) -> Vec<f32> {
     debug_assert_eq!(a.len(), b.len());
     let mut out = vec![0.0; a.len()];
-    fill_indexed(&mut out, |start, chunk| {
-        let n = chunk.len();
-        for ((o, &x), &y) in chunk
-            .iter_mut()
-            .zip(&a[start..start + n])
-            .zip(&b[start..start + n])
-        {
-            *o = f(x, y);
-        }
-    });
+    fill_indexed(
+        &mut out,
+        #[inline(always)]
+        |start, chunk| {
+            let n = chunk.len();
+            for ((o, &x), &y) in chunk
+                .iter_mut()
+                .zip(&a[start..start + n])
+                .zip(&b[start..start + n])
+            {
+                *o = f(x, y);
+            }
+        },
+    );
     out
 }
 

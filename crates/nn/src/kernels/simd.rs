@@ -91,18 +91,21 @@ mod tests {
                 .collect()
         };
         let scalar = eval(&x);
-        let vector = widest(|| {
-            let mut out = Vec::with_capacity(4 * x.len());
-            for &v in &x {
-                out.extend([
-                    math::exp(v),
-                    math::tanh(v),
-                    math::sigmoid(v),
-                    math::exp_m1(v),
-                ]);
-            }
-            out.into_iter().map(f32::to_bits).collect::<Vec<_>>()
-        });
+        let vector = widest(
+            #[inline(always)]
+            || {
+                let mut out = Vec::with_capacity(4 * x.len());
+                for &v in &x {
+                    out.extend([
+                        math::exp(v),
+                        math::tanh(v),
+                        math::sigmoid(v),
+                        math::exp_m1(v),
+                    ]);
+                }
+                out.into_iter().map(f32::to_bits).collect::<Vec<_>>()
+            },
+        );
         assert_eq!(scalar, vector);
     }
 }

@@ -10,9 +10,11 @@ pub struct Abs;
 
 impl UnaryFn for Abs {
     const NAME: &'static str = "abs";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         x.abs()
     }
+    #[inline(always)]
     fn df(&self, x: f32, _y: f32) -> f32 {
         if x > 0.0 {
             1.0

@@ -15,9 +15,11 @@ pub struct Affine {
 
 impl UnaryFn for Affine {
     const NAME: &'static str = "affine";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         self.scale * x + self.shift
     }
+    #[inline(always)]
     fn df(&self, _x: f32, _y: f32) -> f32 {
         self.scale
     }

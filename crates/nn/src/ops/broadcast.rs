@@ -63,11 +63,25 @@ pub fn zip_broadcast(
     let (ad, bd) = (a.data(), b.data());
     if b.numel() == 1 {
         let y = bd[0];
-        return Tensor::from_vec(par_loop::map(ad, |x| f(x, y)), out);
+        return Tensor::from_vec(
+            par_loop::map(
+                ad,
+                #[inline(always)]
+                |x| f(x, y),
+            ),
+            out,
+        );
     }
     if a.numel() == 1 {
         let x = ad[0];
-        return Tensor::from_vec(par_loop::map(bd, |y| f(x, y)), out);
+        return Tensor::from_vec(
+            par_loop::map(
+                bd,
+                #[inline(always)]
+                |y| f(x, y),
+            ),
+            out,
+        );
     }
     let (dims, sa) = strides_in(a.shape(), out);
     let (_, sb) = strides_in(b.shape(), out);

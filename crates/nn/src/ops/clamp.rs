@@ -15,9 +15,11 @@ pub struct Clamp {
 
 impl UnaryFn for Clamp {
     const NAME: &'static str = "clamp";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         x.clamp(self.lo, self.hi)
     }
+    #[inline(always)]
     fn df(&self, x: f32, _y: f32) -> f32 {
         if x > self.lo && x < self.hi {
             1.0

@@ -37,16 +37,22 @@ pub struct Conv2dOp {
 
 /// `max(v, 0)` in place.
 pub(crate) fn relu_in_place(v: &mut [f32]) {
-    widest(|| v.iter_mut().for_each(|x| *x = x.max(0.0)));
+    widest(
+        #[inline(always)]
+        || v.iter_mut().for_each(|x| *x = x.max(0.0)),
+    );
 }
 
 /// `g ⊙ [y > 0]` into `dst`.
 pub(crate) fn mask_by_output(dst: &mut [f32], g: &[f32], y: &[f32]) {
-    widest(|| {
-        for ((d, &g), &y) in dst.iter_mut().zip(g).zip(y) {
-            *d = if y > 0.0 { g } else { 0.0 };
-        }
-    });
+    widest(
+        #[inline(always)]
+        || {
+            for ((d, &g), &y) in dst.iter_mut().zip(g).zip(y) {
+                *d = if y > 0.0 { g } else { 0.0 };
+            }
+        },
+    );
 }
 
 /// Column sums of `g ⊙ [y > 0]` (or of `g` without the mask).
@@ -79,7 +85,10 @@ pub(crate) fn column_sums(g: &[f32], mask: Option<&[f32]>, width: usize) -> Vec<
             }
         }
     };
-    widest(|| add_rows(&mut acc, &g[..full], mask.map(|y| &y[..full]), wide));
+    widest(
+        #[inline(always)]
+        || add_rows(&mut acc, &g[..full], mask.map(|y| &y[..full]), wide),
+    );
     let mut sums = vec![0.0; width];
     for part in acc.chunks_exact(width) {
         for (s, &p) in sums.iter_mut().zip(part) {

@@ -10,6 +10,7 @@ pub struct Elu;
 
 impl UnaryFn for Elu {
     const NAME: &'static str = "elu";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         if x > 0.0 {
             x
@@ -17,6 +18,7 @@ impl UnaryFn for Elu {
             super::math::exp_m1(x)
         }
     }
+    #[inline(always)]
     fn df(&self, x: f32, y: f32) -> f32 {
         if x > 0.0 {
             1.0

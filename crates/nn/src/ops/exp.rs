@@ -10,9 +10,11 @@ pub struct Exp;
 
 impl UnaryFn for Exp {
     const NAME: &'static str = "exp";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         super::math::exp(x)
     }
+    #[inline(always)]
     fn df(&self, _x: f32, y: f32) -> f32 {
         y
     }

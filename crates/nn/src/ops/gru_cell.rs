@@ -24,6 +24,8 @@ use crate::{GradPart, Op, Tensor, Var};
 pub struct GruCellOp {
     // r, z, n and gh_n per row, [B, 4H], kept for backward.
     saved: Vec<f32>,
+    // `W_ihᵀ` and `W_hhᵀ` for small batches (see `linear::SMALL_BATCH`).
+    weights_t: Option<(Tensor, Tensor)>,
 }
 
 impl Op for GruCellOp {
@@ -52,41 +54,78 @@ impl Op for GruCellOp {
             ri.copy_from_slice(x[4].data());
             rh.copy_from_slice(x[5].data());
         }
-        gemm(
-            &mut gi,
-            x[0].data(),
-            Trans::No,
-            x[2].data(),
-            Trans::Yes,
-            b,
-            d_in,
-            3 * hd,
-            true,
-            par_for(6 * b * d_in * hd),
-        );
-        gemm(
-            &mut gh,
-            x[1].data(),
-            Trans::No,
-            x[3].data(),
-            Trans::Yes,
-            b,
-            hd,
-            3 * hd,
-            true,
-            par_for(6 * b * hd * hd),
-        );
+        let (par_i, par_h) = (par_for(6 * b * d_in * hd), par_for(6 * b * hd * hd));
+        let (xd, hdat) = (x[0].data(), x[1].data());
+        match &self.weights_t {
+            Some((wi_t, wh_t)) => {
+                let (wi, wh) = (wi_t.data(), wh_t.data());
+                gemm(
+                    &mut gi,
+                    xd,
+                    Trans::No,
+                    wi,
+                    Trans::No,
+                    b,
+                    d_in,
+                    3 * hd,
+                    true,
+                    par_i,
+                );
+                gemm(
+                    &mut gh,
+                    hdat,
+                    Trans::No,
+                    wh,
+                    Trans::No,
+                    b,
+                    hd,
+                    3 * hd,
+                    true,
+                    par_h,
+                );
+            }
+            None => {
+                let (wi, wh) = (x[2].data(), x[3].data());
+                gemm(
+                    &mut gi,
+                    xd,
+                    Trans::No,
+                    wi,
+                    Trans::Yes,
+                    b,
+                    d_in,
+                    3 * hd,
+                    true,
+                    par_i,
+                );
+                gemm(
+                    &mut gh,
+                    hdat,
+                    Trans::No,
+                    wh,
+                    Trans::Yes,
+                    b,
+                    hd,
+                    3 * hd,
+                    true,
+                    par_h,
+                );
+            }
+        }
         self.saved = vec![0.0; b * 4 * hd];
         let mut out = vec![0.0; b * hd];
         let h_all = x[1].data();
-        widest(|| {
-            for (row, o) in out.chunks_exact_mut(hd).enumerate() {
-                let (gi, gh) = (&gi[row * 3 * hd..][..3 * hd], &gh[row * 3 * hd..][..3 * hd]);
-                let h = &h_all[row * hd..][..hd];
-                let s = &mut self.saved[row * 4 * hd..][..4 * hd];
-                gates_forward(gi, gh, h, s, o);
-            }
-        });
+        widest(
+            #[inline(always)]
+            || {
+                for (row, o) in out.chunks_exact_mut(hd).enumerate() {
+                    let (gi, gh) = (&gi[row * 3 * hd..][..3 * hd], &gh[row * 3 * hd..][..3 * hd]);
+                    let h = &h_all[row * hd..][..hd];
+                    let s = &mut self.saved[row * 4 * hd..][..4 * hd];
+                    gates_forward(gi, gh, h, s, o);
+                }
+            },
+        );
         Tensor::from_vec(out, [b, hd])
     }
     fn backward(
@@ -115,20 +154,23 @@ impl Op for GruCellOp {
         let mut di = vec![0.0; b * 3 * hd];
         let mut dh_gates = vec![0.0; b * 3 * hd];
         let mut dh = vec![0.0; b * hd];
-        widest(|| {
-            for row in 0..b {
-                let s = &self.saved[row * 4 * hd..][..4 * hd];
-                let (gr, h) = (&g.data()[row * hd..][..hd], &x[1].data()[row * hd..][..hd]);
-                gates_backward(
-                    s,
-                    gr,
-                    h,
-                    &mut di[row * 3 * hd..][..3 * hd],
-                    &mut dh_gates[row * 3 * hd..][..3 * hd],
-                    &mut dh[row * hd..][..hd],
-                );
-            }
-        });
+        widest(
+            #[inline(always)]
+            || {
+                for row in 0..b {
+                    let s = &self.saved[row * 4 * hd..][..4 * hd];
+                    let (gr, h) = (&g.data()[row * hd..][..hd], &x[1].data()[row * hd..][..hd]);
+                    gates_backward(
+                        s,
+                        gr,
+                        h,
+                        &mut di[row * 3 * hd..][..3 * hd],
+                        &mut dh_gates[row * 3 * hd..][..3 * hd],
+                        &mut dh[row * hd..][..hd],
+                    );
+                }
+            },
+        );
         let gx = needs[0].then(|| {
             let mut gx = vec![0.0; b * d_in];
             gemm(
@@ -255,8 +297,14 @@ pub fn gru_cell<'t>(
     b_ih: Var<'t>,
     b_hh: Var<'t>,
 ) -> Var<'t> {
-    x.tape()
-        .apply(GruCellOp::default(), &[x, h, w_ih, w_hh, b_ih, b_hh])
+    let tape = x.tape();
+    let small = super::linear::SMALL_BATCH.contains(&x.shape().rows());
+    let op = GruCellOp {
+        weights_t: (small && w_ih.shape().rank() == 2 && w_hh.shape().rank() == 2)
+            .then(|| (tape.transposed(w_ih), tape.transposed(w_hh))),
+        ..GruCellOp::default()
+    };
+    tape.apply(op, &[x, h, w_ih, w_hh, b_ih, b_hh])
 }
 
 #[cfg(test)]
@@ -277,7 +325,11 @@ mod tests {
     }
 
     fn inputs() -> Vec<crate::Tensor> {
-        let (b, i, h) = (3, 4, 5);
+        inputs_with_rows(3)
+    }
+
+    fn inputs_with_rows(b: usize) -> Vec<crate::Tensor> {
+        let (i, h) = (4, 5);
         vec![
             rand_tensor(&[b, i], -1.0, 1.0, 1),
             rand_tensor(&[b, h], -1.0, 1.0, 2),
@@ -290,7 +342,12 @@ mod tests {
 
     #[test]
     fn grad_matches_finite_differences() {
-        assert_grads(&inputs(), |v| gru_cell(v[0], v[1], v[2], v[3], v[4], v[5]));
+        // 3 rows use the tape's transposed weights, 1 row the weights as stored.
+        for b in [3, 1] {
+            assert_grads(&inputs_with_rows(b), |v| {
+                gru_cell(v[0], v[1], v[2], v[3], v[4], v[5])
+            });
+        }
     }
 
     #[test]

@@ -13,6 +13,7 @@ pub struct LeakyRelu {
 
 impl UnaryFn for LeakyRelu {
     const NAME: &'static str = "leaky_relu";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         if x > 0.0 {
             x
@@ -20,6 +21,7 @@ impl UnaryFn for LeakyRelu {
             self.slope * x
         }
     }
+    #[inline(always)]
     fn df(&self, x: f32, _y: f32) -> f32 {
         if x > 0.0 {
             1.0

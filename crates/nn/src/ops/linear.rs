@@ -10,7 +10,17 @@ use crate::threads::par_for;
 use crate::{GradPart, Op, Tensor, Var};
 
 /// `x·Wᵀ (+ b)`; inputs are `x [.., in]`, `W [out, in]` and optionally `b [out]`.
-pub struct LinearOp;
+#[derive(Default)]
+pub struct LinearOp {
+    /// `Wᵀ [in, out]`, when the caller has it (see [`crate::Tape::transposed`]): the forward
+    /// product then reads it directly instead of repacking `W`.
+    pub weight_t: Option<Tensor>,
+}
+
+/// Products with at most this many rows use the tape's transposed weight: for 16 rows of a
+/// 600×200 weight, repacking `W` costs a third of the product (47 µs against 35 µs), while for
+/// hundreds of rows it is spread over all of them. One row is a dot-product kernel on `W` itself.
+pub const SMALL_BATCH: std::ops::RangeInclusive<usize> = 2..=64;
 
 impl Op for LinearOp {
     fn name(&self) -> &'static str {
@@ -35,19 +45,34 @@ impl Op for LinearOp {
                 row.copy_from_slice(b.data());
             }
         }
-        let (xd, wd, acc) = (x[0].data(), x[1].data(), x.len() > 2);
-        gemm(
-            &mut y,
-            xd,
-            Trans::No,
-            wd,
-            Trans::Yes,
-            rows,
-            d_in,
-            d_out,
-            acc,
-            par_for(2 * rows * d_in * d_out),
-        );
+        let (xd, acc) = (x[0].data(), x.len() > 2);
+        let par = par_for(2 * rows * d_in * d_out);
+        match &self.weight_t {
+            Some(wt) => gemm(
+                &mut y,
+                xd,
+                Trans::No,
+                wt.data(),
+                Trans::No,
+                rows,
+                d_in,
+                d_out,
+                acc,
+                par,
+            ),
+            None => gemm(
+                &mut y,
+                xd,
+                Trans::No,
+                x[1].data(),
+                Trans::Yes,
+                rows,
+                d_in,
+                d_out,
+                acc,
+                par,
+            ),
+        }
         Tensor::from_vec(y, xs.with_dim(xs.rank() - 1, d_out))
     }
     fn backward(
@@ -111,9 +136,13 @@ impl<'t> Var<'t> {
     /// If the last axis of `self` differs from `in`, or the bias length from `out`.
     #[track_caller]
     pub fn linear(self, weight: Var<'t>, bias: Option<Var<'t>>) -> Var<'t> {
+        let op = LinearOp {
+            weight_t: (SMALL_BATCH.contains(&self.shape().rows()) && weight.shape().rank() == 2)
+                .then(|| self.tape().transposed(weight)),
+        };
         match bias {
-            Some(b) => self.apply(LinearOp, &[weight, b]),
-            None => self.apply(LinearOp, &[weight]),
+            Some(b) => self.apply(op, &[weight, b]),
+            None => self.apply(op, &[weight]),
         }
     }
 }
@@ -130,8 +159,16 @@ mod tests {
         assert_grads(&[x.clone(), w.clone(), b], |v| {
             v[0].linear(v[1], Some(v[2]))
         });
-        assert_grads(&[rand_tensor(&[2, 3, 3], -1.0, 1.0, 4), w], |v| {
+        assert_grads(&[rand_tensor(&[2, 3, 3], -1.0, 1.0, 4), w.clone()], |v| {
             v[0].linear(v[1], None)
         });
+        // One row (the dot-product kernel) and more rows than `SMALL_BATCH` (no transposed
+        // weight) take the other two forward paths.
+        for (rows, seed) in [(1, 5), (70, 6)] {
+            assert_grads(
+                &[rand_tensor(&[rows, 3], -1.0, 1.0, seed), w.clone()],
+                |v| v[0].linear(v[1], None),
+            );
+        }
     }
 }

@@ -10,9 +10,11 @@ pub struct Log;
 
 impl UnaryFn for Log {
     const NAME: &'static str = "log";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         x.ln()
     }
+    #[inline(always)]
     fn df(&self, x: f32, _y: f32) -> f32 {
         1.0 / x
     }

@@ -73,11 +73,13 @@ pub fn softplus(x: f32) -> f32 {
 #[inline(always)]
 fn ln_1p_unit(u: f32) -> f32 {
     let halve = u > std::f32::consts::SQRT_2 - 1.0;
-    let s = if halve {
-        (u - 1.0) / (u + 3.0)
+    // One division: pick numerator and denominator first.
+    let (num, den) = if halve {
+        (u - 1.0, u + 3.0)
     } else {
-        u / (2.0 + u)
+        (u, 2.0 + u)
     };
+    let s = num / den;
     let s2 = s * s;
     let atanh = s
         * (1.0

@@ -10,9 +10,11 @@ pub struct Neg;
 
 impl UnaryFn for Neg {
     const NAME: &'static str = "neg";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         -x
     }
+    #[inline(always)]
     fn df(&self, _x: f32, _y: f32) -> f32 {
         -1.0
     }

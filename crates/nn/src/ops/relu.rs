@@ -10,9 +10,11 @@ pub struct Relu;
 
 impl UnaryFn for Relu {
     const NAME: &'static str = "relu";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         x.max(0.0)
     }
+    #[inline(always)]
     fn df(&self, x: f32, _y: f32) -> f32 {
         if x > 0.0 {
             1.0

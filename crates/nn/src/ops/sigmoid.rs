@@ -12,9 +12,11 @@ pub struct Sigmoid;
 
 impl UnaryFn for Sigmoid {
     const NAME: &'static str = "sigmoid";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         sigmoid(x)
     }
+    #[inline(always)]
     fn df(&self, _x: f32, y: f32) -> f32 {
         y * (1.0 - y)
     }

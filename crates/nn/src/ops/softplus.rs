@@ -12,9 +12,11 @@ pub struct Softplus;
 
 impl UnaryFn for Softplus {
     const NAME: &'static str = "softplus";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         softplus(x)
     }
+    #[inline(always)]
     fn df(&self, x: f32, _y: f32) -> f32 {
         sigmoid(x)
     }

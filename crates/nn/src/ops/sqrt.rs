@@ -10,9 +10,11 @@ pub struct Sqrt;
 
 impl UnaryFn for Sqrt {
     const NAME: &'static str = "sqrt";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         x.sqrt()
     }
+    #[inline(always)]
     fn df(&self, _x: f32, y: f32) -> f32 {
         0.5 / y
     }

@@ -10,9 +10,11 @@ pub struct Square;
 
 impl UnaryFn for Square {
     const NAME: &'static str = "square";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         x * x
     }
+    #[inline(always)]
     fn df(&self, x: f32, _y: f32) -> f32 {
         2.0 * x
     }

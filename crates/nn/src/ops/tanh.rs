@@ -10,9 +10,11 @@ pub struct Tanh;
 
 impl UnaryFn for Tanh {
     const NAME: &'static str = "tanh";
+    #[inline(always)]
     fn f(&self, x: f32) -> f32 {
         super::math::tanh(x)
     }
+    #[inline(always)]
     fn df(&self, _x: f32, y: f32) -> f32 {
         1.0 - y * y
     }

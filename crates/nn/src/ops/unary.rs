@@ -21,18 +21,29 @@ impl<F: UnaryFn> Op for Unary<F> {
         F::NAME
     }
     fn forward(&mut self, x: &[&Tensor]) -> Tensor {
-        Tensor::from_vec(par_loop::map(x[0].data(), |v| self.0.f(v)), x[0].shape())
+        Tensor::from_vec(
+            par_loop::map(
+                x[0].data(),
+                #[inline(always)]
+                |v| self.0.f(v),
+            ),
+            x[0].shape(),
+        )
     }
     fn backward(&self, x: &[&Tensor], y: &Tensor, g: &Tensor, _: &[bool]) -> Vec<Option<Tensor>> {
         let (xd, yd, gd) = (x[0].data(), y.data(), g.data());
         let mut out = vec![0.0; xd.len()];
-        par_loop::fill_indexed(&mut out, |start, chunk| {
-            let n = chunk.len();
-            let (xs, ys, gs) = (&xd[start..][..n], &yd[start..][..n], &gd[start..][..n]);
-            for (((o, &x), &y), &g) in chunk.iter_mut().zip(xs).zip(ys).zip(gs) {
-                *o = g * self.0.df(x, y);
-            }
-        });
+        par_loop::fill_indexed(
+            &mut out,
+            #[inline(always)]
+            |start, chunk| {
+                let n = chunk.len();
+                let (xs, ys, gs) = (&xd[start..][..n], &yd[start..][..n], &gd[start..][..n]);
+                for (((o, &x), &y), &g) in chunk.iter_mut().zip(xs).zip(ys).zip(gs) {
+                    *o = g * self.0.df(x, y);
+                }
+            },
+        );
         vec![Some(Tensor::from_vec(out, x[0].shape()))]
     }
 }

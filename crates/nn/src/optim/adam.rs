@@ -147,17 +147,20 @@ fn update(
     // Elementwise, so compiled for the widest vectors; the weight-decay test is hoisted out of
     // the loop for the same reason.
     let decay = c.weight_decay;
-    widest(|| {
-        if decay != 0.0 {
-            for (((w, &gr), m), v) in params {
-                adam_element(w, gr + decay * *w, m, v, c, step_size, bc2_sqrt);
+    widest(
+        #[inline(always)]
+        || {
+            if decay != 0.0 {
+                for (((w, &gr), m), v) in params {
+                    adam_element(w, gr + decay * *w, m, v, c, step_size, bc2_sqrt);
+                }
+            } else {
+                for (((w, &gr), m), v) in params {
+                    adam_element(w, gr, m, v, c, step_size, bc2_sqrt);
+                }
             }
-        } else {
-            for (((w, &gr), m), v) in params {
-                adam_element(w, gr, m, v, c, step_size, bc2_sqrt);
-            }
-        }
-    });
+        },
+    );
 }
 
 #[inline(always)]

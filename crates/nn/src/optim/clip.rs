@@ -9,20 +9,23 @@ pub fn grad_norm(grads: &Grads, ids: &[ParamId]) -> f32 {
     // same on every CPU and thread count.
     const LANES: usize = 16;
     let mut acc = [0f64; LANES];
-    widest(|| {
-        for g in ids.iter().filter_map(|&id| grads.param(id)) {
-            let chunks = g.data().chunks_exact(LANES);
-            let tail = chunks.remainder();
-            for c in chunks {
-                for (a, &v) in acc.iter_mut().zip(c) {
+    widest(
+        #[inline(always)]
+        || {
+            for g in ids.iter().filter_map(|&id| grads.param(id)) {
+                let chunks = g.data().chunks_exact(LANES);
+                let tail = chunks.remainder();
+                for c in chunks {
+                    for (a, &v) in acc.iter_mut().zip(c) {
+                        *a += v as f64 * v as f64;
+                    }
+                }
+                for (a, &v) in acc.iter_mut().zip(tail) {
                     *a += v as f64 * v as f64;
                 }
             }
-            for (a, &v) in acc.iter_mut().zip(tail) {
-                *a += v as f64 * v as f64;
-            }
-        }
-    });
+        },
+    );
     acc.iter().sum::<f64>().sqrt() as f32
 }
 
@@ -35,7 +38,10 @@ pub fn clip_grad_norm(grads: &mut Grads, ids: &[ParamId], max_norm: f32) -> f32 
         for &id in ids {
             if let Some(g) = grads.param_mut(id) {
                 let g = g.data_mut();
-                widest(|| g.iter_mut().for_each(|v| *v *= coef));
+                widest(
+                    #[inline(always)]
+                    || g.iter_mut().for_each(|v| *v *= coef),
+                );
             }
         }
     }
