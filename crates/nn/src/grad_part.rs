@@ -53,7 +53,7 @@ impl GradPart {
     pub fn into_dense(self, shape: Shape) -> Tensor {
         let mut acc = GradAcc::default();
         acc.add(self, "into_dense", 0, shape);
-        acc.finish(shape)
+        acc.finish(shape, None)
     }
 }
 
@@ -113,8 +113,29 @@ impl GradAcc {
         }
     }
 
-    /// The total gradient, of shape `shape`.
-    pub(crate) fn finish(self, shape: Shape) -> Tensor {
+    /// The totals of several nodes' gradients, in the order given. With more than one thread the
+    /// nodes are summed side by side, each with a single-threaded GEMM (the products of one
+    /// parameter are too small to split well); each total is computed by the same code either
+    /// way, so the result does not depend on the scheduling.
+    pub(crate) fn finish_all<K: Send>(items: Vec<(K, GradAcc, Shape)>) -> Vec<(K, Tensor)> {
+        use rayon::prelude::*;
+        if crate::threads::threads() < 2 || items.len() < 2 {
+            return items
+                .into_iter()
+                .map(|(k, acc, shape)| (k, acc.finish(shape, None)))
+                .collect();
+        }
+        items
+            .into_par_iter()
+            .map(|(k, acc, shape)| {
+                crate::kernels::vzeroupper::clear_upper_state();
+                (k, acc.finish(shape, Some(faer::Par::Seq)))
+            })
+            .collect()
+    }
+
+    /// The total gradient, of shape `shape`; `par` overrides the GEMM's parallelism.
+    pub(crate) fn finish(self, shape: Shape, par: Option<faer::Par>) -> Tensor {
         let GradAcc { dense, outer } = self;
         if outer.is_empty() {
             return dense.unwrap_or_else(|| Tensor::zeros(shape));
@@ -146,7 +167,7 @@ impl GradAcc {
             n,
             q,
             accumulate,
-            par_for(2 * n * p * q),
+            par.unwrap_or_else(|| par_for(2 * n * p * q)),
         );
         Tensor::from_vec(out, shape)
     }
@@ -193,7 +214,7 @@ mod tests {
             0,
             shape,
         );
-        let g = acc.finish(shape);
+        let g = acc.finish(shape, None);
         assert_eq!(g.data(), &[2., 2., 2., 4., 3., 4.]);
         assert_eq!(g.dims(), &[2, 3]);
     }

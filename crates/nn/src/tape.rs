@@ -446,6 +446,7 @@ impl<'s> Tape<'s> {
             );
             grads[root] = Some(acc);
         }
+        let mut pending_params = Vec::new();
         for id in (0..=root).rev() {
             let Some(acc) = grads[id].take() else {
                 if free && nodes[id].kind == Kind::Op {
@@ -454,11 +455,18 @@ impl<'s> Tape<'s> {
                 }
                 continue;
             };
-            let g = acc.finish(nodes[id].value.as_ref().expect("node value").shape());
+            let shape = nodes[id].value.as_ref().expect("node value").shape();
+            if let Kind::Param(p) = nodes[id].kind {
+                // Nothing downstream needs a parameter's gradient: its products are summed
+                // after the sweep, several parameters at once.
+                pending_params.push((p, acc, shape));
+                continue;
+            }
+            let g = acc.finish(shape, None);
             match nodes[id].kind {
-                Kind::Param(p) => out.params[p.0] = Some(g),
                 Kind::Leaf => out.leaves.push((id, g)),
-                Kind::Const => {}
+                // Parameters went to `pending_params` above.
+                Kind::Param(_) | Kind::Const => {}
                 Kind::Op => {
                     let node = &nodes[id];
                     let op = node.op.as_ref().expect("recorded op");
@@ -509,6 +517,9 @@ impl<'s> Tape<'s> {
                     }
                 }
             }
+        }
+        for (p, g) in GradAcc::finish_all(pending_params) {
+            out.params[p.0] = Some(g);
         }
         if free {
             nodes.clear();

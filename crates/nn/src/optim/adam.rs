@@ -138,29 +138,53 @@ fn update(
     step_size: f32,
     bc2_sqrt: f32,
 ) {
-    let pd = p.data_mut();
-    let params = pd
-        .iter_mut()
-        .zip(g.data())
-        .zip(st.m.iter_mut())
-        .zip(st.v.iter_mut());
-    // Elementwise, so compiled for the widest vectors; the weight-decay test is hoisted out of
-    // the loop for the same reason.
+    // Elementwise, so large parameters are updated in chunks on all threads and every chunk is
+    // compiled for the widest vectors; each element's update is the same either way.
+    const CHUNK: usize = 1 << 14;
+    let (pd, gd) = (p.data_mut(), g.data());
+    let run = |w: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]| {
+        widest(
+            #[inline(always)]
+            || adam_slice(w, g, m, v, c, step_size, bc2_sqrt),
+        )
+    };
+    if pd.len() < crate::kernels::par_loop::PAR_MIN || crate::threads::threads() < 2 {
+        run(pd, gd, &mut st.m, &mut st.v);
+        return;
+    }
+    use rayon::prelude::*;
+    pd.par_chunks_mut(CHUNK)
+        .zip(gd.par_chunks(CHUNK))
+        .zip(st.m.par_chunks_mut(CHUNK))
+        .zip(st.v.par_chunks_mut(CHUNK))
+        .for_each(|(((w, g), m), v)| {
+            crate::kernels::vzeroupper::clear_upper_state();
+            run(w, g, m, v)
+        });
+}
+
+#[inline(always)]
+fn adam_slice(
+    w: &mut [f32],
+    g: &[f32],
+    m: &mut [f32],
+    v: &mut [f32],
+    c: AdamConfig,
+    step_size: f32,
+    bc2_sqrt: f32,
+) {
+    let params = w.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut());
+    // The weight-decay test is hoisted out of the loop so that the loop vectorises.
     let decay = c.weight_decay;
-    widest(
-        #[inline(always)]
-        || {
-            if decay != 0.0 {
-                for (((w, &gr), m), v) in params {
-                    adam_element(w, gr + decay * *w, m, v, c, step_size, bc2_sqrt);
-                }
-            } else {
-                for (((w, &gr), m), v) in params {
-                    adam_element(w, gr, m, v, c, step_size, bc2_sqrt);
-                }
-            }
-        },
-    );
+    if decay != 0.0 {
+        for (((w, &gr), m), v) in params {
+            adam_element(w, gr + decay * *w, m, v, c, step_size, bc2_sqrt);
+        }
+    } else {
+        for (((w, &gr), m), v) in params {
+            adam_element(w, gr, m, v, c, step_size, bc2_sqrt);
+        }
+    }
 }
 
 #[inline(always)]
