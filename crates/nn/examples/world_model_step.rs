@@ -382,7 +382,7 @@ fn main() {
     let (mut times, mut ftimes) = (Vec::new(), Vec::new());
     for step in 0..steps {
         let t0 = Instant::now();
-        let (lv, tf, mut grads) = {
+        let (lv, tf, tb, mut grads) = {
             let tape = Tape::new(&store);
             tape.set_profiling(profile && step == steps - 1);
             let loss = match (&wm, &rssm) {
@@ -400,6 +400,7 @@ fn main() {
             let lv = loss.item();
             let tf = t0.elapsed().as_secs_f64() * 1e3;
             let grads = tape.backward(loss).expect("finite gradients");
+            let tb = t0.elapsed().as_secs_f64() * 1e3;
             if profile && step == steps - 1 {
                 let mut ops: Vec<_> = tape.profile().into_iter().collect();
                 ops.sort_by(|a, b| {
@@ -414,14 +415,14 @@ fn main() {
                     );
                 }
             }
-            (lv, tf, grads)
+            (lv, tf, tb, grads)
         };
         let ng = grads.n_params_with_grad();
         let norm = clip_grad_norm(&mut grads, &ids, 100.0);
         opt.step(&mut store, &grads);
         let dt = t0.elapsed().as_secs_f64() * 1e3;
         if !json {
-            println!("step {step} loss {lv:.5} gnorm {norm:.3} grads {ng}/{} fwd {tf:.1} ms total {dt:.1} ms", ids.len());
+            println!("step {step} loss {lv:.5} gnorm {norm:.3} grads {ng}/{} fwd {tf:.1} ms bwd {:.1} ms clip+adam {:.1} ms total {dt:.1} ms", ids.len(), tb - tf, dt - tb);
         }
         if step >= 2 || steps <= 2 {
             times.push(dt);

@@ -9,6 +9,8 @@
 //! ([`GradPart::Rows`]) is added into its rows instead of being spread over a zero-filled
 //! full-size tensor per step.
 
+use std::sync::{Arc, OnceLock};
+
 use crate::kernels::gemm::{gemm, Trans};
 use crate::threads::par_for;
 use crate::{Shape, Tensor};
@@ -52,22 +54,40 @@ impl GradPart {
     #[track_caller]
     pub fn into_dense(self, shape: Shape) -> Tensor {
         let mut acc = GradAcc::default();
-        acc.add(self, "into_dense", 0, shape);
+        acc.add(self, "into_dense", 0, shape, None);
         acc.finish(shape, None)
     }
 }
+
+/// Outer-product parts are summed in groups of this many as they arrive (eight steps of a
+/// recurrent loop), each group on another thread when there is one.
+const GROUP: usize = 8;
 
 /// The sum of the gradient parts one node has received so far.
 #[derive(Default)]
 pub(crate) struct GradAcc {
     dense: Option<Tensor>,
     outer: Vec<(Tensor, Tensor)>,
+    // Sums of earlier groups of `GROUP` outer parts, in arrival order.
+    groups: Vec<Arc<OnceLock<Vec<f32>>>>,
 }
 
 impl GradAcc {
     /// Adds `part` for a node of shape `shape`; `op` and `input` name the producer in panics.
+    ///
+    /// Every [`GROUP`] outer parts are summed as one product right away: handed to `spawner`
+    /// (a rayon scope the backward sweep runs in) when given, so that a recurrent weight's
+    /// gradient is mostly done by the time the sweep reaches it, else on this thread. The groups
+    /// depend only on the order of arrival, so the total does not depend on the thread count.
     #[track_caller]
-    pub(crate) fn add(&mut self, part: GradPart, op: &str, input: usize, shape: Shape) {
+    pub(crate) fn add(
+        &mut self,
+        part: GradPart,
+        op: &str,
+        input: usize,
+        shape: Shape,
+        spawner: Option<&rayon::Scope<'_>>,
+    ) {
         match part {
             GradPart::Dense(g) => {
                 assert_eq!(
@@ -109,6 +129,23 @@ impl GradAcc {
                     b.shape()
                 );
                 self.outer.push((a, b));
+                if self.outer.len() == GROUP {
+                    let parts = std::mem::take(&mut self.outer);
+                    let slot = Arc::new(OnceLock::new());
+                    let done = Arc::clone(&slot);
+                    let sum = move || {
+                        crate::kernels::vzeroupper::clear_upper_state();
+                        let mut out = vec![0.0; p * q];
+                        outer_sum(&mut out, &parts, false, faer::Par::Seq);
+                        // The slot is new and set only here.
+                        let _ = done.set(out);
+                    };
+                    match spawner {
+                        Some(s) => s.spawn(move |_| sum()),
+                        None => sum(),
+                    }
+                    self.groups.push(slot);
+                }
             }
         }
     }
@@ -135,42 +172,60 @@ impl GradAcc {
     }
 
     /// The total gradient, of shape `shape`; `par` overrides the GEMM's parallelism.
+    ///
+    /// # Panics
+    /// If a group handed to a rayon scope is not summed yet: finish only after that scope ended.
     pub(crate) fn finish(self, shape: Shape, par: Option<faer::Par>) -> Tensor {
-        let GradAcc { dense, outer } = self;
-        if outer.is_empty() {
+        let GradAcc {
+            dense,
+            outer,
+            groups,
+        } = self;
+        if outer.is_empty() && groups.is_empty() {
             return dense.unwrap_or_else(|| Tensor::zeros(shape));
         }
-        let (p, q) = (outer[0].0.shape().last(), outer[0].1.shape().last());
-        let n: usize = outer.iter().map(|(a, _)| a.shape().rows()).sum();
-        let (mut out, accumulate) = match dense {
-            Some(d) => (d.into_vec(), true),
-            None => (vec![0.0; p * q], false),
+        let has_dense = dense.is_some();
+        let mut out = match dense {
+            Some(d) => d.into_vec(),
+            None => vec![0.0; shape.numel()],
         };
-        let stack = |pick: fn(&(Tensor, Tensor)) -> &Tensor| -> std::borrow::Cow<'_, [f32]> {
-            if outer.len() == 1 {
-                return pick(&outer[0]).data().into();
+        for (k, g) in groups.iter().enumerate() {
+            let sum = g.get().expect("outer-product group summed before finish");
+            if k == 0 && !has_dense {
+                out.copy_from_slice(sum);
+            } else {
+                crate::kernels::simd::widest(
+                    #[inline(always)]
+                    || out.iter_mut().zip(sum).for_each(|(o, &v)| *o += v),
+                );
             }
-            let mut all = Vec::with_capacity(n * pick(&outer[0]).shape().last());
-            for t in &outer {
-                all.extend_from_slice(pick(t).data());
-            }
-            all.into()
-        };
-        let (a, b) = (stack(|t| &t.0), stack(|t| &t.1));
-        gemm(
-            &mut out,
-            &a,
-            Trans::Yes,
-            &b,
-            Trans::No,
-            p,
-            n,
-            q,
-            accumulate,
-            par.unwrap_or_else(|| par_for(2 * n * p * q)),
-        );
+        }
+        if !outer.is_empty() {
+            let (p, q) = (outer[0].0.shape().last(), outer[0].1.shape().last());
+            let n: usize = outer.iter().map(|(a, _)| a.shape().rows()).sum();
+            let par = par.unwrap_or_else(|| par_for(2 * n * p * q));
+            outer_sum(&mut out, &outer, has_dense || !groups.is_empty(), par);
+        }
         Tensor::from_vec(out, shape)
     }
+}
+
+/// `out [p, q] (+)= Σ aᵀ·b` over `parts`, as one GEMM over the stacked rows.
+fn outer_sum(out: &mut [f32], parts: &[(Tensor, Tensor)], accumulate: bool, par: faer::Par) {
+    let (p, q) = (parts[0].0.shape().last(), parts[0].1.shape().last());
+    let n: usize = parts.iter().map(|(a, _)| a.shape().rows()).sum();
+    let stack = |pick: fn(&(Tensor, Tensor)) -> &Tensor| -> std::borrow::Cow<'_, [f32]> {
+        if parts.len() == 1 {
+            return pick(&parts[0]).data().into();
+        }
+        let mut all = Vec::with_capacity(n * pick(&parts[0]).shape().last());
+        for t in parts {
+            all.extend_from_slice(pick(t).data());
+        }
+        all.into()
+    };
+    let (a, b) = (stack(|t| &t.0), stack(|t| &t.1));
+    gemm(out, &a, Trans::Yes, &b, Trans::No, p, n, q, accumulate, par);
 }
 
 #[cfg(test)]
@@ -185,7 +240,7 @@ mod tests {
     fn parts_sum_to_the_dense_gradient() {
         let shape = Shape::new(&[2, 3]);
         let mut acc = GradAcc::default();
-        acc.add(GradPart::Dense(t(&[1.; 6], &[2, 3])), "t", 0, shape);
+        acc.add(GradPart::Dense(t(&[1.; 6], &[2, 3])), "t", 0, shape, None);
         acc.add(
             GradPart::Rows {
                 start: 1,
@@ -194,6 +249,7 @@ mod tests {
             "t",
             0,
             shape,
+            None,
         );
         // aᵀ·b with a = [[1, 0], [0, 2]] (2 rows, p = 2), b = [[1, 1, 1], [1, 0, 0]] (q = 3).
         acc.add(
@@ -204,6 +260,7 @@ mod tests {
             "t",
             0,
             shape,
+            None,
         );
         acc.add(
             GradPart::Outer {
@@ -213,6 +270,7 @@ mod tests {
             "t",
             0,
             shape,
+            None,
         );
         let g = acc.finish(shape, None);
         assert_eq!(g.data(), &[2., 2., 2., 4., 3., 4.]);
@@ -241,6 +299,55 @@ mod tests {
             "t",
             1,
             Shape::new(&[2, 3]),
+            None,
         );
+    }
+
+    // 19 outer parts: two groups of eight summed on the side, three left for `finish`; the same
+    // total with the groups on another thread or on this one, and equal to the plain sum.
+    #[test]
+    fn grouped_outer_parts_match_the_plain_sum_on_any_thread() {
+        let shape = Shape::new(&[3, 2]);
+        let parts: Vec<(Tensor, Tensor)> = (0..19)
+            .map(|i| {
+                let f = i as f32;
+                (
+                    t(&[f, 1.0, -f, 0.5, 2.0, f * 0.1], &[2, 3]),
+                    t(&[1.0, f, -0.5, 0.25], &[2, 2]),
+                )
+            })
+            .collect();
+        let total = |spawner: Option<&rayon::Scope<'_>>| {
+            let mut acc = GradAcc::default();
+            for (a, b) in &parts {
+                let part = GradPart::Outer {
+                    a: a.clone(),
+                    b: b.clone(),
+                };
+                acc.add(part, "t", 0, shape, spawner);
+            }
+            acc
+        };
+        let here = total(None).finish(shape, None);
+        let mut side = None;
+        rayon::in_place_scope(|s| side = Some(total(Some(s))));
+        let side = side.unwrap().finish(shape, None);
+        assert_eq!(here.data(), side.data());
+        let mut want = [0.0f64; 6];
+        for (a, b) in &parts {
+            for r in 0..2 {
+                for i in 0..3 {
+                    for j in 0..2 {
+                        want[i * 2 + j] += (a.data()[r * 3 + i] * b.data()[r * 2 + j]) as f64;
+                    }
+                }
+            }
+        }
+        for (g, w) in here.data().iter().zip(want) {
+            assert!(
+                (*g as f64 - w).abs() < 1e-4 * w.abs().max(1.0),
+                "{g} vs {w}"
+            );
+        }
     }
 }

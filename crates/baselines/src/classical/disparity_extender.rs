@@ -291,7 +291,7 @@ mod tests {
                 x ^= x << 13;
                 x ^= x >> 17;
                 x ^= x << 5;
-                if x % 97 == 0 {
+                if x.is_multiple_of(97) {
                     f32::NAN
                 } else {
                     (x % 1000) as f32 / 100.0

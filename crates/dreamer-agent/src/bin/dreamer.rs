@@ -126,7 +126,7 @@ struct Bar {
 
 impl Progress for Bar {
     fn step(&mut self, c: &Counters, total: u64) {
-        if c.env_steps % 50 == 0 || c.env_steps == total {
+        if c.env_steps.is_multiple_of(50) || c.env_steps == total {
             self.bar.set_length(total);
             self.bar.set_position(c.env_steps);
             let eval = self
