@@ -71,6 +71,7 @@ pub fn gemm(
 
 /// `c[j] (+)= Σ_p a[p]·b[j·k + p]` for `j < c.len()`: `n` dot products. Returns false (and
 /// does nothing) where no specialised kernel exists for this CPU.
+#[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
 fn row_times_transposed(c: &mut [f32], a: &[f32], b: &[f32], k: usize, accumulate: bool) -> bool {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma")
