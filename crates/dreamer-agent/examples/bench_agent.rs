@@ -24,7 +24,7 @@ fn main() -> anyhow::Result<()> {
     let (mut config, mut sets, mut steps, mut track) =
         ("cpu".to_string(), vec![], 10, "austria".to_string());
     if !args.iter().any(|a| a == "--no-mallopt") {
-        dreamer_agent::reuse_freed_memory();
+        nn::reuse_freed_memory();
     }
     let mut profile = false;
     let mut i = 0;

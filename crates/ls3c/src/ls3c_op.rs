@@ -12,11 +12,12 @@
 //! left to the tape as outer products, see [`GradPart::Outer`]),
 //! `∂b_z = Σ_rows ∂a_z`, `∂b_s = Σ_rows ∂a_s`.
 
+use nn::kernels::column_sums::sum_rows;
 use nn::kernels::simd::widest;
 use nn::ops::math::{sigmoid, tanh};
 use nn::{GradPart, Op, Tensor};
 
-use crate::mm;
+use crate::mm::{self, Trans};
 
 /// Inputs `[x [B, H], s [B, D], As [B, D], W [2D, H], U [2D, D]]`, then `b_z [D]` if `bias_z` and
 /// `b_s [D]` if `bias_s`; output `s' [B, D]`. Keeps `z` and `c` for the backward pass.
@@ -75,16 +76,12 @@ impl Op for Ls3cStep {
             bias[d..].copy_from_slice(x[k].data());
         }
         let mut a = mm::rows_of(&bias, rows);
-        match &self.weights_t {
-            Some((w_t, u_t)) => {
-                mm::xw(&mut a, x[0].data(), w_t.data(), rows, h, 2 * d);
-                mm::xw(&mut a, x[1].data(), u_t.data(), rows, d, 2 * d);
-            }
-            None => {
-                mm::xwt(&mut a, x[0].data(), x[3].data(), rows, h, 2 * d);
-                mm::xwt(&mut a, x[1].data(), x[4].data(), rows, d, 2 * d);
-            }
-        }
+        let ((w, tw), (u, tu)) = match &self.weights_t {
+            Some((w_t, u_t)) => ((w_t.data(), Trans::No), (u_t.data(), Trans::No)),
+            None => ((x[3].data(), Trans::Yes), (x[4].data(), Trans::Yes)),
+        };
+        mm::xwt(&mut a, x[0].data(), w, tw, rows, h, 2 * d);
+        mm::xwt(&mut a, x[1].data(), u, tu, rows, d, 2 * d);
         let asd = x[2].data();
         let (mut z, mut c, mut out) = (
             vec![0.0; rows * d],
@@ -126,12 +123,7 @@ impl Op for Ls3cStep {
         g: &Tensor,
         needs: &[bool],
     ) -> Vec<Option<Tensor>> {
-        let parts = self.backward_parts(x, y, g, needs);
-        parts
-            .into_iter()
-            .zip(x)
-            .map(|(p, xi)| p.map(|p| p.into_dense(xi.shape())))
-            .collect()
+        GradPart::into_dense_all(self.backward_parts(x, y, g, needs), x)
     }
 
     /// `∂W` and `∂U` go to the tape as outer products, summed over all steps in one GEMM each.
@@ -197,7 +189,7 @@ impl Op for Ls3cStep {
         let dense = |t: Option<Tensor>| t.map(GradPart::Dense);
         let mut out = vec![dense(gx), dense(gs), dense(gas), gw, gu];
         if x.len() > 5 {
-            let sums = mm::col_sums(da_t.data(), 2 * d);
+            let sums = sum_rows(da_t.data(), 2 * d);
             let mut k = 5;
             if self.bias_z {
                 out.push(

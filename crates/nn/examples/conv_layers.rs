@@ -18,21 +18,9 @@ struct Layer {
     relu: bool,
 }
 
-#[cfg(all(target_os = "linux", target_env = "gnu"))]
-extern "C" {
-    fn mallopt(param: i32, value: i32) -> i32;
-}
-
 fn main() {
-    // As in `world_model_step`: freed activations stay in the heap, so repetitions do not
-    // page-fault fresh memory.
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only tunes the allocator (M_MMAP_MAX = 0, no trimming); no other thread
-    // exists yet.
-    unsafe {
-        mallopt(-4, 0);
-        mallopt(-1, i32::MAX);
-    }
+    // As in `world_model_step`: repetitions reuse freed activations.
+    nn::reuse_freed_memory();
     let args: Vec<String> = std::env::args().collect();
     let reps: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5);
     if let Some(i) = args.iter().position(|a| a == "--threads") {

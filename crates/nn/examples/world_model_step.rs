@@ -306,23 +306,6 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
-#[cfg(all(target_os = "linux", target_env = "gnu"))]
-extern "C" {
-    fn mallopt(param: i32, value: i32) -> i32;
-}
-
-/// Keeps freed buffers in glibc's heap instead of returning each large one to the kernel, so the
-/// per-step activations reuse memory instead of page-faulting fresh zeroed pages every step.
-fn reuse_freed_memory() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only changes allocator tuning parameters (M_MMAP_MAX = -4,
-    // M_TRIM_THRESHOLD = -1); it is called before any other thread exists.
-    unsafe {
-        mallopt(-4, 0);
-        mallopt(-1, i32::MAX);
-    }
-}
-
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let json = args.iter().any(|a| a == "--json");
@@ -341,7 +324,7 @@ fn main() {
     let full = mode == "full";
     let profile = args.iter().any(|a| a == "--profile");
     if !args.iter().any(|a| a == "--no-mallopt") {
-        reuse_freed_memory();
+        nn::reuse_freed_memory();
     }
     if let Some(i) = args.iter().position(|a| a == "--threads") {
         nn::threads::set_threads(args[i + 1].parse().expect("--threads N"));

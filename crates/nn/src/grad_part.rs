@@ -47,6 +47,20 @@ impl GradPart {
         }
     }
 
+    /// The dense gradients for `inputs` from one gradient part per input: how an op that
+    /// implements [`crate::Op::backward_parts`] implements [`crate::Op::backward`].
+    ///
+    /// # Panics
+    /// If a part does not fit its input.
+    #[track_caller]
+    pub fn into_dense_all(parts: Vec<Option<GradPart>>, inputs: &[&Tensor]) -> Vec<Option<Tensor>> {
+        parts
+            .into_iter()
+            .zip(inputs)
+            .map(|(p, x)| p.map(|p| p.into_dense(x.shape())))
+            .collect()
+    }
+
     /// The dense gradient for an input of shape `shape`.
     ///
     /// # Panics
@@ -136,7 +150,7 @@ impl GradAcc {
                     let sum = move || {
                         crate::kernels::vzeroupper::clear_upper_state();
                         let mut out = vec![0.0; p * q];
-                        outer_sum(&mut out, &parts, false, faer::Par::Seq);
+                        outer_sum(&mut out, &parts, false, Some(faer::Par::Seq));
                         // The slot is new and set only here.
                         let _ = done.set(out);
                     };
@@ -201,19 +215,23 @@ impl GradAcc {
             }
         }
         if !outer.is_empty() {
-            let (p, q) = (outer[0].0.shape().last(), outer[0].1.shape().last());
-            let n: usize = outer.iter().map(|(a, _)| a.shape().rows()).sum();
-            let par = par.unwrap_or_else(|| par_for(2 * n * p * q));
             outer_sum(&mut out, &outer, has_dense || !groups.is_empty(), par);
         }
         Tensor::from_vec(out, shape)
     }
 }
 
-/// `out [p, q] (+)= Σ aᵀ·b` over `parts`, as one GEMM over the stacked rows.
-fn outer_sum(out: &mut [f32], parts: &[(Tensor, Tensor)], accumulate: bool, par: faer::Par) {
+/// `out [p, q] (+)= Σ aᵀ·b` over `parts`, as one GEMM over the stacked rows; `par` overrides the
+/// GEMM's parallelism.
+fn outer_sum(
+    out: &mut [f32],
+    parts: &[(Tensor, Tensor)],
+    accumulate: bool,
+    par: Option<faer::Par>,
+) {
     let (p, q) = (parts[0].0.shape().last(), parts[0].1.shape().last());
     let n: usize = parts.iter().map(|(a, _)| a.shape().rows()).sum();
+    let par = par.unwrap_or_else(|| par_for(2 * n * p * q));
     let stack = |pick: fn(&(Tensor, Tensor)) -> &Tensor| -> std::borrow::Cow<'_, [f32]> {
         if parts.len() == 1 {
             return pick(&parts[0]).data().into();

@@ -100,7 +100,7 @@ struct RecordArgs {
 }
 
 fn main() -> Result<()> {
-    dreamer_agent::reuse_freed_memory();
+    nn::reuse_freed_memory();
     let cli = Cli::parse();
     if cli.threads > 0 {
         nn::threads::set_threads(cli.threads);

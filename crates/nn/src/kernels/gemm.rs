@@ -74,9 +74,8 @@ pub fn gemm(
 #[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
 fn row_times_transposed(c: &mut [f32], a: &[f32], b: &[f32], k: usize, accumulate: bool) -> bool {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma")
-    {
-        // SAFETY: the CPU has AVX-512F; the slices have the lengths the kernel reads
+    if super::simd::has_avx512() {
+        // SAFETY: the CPU has AVX-512F and FMA; the slices have the lengths the kernel reads
         // (asserted by the caller: a has k values, b has c.len()·k).
         unsafe { dots_avx512(c, a, b, k, accumulate) };
         return true;

@@ -35,6 +35,13 @@ enum Level {
     Avx512,
 }
 
+/// Whether the AVX-512 build is in use (the CPU has AVX-512 F/DQ/BW/VL and FMA, and
+/// `NN_NO_SIMD` is unset): kernels written for AVX-512 directly check this.
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn has_avx512() -> bool {
+    level() == Level::Avx512
+}
+
 #[cfg(target_arch = "x86_64")]
 fn level() -> Level {
     use std::sync::OnceLock;
@@ -46,6 +53,7 @@ fn level() -> Level {
             && std::arch::is_x86_feature_detected!("avx512dq")
             && std::arch::is_x86_feature_detected!("avx512bw")
             && std::arch::is_x86_feature_detected!("avx512vl")
+            && std::arch::is_x86_feature_detected!("fma")
         {
             Level::Avx512
         } else if std::arch::is_x86_feature_detected!("avx2") {

@@ -5,6 +5,7 @@
 //! forward pass is `y = cols·Wᵀ + b`. Derivative: `∂L/∂W = Gᵀ·cols`, `∂L/∂b = Σ_rows G`,
 //! `∂L/∂x = col2im(G·W)` (col2im is the adjoint of im2col).
 
+use crate::kernels::column_sums::column_sums;
 use crate::kernels::gemm::{gemm, Trans};
 use crate::kernels::im2col::{col2im, im2col, ConvGeom};
 use crate::kernels::par_loop::split_items;
@@ -60,45 +61,6 @@ pub(crate) fn bias_grad(g: &[f32], y: &[f32], width: usize, relu: bool) -> Vec<f
     column_sums(g, relu.then_some(y), width)
 }
 
-/// Column sums of `g` viewed as `[rows, width]`, of `g ⊙ [y > 0]` with a mask `y`. A narrow
-/// matrix is summed as blocks of `r` rows side by side (`r·width ≥ 16` lanes), whose `r` partial
-/// sums are folded at the end: the loop vectorises even for one channel. The order of the sums
-/// depends only on the shape.
-pub(crate) fn column_sums(g: &[f32], mask: Option<&[f32]>, width: usize) -> Vec<f32> {
-    let width = width.max(1);
-    let wide = width * 16usize.div_ceil(width);
-    let full = g.len() / wide * wide;
-    let mut acc = vec![0.0; wide];
-    let add_rows = |acc: &mut [f32], g: &[f32], mask: Option<&[f32]>, w: usize| match mask {
-        None => {
-            for row in g.chunks_exact(w) {
-                for (a, &v) in acc.iter_mut().zip(row) {
-                    *a += v;
-                }
-            }
-        }
-        Some(y) => {
-            for (row, yr) in g.chunks_exact(w).zip(y.chunks_exact(w)) {
-                for ((a, &v), &y) in acc.iter_mut().zip(row).zip(yr) {
-                    *a += if y > 0.0 { v } else { 0.0 };
-                }
-            }
-        }
-    };
-    widest(
-        #[inline(always)]
-        || add_rows(&mut acc, &g[..full], mask.map(|y| &y[..full]), wide),
-    );
-    let mut sums = vec![0.0; width];
-    for part in acc.chunks_exact(width) {
-        for (s, &p) in sums.iter_mut().zip(part) {
-            *s += p;
-        }
-    }
-    add_rows(&mut sums, &g[full..], mask.map(|y| &y[full..]), width);
-    sums
-}
-
 fn geometry(x: &Tensor, w: &Tensor, p: ConvParams) -> (usize, ConvGeom, usize) {
     let (xd, wd) = (x.dims(), w.dims());
     assert!(
@@ -130,11 +92,6 @@ pub(crate) fn reduce_partials(parts: Vec<Option<Vec<f32>>>) -> Option<Vec<f32>> 
         acc.iter_mut().zip(&p).for_each(|(a, b)| *a += b);
     }
     Some(acc)
-}
-
-/// Column sums of `g` viewed as `[rows, width]`.
-pub(crate) fn sum_rows(g: &[f32], width: usize) -> Vec<f32> {
-    column_sums(g, None, width)
 }
 
 impl Op for Conv2dOp {

@@ -11,8 +11,8 @@
 //! `∂h = G ⊙ z + D_h·W_hh`, `∂W_ih = D_iᵀ·x`, `∂W_hh = D_hᵀ·h` (left to the tape as outer
 //! products, see [`GradPart::Outer`]), `∂b_ih = Σ D_i`, `∂b_hh = Σ D_h`.
 
-use super::conv2d::sum_rows;
 use super::math::{sigmoid, tanh};
+use crate::kernels::column_sums::sum_rows;
 use crate::kernels::gemm::{gemm, Trans};
 use crate::kernels::simd::widest;
 use crate::threads::par_for;
@@ -56,62 +56,13 @@ impl Op for GruCellOp {
         }
         let (par_i, par_h) = (par_for(6 * b * d_in * hd), par_for(6 * b * hd * hd));
         let (xd, hdat) = (x[0].data(), x[1].data());
-        match &self.weights_t {
-            Some((wi_t, wh_t)) => {
-                let (wi, wh) = (wi_t.data(), wh_t.data());
-                gemm(
-                    &mut gi,
-                    xd,
-                    Trans::No,
-                    wi,
-                    Trans::No,
-                    b,
-                    d_in,
-                    3 * hd,
-                    true,
-                    par_i,
-                );
-                gemm(
-                    &mut gh,
-                    hdat,
-                    Trans::No,
-                    wh,
-                    Trans::No,
-                    b,
-                    hd,
-                    3 * hd,
-                    true,
-                    par_h,
-                );
-            }
-            None => {
-                let (wi, wh) = (x[2].data(), x[3].data());
-                gemm(
-                    &mut gi,
-                    xd,
-                    Trans::No,
-                    wi,
-                    Trans::Yes,
-                    b,
-                    d_in,
-                    3 * hd,
-                    true,
-                    par_i,
-                );
-                gemm(
-                    &mut gh,
-                    hdat,
-                    Trans::No,
-                    wh,
-                    Trans::Yes,
-                    b,
-                    hd,
-                    3 * hd,
-                    true,
-                    par_h,
-                );
-            }
-        }
+        // With the tape's transposed weights the products read `Wᵀ` as stored.
+        let ((wi, ti), (wh, th)) = match &self.weights_t {
+            Some((wi_t, wh_t)) => ((wi_t.data(), Trans::No), (wh_t.data(), Trans::No)),
+            None => ((x[2].data(), Trans::Yes), (x[3].data(), Trans::Yes)),
+        };
+        gemm(&mut gi, xd, Trans::No, wi, ti, b, d_in, 3 * hd, true, par_i);
+        gemm(&mut gh, hdat, Trans::No, wh, th, b, hd, 3 * hd, true, par_h);
         self.saved = vec![0.0; b * 4 * hd];
         let mut out = vec![0.0; b * hd];
         let h_all = x[1].data();
@@ -135,12 +86,7 @@ impl Op for GruCellOp {
         g: &Tensor,
         needs: &[bool],
     ) -> Vec<Option<Tensor>> {
-        let parts = self.backward_parts(x, y, g, needs);
-        parts
-            .into_iter()
-            .zip(x)
-            .map(|(p, xi)| p.map(|p| p.into_dense(xi.shape())))
-            .collect()
+        GradPart::into_dense_all(self.backward_parts(x, y, g, needs), x)
     }
     /// `∂W_ih` and `∂W_hh` are returned as outer products for the tape to sum over all steps.
     fn backward_parts(
@@ -202,16 +148,21 @@ impl Op for GruCellOp {
             );
             Tensor::from_vec(std::mem::take(&mut dh), x[1].shape())
         });
+        let (di, dh_gates) = (
+            Tensor::from_vec(di, [b, 3 * hd]),
+            Tensor::from_vec(dh_gates, [b, 3 * hd]),
+        );
         let gwi = needs[2].then(|| GradPart::Outer {
-            a: Tensor::from_vec(di.clone(), [b, 3 * hd]),
+            a: di.clone(),
             b: x[0].clone(),
         });
         let gwh = needs[3].then(|| GradPart::Outer {
-            a: Tensor::from_vec(dh_gates.clone(), [b, 3 * hd]),
+            a: dh_gates.clone(),
             b: x[1].clone(),
         });
-        let gbi = needs[4].then(|| Tensor::from_vec(sum_rows(&di, 3 * hd), x[4].shape()));
-        let gbh = needs[5].then(|| Tensor::from_vec(sum_rows(&dh_gates, 3 * hd), x[5].shape()));
+        let gbi = needs[4].then(|| Tensor::from_vec(sum_rows(di.data(), 3 * hd), x[4].shape()));
+        let gbh =
+            needs[5].then(|| Tensor::from_vec(sum_rows(dh_gates.data(), 3 * hd), x[5].shape()));
         let dense = |t: Option<Tensor>| t.map(GradPart::Dense);
         vec![dense(gx), dense(gh), gwi, gwh, dense(gbi), dense(gbh)]
     }

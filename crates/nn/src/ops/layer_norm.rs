@@ -4,7 +4,7 @@
 //! `n` with `ĝ = γ⊙G`: `∂L/∂x = r·(ĝ − mean(ĝ) − x̂·mean(ĝ⊙x̂))`, `∂L/∂γ = Σ_rows G⊙x̂`,
 //! `∂L/∂β = Σ_rows G`.
 
-use super::conv2d::sum_rows;
+use crate::kernels::column_sums::sum_rows;
 use crate::{Op, Tensor, Var};
 
 /// Layer norm; inputs `x [.., n]` and optionally `γ [n]`, `β [n]` (both or neither).

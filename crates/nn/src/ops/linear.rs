@@ -4,7 +4,7 @@
 //! `[rows, out]`. `∂L/∂W` goes to the tape as that outer product, unevaluated (see
 //! [`GradPart::Outer`]).
 
-use super::conv2d::sum_rows;
+use crate::kernels::column_sums::sum_rows;
 use crate::kernels::gemm::{gemm, Trans};
 use crate::threads::par_for;
 use crate::{GradPart, Op, Tensor, Var};
@@ -47,32 +47,11 @@ impl Op for LinearOp {
         }
         let (xd, acc) = (x[0].data(), x.len() > 2);
         let par = par_for(2 * rows * d_in * d_out);
-        match &self.weight_t {
-            Some(wt) => gemm(
-                &mut y,
-                xd,
-                Trans::No,
-                wt.data(),
-                Trans::No,
-                rows,
-                d_in,
-                d_out,
-                acc,
-                par,
-            ),
-            None => gemm(
-                &mut y,
-                xd,
-                Trans::No,
-                x[1].data(),
-                Trans::Yes,
-                rows,
-                d_in,
-                d_out,
-                acc,
-                par,
-            ),
-        }
+        let (w, tw) = match &self.weight_t {
+            Some(wt) => (wt.data(), Trans::No),
+            None => (x[1].data(), Trans::Yes),
+        };
+        gemm(&mut y, xd, Trans::No, w, tw, rows, d_in, d_out, acc, par);
         Tensor::from_vec(y, xs.with_dim(xs.rank() - 1, d_out))
     }
     fn backward(
@@ -82,12 +61,7 @@ impl Op for LinearOp {
         g: &Tensor,
         needs: &[bool],
     ) -> Vec<Option<Tensor>> {
-        let parts = self.backward_parts(x, y, g, needs);
-        parts
-            .into_iter()
-            .zip(x)
-            .map(|(p, xi)| p.map(|p| p.into_dense(xi.shape())))
-            .collect()
+        GradPart::into_dense_all(self.backward_parts(x, y, g, needs), x)
     }
     /// `∂W` is returned as the outer product `Gᵀ·x` for the tape to sum over all uses of `W`.
     fn backward_parts(

@@ -31,11 +31,7 @@ impl Op for SliceRows {
         )
     }
     fn backward(&self, x: &[&Tensor], y: &Tensor, g: &Tensor, n: &[bool]) -> Vec<Option<Tensor>> {
-        let parts = self.backward_parts(x, y, g, n);
-        parts
-            .into_iter()
-            .map(|p| p.map(|p| p.into_dense(x[0].shape())))
-            .collect()
+        GradPart::into_dense_all(self.backward_parts(x, y, g, n), x)
     }
     /// The rows' gradient goes to the tape as it is, to be added into those rows only.
     fn backward_parts(

@@ -66,7 +66,7 @@ pub trait Op: 'static {
     /// the tape calls this one. The default wraps `backward`'s dense gradients. Ops whose weight
     /// gradient is an outer product (`Gᵀ·x`) return it as [`GradPart::Outer`] so that the tape can
     /// sum all the steps of a recurrent loop with one GEMM; such ops implement `backward` with
-    /// [`GradPart::into_dense`].
+    /// [`GradPart::into_dense_all`].
     fn backward_parts(
         &self,
         inputs: &[&Tensor],
