@@ -43,6 +43,15 @@ impl Flags {
             .and_then(|(_, v)| v.as_deref())
     }
 
+    /// Every value of a repeatable `--name`, in order.
+    pub fn values(&self, name: &str) -> Vec<&str> {
+        self.values
+            .iter()
+            .filter(|(n, _)| n == name)
+            .filter_map(|(_, v)| v.as_deref())
+            .collect()
+    }
+
     /// Whether `--name` was given.
     pub fn switch(&self, name: &str) -> bool {
         self.values.iter().any(|(n, _)| n == name)

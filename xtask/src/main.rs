@@ -9,6 +9,7 @@ mod cli;
 mod encode;
 mod figure7;
 mod image;
+mod learn_check;
 mod params;
 mod race;
 mod table5;
@@ -29,6 +30,9 @@ tasks:
          [--out DIR] [--dry-run] [--report] [--executor local|slurm] [--slurm-cpus N]
          [--slurm-mem M] [--slurm-time T] [--slurm-partition P] [--no-wait]
                                                 the paper's ablations (Figures 4-6) as dreamer runs
+  learn-check [--track NAME] [--steps N] [--seed N] [--config cpu|PATH] [--set K=V]...
+              [--pass P] [--hold F] [--threads N] [--out DIR]
+                                                a short dreamer run: does the agent learn? (PASS/FAIL)
   bench sim [--json]                            simulator speed (steps/s, scan cost, VecEnv)
   bench encode [--json]                         LiDAR encoding speed (runs lidar-encode's bench)
   bench nn [full|rssm] [--json]                 world-model step speed beside PyTorch's workload (nn's bench)
@@ -52,6 +56,7 @@ fn main() -> anyhow::Result<()> {
         "params" => params::run(rest),
         "table5" => table5::run(rest),
         "ablate" => ablate::run(rest),
+        "learn-check" => learn_check::run(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

@@ -80,7 +80,7 @@ fn main() -> anyhow::Result<()> {
         let t0 = Instant::now();
         let batch = agent.sample_batch(&replay, &mut rng)?;
         let t1 = Instant::now();
-        agent.train_step(&batch, &mut rng)?;
+        agent.train_step(&batch, true, &mut rng)?;
         t_batch.push((t1 - t0).as_secs_f64() * 1e3);
         t_train.push(t1.elapsed().as_secs_f64() * 1e3);
     }

@@ -16,7 +16,7 @@ use crate::behavior::Behavior;
 use crate::obs::ObsCodec;
 use crate::replay::Replay;
 use crate::world_model::{Batch, WorldModel};
-use crate::{AgentError, DreamerConfig};
+use crate::{AgentError, DreamerConfig, EvalAction};
 
 /// Named scalar losses of one training step (`model`, `image`, `reward`, `pcont`, `div`,
 /// `actor`, `value`, `return`, and the three gradient norms before clipping).
@@ -51,6 +51,7 @@ struct Acting {
     latent: Option<(Tensor, Tensor)>,
     prev_action: Action,
     mode: ActMode,
+    eval_action: EvalAction,
     rng: ChaCha8Rng,
     input: Vec<f32>,
 }
@@ -96,6 +97,7 @@ impl Agent {
             latent: None,
             prev_action: [0.0; 2],
             mode: ActMode::Sample,
+            eval_action: config.schedule.eval_actions[0],
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_0ac7),
             input: vec![0.0; codec.input_frame().len()],
         };
@@ -132,6 +134,11 @@ impl Agent {
             .map(|ids| ids.iter().map(|&id| self.store.get(id).numel()).sum())
     }
 
+    /// How [`ActMode::Mode`] acts (evaluation): see [`EvalAction`].
+    pub fn set_eval_action(&mut self, action: EvalAction) {
+        self.acting.eval_action = action;
+    }
+
     /// The acting generator's position (for checkpoints).
     pub fn acting_rng(&self) -> &ChaCha8Rng {
         &self.acting.rng
@@ -142,13 +149,15 @@ impl Agent {
         self.acting.rng = rng;
     }
 
-    /// A batch of `train.batch` sequences of `train.length` steps from `replay`.
+    /// A batch of `train.batch` sequences of `train.length` steps from `replay`, drawn as
+    /// `train.sampling` says, rewards scaled by `train.reward_scale`.
     ///
     /// # Errors
-    /// [`AgentError::Replay`] when the replay has no long enough episode.
+    /// [`AgentError::Replay`] when the replay has no episode that can be drawn.
     pub fn sample_batch(&self, replay: &Replay, rng: &mut impl Rng) -> Result<Batch, AgentError> {
-        let (b, t_len) = (self.config.train.batch, self.config.train.length);
-        let seqs = replay.sample(b, t_len, rng)?;
+        let t = &self.config.train;
+        let (b, t_len) = (t.batch, t.length);
+        let seqs = replay.sample(b, t_len, t.sampling, rng)?;
         let (li, lt) = (
             self.codec.input_frame().len(),
             self.codec.target_frame().len(),
@@ -158,19 +167,26 @@ impl Agent {
         let (mut input, mut target) = (vec![0.0; rows * li], vec![0.0; rows * lt]);
         let (mut actions, mut rewards, mut discounts) =
             (vec![0.0; rows * 2], vec![0.0; rows], vec![0.0; rows]);
+        let (mut absorbing, mut returns_to_go) = (vec![false; rows], vec![0.0; rows]);
         let mut scan = vec![0.0; n_rays];
         for (j, s) in seqs.iter().enumerate() {
             let e = &replay.episodes()[s.episode];
-            for t in 0..t_len {
-                let (k, row) = (s.start + t, t * b + j);
+            let to_go = e.returns_to_go(t.gamma);
+            for step in 0..t_len {
+                let row = step * b + j;
+                let (k, past_end) = e.step_or_absorbing(s.start + step);
                 e.scan(k, n_rays, &mut scan);
                 self.codec
                     .input(&scan, &mut input[row * li..(row + 1) * li])?;
                 self.codec
                     .target(&scan, e.pose(k), &mut target[row * lt..(row + 1) * lt])?;
-                actions[row * 2..row * 2 + 2].copy_from_slice(&e.actions[k]);
-                rewards[row] = e.rewards[k];
-                discounts[row] = e.discounts[k];
+                absorbing[row] = past_end;
+                if !past_end {
+                    actions[row * 2..row * 2 + 2].copy_from_slice(&e.actions[k]);
+                    rewards[row] = e.rewards[k] * t.reward_scale;
+                    discounts[row] = e.discounts[k];
+                    returns_to_go[row] = to_go[k];
+                }
             }
         }
         Ok(Batch {
@@ -181,39 +197,62 @@ impl Agent {
             actions: Tensor::from_vec(actions, [t_len, b, 2]),
             rewards: Tensor::from_vec(rewards, [rows, 1]),
             discounts: Tensor::from_vec(discounts, [rows, 1]),
+            absorbing,
+            returns_to_go,
         })
     }
 
     /// One update of world model, actor and value on `batch`, each from its own loss with the
-    /// pre-update weights (as DreamerV1), each clipped to `train.grad_clip`.
+    /// pre-update weights (as DreamerV1), each clipped to `train.grad_clip`. With
+    /// `learn_behavior` false only the world model learns (no imagination is run): the
+    /// `train.behavior_warmup` updates.
     ///
     /// # Errors
     /// [`AgentError::Diverged`] when a loss is not finite (the weights are then left untouched).
-    pub fn train_step(&mut self, batch: &Batch, rng: &mut impl Rng) -> Result<Losses, AgentError> {
+    pub fn train_step(
+        &mut self,
+        batch: &Batch,
+        learn_behavior: bool,
+        rng: &mut impl Rng,
+    ) -> Result<Losses, AgentError> {
         let clip = self.config.train.grad_clip;
         let mut losses = Losses::new();
-        let (mut g_model, mut g_actor, mut g_value) = {
+        let [model_ids, actor_ids, value_ids] = &self.ids;
+        let (mut g_model, mut g_behavior) = {
             let tape = Tape::new(&self.store);
             tape.set_profiling(self.profiling);
             let model = self.world_model.loss(&tape, batch, rng);
-            let start = model.observed.flatten();
-            let behavior = self.behavior.loss(&self.world_model, &start, rng);
+            let behavior = learn_behavior.then(|| {
+                let start = model.observed.flatten();
+                self.behavior
+                    .loss(&self.world_model, &start, &batch.live_rows(), rng)
+            });
             losses.insert("model".into(), model.loss.item());
             for (name, v) in &model.terms {
                 losses.insert((*name).into(), v.item());
             }
-            losses.insert("actor".into(), behavior.actor.item());
-            losses.insert("value".into(), behavior.value.item());
-            losses.insert("return".into(), behavior.mean_return);
+            if let Some(b) = &behavior {
+                losses.insert("actor".into(), b.actor.item());
+                losses.insert("value".into(), b.value.item());
+                losses.insert("return".into(), b.mean_return);
+                losses.insert("actor_entropy".into(), b.entropy);
+            }
             if let Some((name, v)) = losses.iter().find(|(_, v)| !v.is_finite()) {
                 return Err(AgentError::Diverged(format!("loss `{name}` is {v}")));
             }
+            let scale = self.config.train.reward_scale;
+            losses.extend(diagnostics(batch, &model, behavior.as_ref(), scale));
             // Each loss only for its own parameters: the actor's gradient flows through the
             // dynamics and the heads without computing their weight gradients.
-            let [model_ids, actor_ids, value_ids] = &self.ids;
-            let g_model = tape.backward_retain_for(model.loss, model_ids)?;
-            let g_actor = tape.backward_retain_for(behavior.actor, actor_ids)?;
-            let g_value = tape.backward_for(behavior.value, value_ids)?;
+            let (g_model, g_behavior) = match &behavior {
+                Some(b) => {
+                    let g_model = tape.backward_retain_for(model.loss, model_ids)?;
+                    let g_actor = tape.backward_retain_for(b.actor, actor_ids)?;
+                    let g_value = tape.backward_for(b.value, value_ids)?;
+                    (g_model, Some((g_actor, g_value)))
+                }
+                None => (tape.backward_for(model.loss, model_ids)?, None),
+            };
             if self.profiling {
                 for (op, t) in tape.profile() {
                     let e = self.profile.entry(op).or_default();
@@ -222,26 +261,27 @@ impl Agent {
                     e.backward_s += t.backward_s;
                 }
             }
-            (g_model, g_actor, g_value)
+            (g_model, g_behavior)
         };
-        let [model_ids, actor_ids, value_ids] = &self.ids;
-        let norms = [
+        let mut norms = vec![(
+            "model_grad_norm",
             clip_grad_norm(&mut g_model, model_ids, clip),
-            clip_grad_norm(&mut g_actor, actor_ids, clip),
-            clip_grad_norm(&mut g_value, value_ids, clip),
-        ];
-        for (name, n) in ["model_grad_norm", "actor_grad_norm", "value_grad_norm"]
-            .iter()
-            .zip(norms)
-        {
+        )];
+        if let Some((g_actor, g_value)) = &mut g_behavior {
+            norms.push(("actor_grad_norm", clip_grad_norm(g_actor, actor_ids, clip)));
+            norms.push(("value_grad_norm", clip_grad_norm(g_value, value_ids, clip)));
+        }
+        for (name, n) in norms {
             if !n.is_finite() {
                 return Err(AgentError::Diverged(format!("{name} is {n}")));
             }
-            losses.insert((*name).into(), n);
+            losses.insert(name.into(), n);
         }
         self.model_opt.step(&mut self.store, &g_model);
-        self.actor_opt.step(&mut self.store, &g_actor);
-        self.value_opt.step(&mut self.store, &g_value);
+        if let Some((g_actor, g_value)) = &g_behavior {
+            self.actor_opt.step(&mut self.store, g_actor);
+            self.value_opt.step(&mut self.store, g_value);
+        }
         Ok(losses)
     }
 
@@ -277,6 +317,7 @@ impl Agent {
             latent,
             prev_action,
             mode,
+            eval_action,
             rng,
             input,
         } = &mut self.acting;
@@ -302,13 +343,22 @@ impl Agent {
         let action_in = tape.constant(Tensor::from_slice(prev_action, [1, 2]));
         let (mut post, _) = wm.rssm.obs_step(&prev, action_in, embed, rng);
         let mean = post.dist.gaussian().mean;
-        if *mode == ActMode::Mode {
+        let how = match *mode {
+            ActMode::Sample => None,
+            ActMode::Mode => Some(*eval_action),
+        };
+        if how == Some(EvalAction::Mean) {
             post.stoch = mean;
         }
         let dist = self.behavior.actor.dist(post.feature());
-        let action = match *mode {
-            ActMode::Mode => dist.mode().value(),
-            ActMode::Sample => {
+        let action = match how {
+            Some(EvalAction::Mean) => dist.mode().value(),
+            Some(EvalAction::BestOf100) => {
+                let (mu, sd) = (dist.base.mean.value(), dist.base.std.value());
+                let noise = Tensor::randn([100, 2], 1.0, rng);
+                best_of_samples(mu.data(), sd.data(), noise.data())
+            }
+            None => {
                 let noise = Tensor::randn([1, 2], 1.0, rng);
                 dist.rsample(&noise).0.value()
             }
@@ -321,6 +371,112 @@ impl Agent {
         *prev_action = a;
         Ok(self.to_env(a))
     }
+}
+
+/// What the logs say about learning, beside the losses (NaN where a batch does not define a
+/// value: the round's mean then skips it):
+///
+/// - `reward_ev`: the reward head's explained variance `1 − Var(r − r̂)/Var(r)` on the batch's
+///   stored (not absorbing) rows;
+/// - `pcont_acc_terminal` / `pcont_acc_live`: the discount head's accuracy (continue when
+///   `σ(logit) > ½`) on terminal and on non-terminal stored rows;
+/// - `terminal_frac` / `absorbing_frac`: the fraction of the batch's rows that are terminal steps
+///   and absorbing padding;
+/// - `imag_return_start` / `real_return_start`: at the imagination starts, the first λ-return
+///   (divided by `train.reward_scale`) and the discounted return that followed in the replay;
+/// - `actor_mean_motor`, `actor_mean_steer`, `actor_std_motor`, `actor_std_steer`: the actor at
+///   the starts (pre-tanh mean and std).
+fn diagnostics(
+    batch: &Batch,
+    model: &crate::world_model::ModelLoss<'_>,
+    behavior: Option<&crate::behavior::BehaviorLoss<'_>>,
+    reward_scale: f32,
+) -> Losses {
+    let mut out = Losses::new();
+    let stored: Vec<usize> = (0..batch.absorbing.len())
+        .filter(|&r| !batch.absorbing[r])
+        .collect();
+    let r = batch.rewards.data();
+    let pred = model.reward_mean.value();
+    let pred = pred.data();
+    let mean = |v: &mut dyn Iterator<Item = f32>| {
+        let (s, n) = v.fold((0.0f64, 0usize), |(s, n), x| (s + x as f64, n + 1));
+        if n == 0 {
+            f32::NAN
+        } else {
+            (s / n as f64) as f32
+        }
+    };
+    let r_mean = mean(&mut stored.iter().map(|&i| r[i]));
+    let var_r = mean(&mut stored.iter().map(|&i| (r[i] - r_mean).powi(2)));
+    let var_e = mean(&mut stored.iter().map(|&i| (r[i] - pred[i]).powi(2)));
+    out.insert(
+        "reward_ev".into(),
+        if var_r > 0.0 {
+            1.0 - var_e / var_r
+        } else {
+            f32::NAN
+        },
+    );
+    let d = batch.discounts.data();
+    if let Some(logits) = &model.pcont_logits {
+        let l = logits.value();
+        let l = l.data();
+        let correct = |i: usize| f32::from((l[i] > 0.0) == (d[i] > 0.0));
+        let (term, live): (Vec<usize>, Vec<usize>) = stored.iter().partition(|&&i| d[i] == 0.0);
+        out.insert(
+            "pcont_acc_terminal".into(),
+            mean(&mut term.iter().map(|&i| correct(i))),
+        );
+        out.insert(
+            "pcont_acc_live".into(),
+            mean(&mut live.iter().map(|&i| correct(i))),
+        );
+    }
+    let rows = batch.absorbing.len() as f32;
+    let terminal = stored.iter().filter(|&&i| d[i] == 0.0).count() as f32;
+    out.insert("terminal_frac".into(), terminal / rows);
+    out.insert("absorbing_frac".into(), (rows - stored.len() as f32) / rows);
+    let Some(behavior) = behavior else {
+        return out;
+    };
+    out.insert(
+        "imag_return_start".into(),
+        mean(&mut behavior.start_returns.iter().map(|&v| v / reward_scale)),
+    );
+    out.insert(
+        "real_return_start".into(),
+        mean(&mut behavior.start_rows.iter().map(|&i| batch.returns_to_go[i])),
+    );
+    for (k, name) in ["motor", "steer"].iter().enumerate() {
+        out.insert(format!("actor_mean_{name}"), behavior.actor_mean[k]);
+        out.insert(format!("actor_std_{name}"), behavior.actor_std[k]);
+    }
+    out
+}
+
+/// DreamerV1's evaluation action: of the tanh-Normal samples `tanh(μ + σ·ε_k)` (one per row of
+/// `noise`), the one of highest density `ln N(u; μ, σ) − Σ_d ln(1 − tanh² u_d)`, as a `[1, d]`
+/// tensor. `mean` and `std` are one row of `d` values.
+pub fn best_of_samples(mean: &[f32], std: &[f32], noise: &[f32]) -> Tensor {
+    let d = mean.len();
+    let softplus = |x: f32| x.max(0.0) + (-x.abs()).exp().ln_1p();
+    let mut best = (f32::NEG_INFINITY, 0);
+    for (k, eps) in noise.chunks_exact(d).enumerate() {
+        let mut lp = 0.0;
+        for i in 0..d {
+            let u = mean[i] + std[i] * eps[i];
+            // ln(1 − tanh² u) = 2(ln 2 − u − softplus(−2u)), stable for large |u|.
+            let log_det = 2.0 * (std::f32::consts::LN_2 - u - softplus(-2.0 * u));
+            lp += -0.5 * eps[i] * eps[i] - std[i].ln() - log_det;
+        }
+        if lp > best.0 {
+            best = (lp, k);
+        }
+    }
+    let eps = &noise[best.1 * d..(best.1 + 1) * d];
+    let a: Vec<f32> = (0..d).map(|i| (mean[i] + std[i] * eps[i]).tanh()).collect();
+    Tensor::from_vec(a, [1, d])
 }
 
 /// `a` plus N(0, `sd`²) exploration noise on each component, clipped to `[-1, 1]`.
@@ -354,5 +510,29 @@ impl Stochastic for Agent {
 
     fn set_act_mode(&mut self, mode: ActMode) {
         self.acting.mode = mode;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn best_of_samples_weighs_the_change_of_variables() {
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let noise = Tensor::randn([100, 2], 1.0, &mut rng);
+        // A narrow Gaussian: the best sample is near tanh(μ).
+        let a = best_of_samples(&[0.5, -1.0], &[0.05, 0.05], noise.data());
+        assert!((a.data()[0] - 0.5f32.tanh()).abs() < 0.02, "{:?}", a.data());
+        assert!(
+            (a.data()[1] - (-1.0f32).tanh()).abs() < 0.02,
+            "{:?}",
+            a.data()
+        );
+        // A wide one: the squashed density piles up at ±1, so the most likely action is extreme
+        // (without the Jacobian it would be the sample nearest μ = 0).
+        let a = best_of_samples(&[0.0, 0.0], &[3.0, 3.0], noise.data());
+        assert!(a.data().iter().all(|v| v.abs() > 0.9), "{:?}", a.data());
     }
 }

@@ -1,13 +1,16 @@
 //! Behaviour learning in imagination (DreamerV1, algorithms.md §2).
 //!
-//! From every posterior state of the batch (gradient stopped), the actor drives the prior for
-//! `H` steps. With imagined rewards `r`, discounts `γ` (the pcont head's mean) and values `v`:
+//! From the batch's non-terminal posterior states (gradient stopped; a random subset of at most
+//! `train.imag_starts`), the actor drives the prior for `H` steps. With imagined rewards `r`, discounts `γ` (the pcont head's mean) and values `v`:
 //!
 //! - λ-return, backwards from the bootstrap `V_{H−1} = v_{H−1}`:
 //!   `V_t = r_t + γ_t·((1 − λ)·v_{t+1} + λ·V_{t+1})` for `t < H − 1`;
 //! - weights `w_t = sg(Π_{k<t} γ_k)`, `w_0 = 1`;
-//! - actor: `L_π = −mean(w_t·V_t)`, its gradient flowing back through the dynamics into the
-//!   reparameterised actions (only the actor's parameters are updated by it);
+//! - actor: `L_π = −mean(w_t·(V_t + η·H_t))`, its gradient flowing back through the dynamics
+//!   into the reparameterised actions (only the actor's parameters are updated by it); `H_t` is
+//!   the one-sample entropy estimate `−ln π(a_t|s_t)` and `η = train.actor_entropy` (0 in
+//!   DreamerV1); with `train.actor_mean_reg = c > 0` the penalty `c·mean(μ²)` on the pre-tanh
+//!   means is added;
 //! - value: `L_v = −mean(w_t·ln N(sg(V_t); v(sg(s_t)), 1))`.
 
 use nn::dist::{Normal, TanhNormal};
@@ -60,6 +63,10 @@ pub struct Behavior {
     pub lambda: f32,
     /// At most this many imagination starts (0 = every posterior state).
     pub max_starts: usize,
+    /// Weight `η` of the actor's entropy bonus.
+    pub entropy: f32,
+    /// Weight `c` of the penalty `c·mean(μ²)` on the actor's pre-tanh means.
+    pub mean_reg: f32,
 }
 
 /// The two behaviour losses and a summary.
@@ -68,8 +75,20 @@ pub struct BehaviorLoss<'t> {
     pub actor: Var<'t>,
     /// `L_v`.
     pub value: Var<'t>,
-    /// Mean imagined λ-return (for the logs).
+    /// Mean imagined λ-return over all steps (for the logs).
     pub mean_return: f32,
+    /// Mean one-sample entropy estimate `−ln π(a|s)` of the imagined actions.
+    pub entropy: f32,
+    /// The batch rows imagination started from.
+    pub start_rows: Vec<usize>,
+    /// The λ-return of the first imagined step from each start (`[n]`, the model's units): the
+    /// imagined counterpart of the return that followed the start in the replay.
+    pub start_returns: Vec<f32>,
+    /// The actor at the starts: mean over starts of the pre-tanh mean and of the std,
+    /// `[motor, steering]` each.
+    pub actor_mean: [f32; 2],
+    /// See [`BehaviorLoss::actor_mean`].
+    pub actor_std: [f32; 2],
 }
 
 impl Behavior {
@@ -93,27 +112,55 @@ impl Behavior {
             horizon: config.train.horizon,
             lambda: config.train.lambda,
             max_starts: config.train.imag_starts,
+            entropy: config.train.actor_entropy,
+            mean_reg: config.train.actor_mean_reg,
         }
     }
 
-    /// Imagines `H` steps from `start` (whose gradient is stopped here) and returns the losses.
+    /// Imagines `H` steps from the rows of `start` marked in `live` (their gradient is stopped
+    /// here) and returns the losses.
     pub fn loss<'t>(
         &self,
         wm: &WorldModel,
         start: &State<'t>,
+        live: &[bool],
         rng: &mut impl Rng,
     ) -> BehaviorLoss<'t> {
-        let start = select_starts(start, self.max_starts);
+        let (start, start_rows) = select_starts(start, live, self.max_starts, rng);
         let n = start.deter.dims()[0];
         let h = self.horizon.max(2);
         // Drawn up front: imagine() holds the generator while the policy callback runs.
         let noise: Vec<Tensor> = (0..h).map(|_| Tensor::randn([n, 2], 1.0, rng)).collect();
+        let mut at_start = None;
+        // ln π(a_k | s_k) of the actions taken at the weighted steps k < H − 1.
+        let mut log_probs = Vec::with_capacity(h - 1);
+        let mut means = Vec::with_capacity(h - 1);
         let states = wm.rssm.imagine(
             &start,
             h,
-            |k, s| self.actor.dist(s.feature().detach()).rsample(&noise[k]).0,
+            |k, s| {
+                let dist = self.actor.dist(s.feature().detach());
+                if k == 0 {
+                    at_start = Some((dist.base.mean.value(), dist.base.std.value()));
+                }
+                let (action, pre_tanh) = dist.rsample(&noise[k]);
+                if k + 1 < h {
+                    log_probs.push(dist.log_prob_pre_tanh(pre_tanh).reshape([n, 1]));
+                    means.push(dist.base.mean);
+                }
+                action
+            },
             rng,
         );
+        let (mean_t, std_t) = at_start.expect("the horizon is at least 2");
+        let column_means = |t: &Tensor| {
+            let mut m = [0.0f32; 2];
+            for row in t.data().chunks_exact(2) {
+                m[0] += row[0];
+                m[1] += row[1];
+            }
+            m.map(|v| v / n as f32)
+        };
         let feats = concat_rows(&states.iter().map(|s| s.feature()).collect::<Vec<_>>());
         let reward = wm.reward.forward(feats);
         let discount = wm.discount(feats);
@@ -125,7 +172,18 @@ impl Behavior {
         let tape = start.deter.tape();
         let weights = tape.constant(discount_weights(&discount.value(), h, n));
         let ret = concat_rows(&returns);
-        let actor = -(weights * ret).mean();
+        let log_prob = concat_rows(&log_probs);
+        // L_π = −mean(w·(V^λ + η·H)), with the one-sample entropy estimate H = −ln π(a|s)
+        // (DreamerV2's entropy bonus; η = 0 is DreamerV1). The tanh's change of variables is
+        // in ln π, so the bonus also pushes back against saturated actions.
+        let mut actor = -(weights * (ret - log_prob * self.entropy)).mean();
+        if self.mean_reg > 0.0 {
+            // c·mean(μ²): holds the pre-tanh means where tanh still has a gradient, so an action
+            // the model is indifferent about cannot drift into saturation and stay there.
+            let mu = concat_rows(&means);
+            actor = actor + (mu * mu).mean() * self.mean_reg;
+        }
+        let entropy = -log_prob.value().data().iter().sum::<f32>() / ((h - 1) * n) as f32;
 
         let value_pred = self
             .value
@@ -137,6 +195,11 @@ impl Behavior {
             actor,
             value: value_loss,
             mean_return,
+            entropy,
+            start_rows,
+            start_returns: returns[0].value().data().to_vec(),
+            actor_mean: column_means(&mean_t),
+            actor_std: column_means(&std_t),
         }
     }
 }
@@ -173,21 +236,34 @@ pub fn discount_weights(discount: &Tensor, h: usize, n: usize) -> Tensor {
     Tensor::from_vec(w, [(h - 1) * n, 1])
 }
 
-/// The imagination starts: `state`'s rows with their gradient stopped, thinned to at most
-/// `max` rows (0 = all) by taking every `⌈N / max⌉`-th row. Rows are time-major (`t·B + b`),
-/// so a stride that is not a multiple of `B` still visits every sequence.
-pub fn select_starts<'t>(state: &State<'t>, max: usize) -> State<'t> {
+/// The imagination starts: the rows of `state` marked in `live` (not terminal, not absorbing)
+/// with their gradient stopped, at most `max` of them (0 = all), a random subset drawn from `rng`
+/// and kept in row order. Returns the states and their row indices.
+///
+/// Rows are time-major (`t·B + b`); a random subset draws from every sequence alike (an even
+/// stride over the rows does not: with `B` even, a stride of 2 only ever picks even `b`).
+/// Where no row is live (a batch of crashes), every row starts.
+pub fn select_starts<'t>(
+    state: &State<'t>,
+    live: &[bool],
+    max: usize,
+    rng: &mut impl Rng,
+) -> (State<'t>, Vec<usize>) {
     let g = state.dist.gaussian();
     let n = state.deter.dims()[0];
-    if max == 0 || n <= max {
-        return State {
-            deter: state.deter.detach(),
-            stoch: state.stoch.detach(),
-            dist: Latent::Gaussian(Normal::new(g.mean.detach(), g.std.detach())),
-        };
+    assert_eq!(live.len(), n, "select_starts: one flag per row");
+    let mut rows: Vec<usize> = (0..n).filter(|&r| live[r]).collect();
+    if rows.is_empty() {
+        rows = (0..n).collect();
     }
-    let stride = n.div_ceil(max);
-    let rows: Vec<usize> = (0..n).step_by(stride).collect();
+    if max > 0 && rows.len() > max {
+        let mut keep: Vec<usize> = rand::seq::index::sample(rng, rows.len(), max)
+            .into_iter()
+            .map(|i| rows[i])
+            .collect();
+        keep.sort_unstable();
+        rows = keep;
+    }
     let tape = state.deter.tape();
     let pick = |v: Var<'t>| {
         let t = v.value();
@@ -198,11 +274,12 @@ pub fn select_starts<'t>(state: &State<'t>, max: usize) -> State<'t> {
         }
         tape.constant(Tensor::from_vec(out, [rows.len(), w]))
     };
-    State {
+    let picked = State {
         deter: pick(state.deter),
         stoch: pick(state.stoch),
         dist: Latent::Gaussian(Normal::new(pick(g.mean), pick(g.std))),
-    }
+    };
+    (picked, rows)
 }
 
 #[cfg(test)]
@@ -261,6 +338,44 @@ mod tests {
             "{} vs {want}",
             loss.item()
         );
+    }
+
+    /// Regression: starts were every `⌈N/max⌉`-th row; with `B = 16` and 256 of 512 rows that
+    /// is every other row, so only even sequences ever started imagination.
+    #[test]
+    fn imagination_starts_reach_every_sequence_and_skip_terminal_rows() {
+        use rand::SeedableRng;
+        let (t_len, b) = (32, 16);
+        let n = t_len * b;
+        let store = ParamStore::new();
+        let tape = nn::Tape::new(&store);
+        let rows = |w: usize| {
+            let data: Vec<f32> = (0..n * w).map(|i| (i / w) as f32).collect();
+            tape.constant(Tensor::from_vec(data, [n, w]))
+        };
+        let state = State {
+            deter: rows(3),
+            stoch: rows(2),
+            dist: Latent::Gaussian(Normal::new(rows(2), rows(2))),
+        };
+        // Sequence 5 crashes at step 20 and is absorbing after it.
+        let live: Vec<bool> = (0..n).map(|r| !(r % b == 5 && r / b >= 20)).collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (picked, idx) = select_starts(&state, &live, 256, &mut rng);
+        assert_eq!(idx.len(), 256);
+        assert_eq!(picked.deter.dims(), &[256, 3]);
+        let mut seen = [false; 16];
+        for (k, &r) in idx.iter().enumerate() {
+            assert!(live[r], "row {r} is terminal");
+            assert_eq!(picked.deter.value().data()[k * 3], r as f32);
+            seen[r % b] = true;
+        }
+        assert!(seen.iter().all(|&s| s), "sequences never started: {seen:?}");
+        let (_, again) = select_starts(&state, &live, 256, &mut rng);
+        assert_ne!(idx, again, "a fresh subset each update");
+        let (all, idx) = select_starts(&state, &live, 0, &mut rng);
+        assert_eq!(idx.len(), n - 12);
+        assert_eq!(all.stoch.dims(), &[n - 12, 2]);
     }
 
     #[test]

@@ -182,13 +182,14 @@ pub fn list(dir: &Path) -> Result<Vec<PathBuf>, AgentError> {
     Ok(out)
 }
 
-/// Resolves `path` to a checkpoint folder: a checkpoint itself, a run directory (its newest
-/// checkpoint) or a run's `checkpoints/` folder.
+/// Resolves `path` to a checkpoint folder: a checkpoint itself, an exported policy, a run
+/// directory (its newest checkpoint, else its exported `policy/`) or a run's `checkpoints/`.
 ///
 /// # Errors
 /// [`AgentError::Checkpoint`] naming the path when there is none.
 pub fn resolve(path: &Path) -> Result<PathBuf, AgentError> {
-    if path.join("state.json").exists() && path.join(WEIGHTS).exists() {
+    let is_policy = |p: &Path| p.join(WEIGHTS).exists() && p.join("config.toml").exists();
+    if path.join("state.json").exists() && path.join(WEIGHTS).exists() || is_policy(path) {
         return Ok(path.to_path_buf());
     }
     for dir in [path.join("checkpoints"), path.to_path_buf()] {
@@ -196,11 +197,35 @@ pub fn resolve(path: &Path) -> Result<PathBuf, AgentError> {
             return Ok(last);
         }
     }
+    if is_policy(&path.join(POLICY)) {
+        return Ok(path.join(POLICY));
+    }
     Err(AgentError::Checkpoint(format!(
-        "no checkpoint at {} (expected a step-* folder with state.json and {WEIGHTS}, or a run \
-         directory holding checkpoints/)",
+        "no checkpoint at {} (expected a step-* folder with state.json and {WEIGHTS}, an \
+         exported policy, or a run directory holding checkpoints/ or policy/)",
         path.display()
     )))
+}
+
+/// The folder name of an exported policy inside a run directory.
+pub const POLICY: &str = "policy";
+
+/// Writes the policy of checkpoint `ckpt` to `out`: the world model's, actor's and value's
+/// weights (no optimiser state, no replay) and the config, enough for `dreamer eval` and
+/// `dreamer record`. Returns the bytes of the weights file.
+///
+/// # Errors
+/// [`AgentError::Io`], [`AgentError::Nn`] or [`AgentError::Checkpoint`].
+pub fn export_policy(agent: &Agent, ckpt: &Path, out: &Path) -> Result<u64, AgentError> {
+    std::fs::create_dir_all(out).map_err(|e| AgentError::io(out, e))?;
+    let weights = out.join(WEIGHTS);
+    nn::checkpoint::save(&weights, &agent.store, &[])?;
+    let toml = agent.config.to_toml();
+    nn::checkpoint::write_atomic(&out.join("config.toml"), toml.as_bytes())?;
+    let source = serde_json::json!({ "exported_from": ckpt.display().to_string() });
+    nn::checkpoint::write_atomic(&out.join("policy.json"), source.to_string().as_bytes())?;
+    let len = std::fs::metadata(&weights).map_err(|e| AgentError::io(&weights, e))?;
+    Ok(len.len())
 }
 
 /// The config saved in a checkpoint.

@@ -12,6 +12,7 @@ use racing_sim::EnvParams;
 use rssm::RssmConfig;
 use serde::{Deserialize, Serialize};
 
+use crate::replay::Sampling;
 use crate::AgentError;
 
 /// The presets shipped in `experiments/configs/`, embedded so the binary works anywhere.
@@ -148,9 +149,23 @@ pub struct TrainConfig {
     pub train_steps: u64,
     /// Imagination horizon. Default 15.
     pub horizon: usize,
-    /// At most this many imagination starts per update, an evenly strided subset of the
-    /// batch's `batch·length` posterior states. Default 0 (all of them, as DreamerV1).
+    /// At most this many imagination starts per update: a random subset (the run's generator)
+    /// of the batch's non-terminal posterior states. Default 0 (all of them, as DreamerV1).
     pub imag_starts: usize,
+    /// How sequences are drawn from the replay: `"balanced"` (episode ends pinned, short
+    /// crashes padded with absorbing steps) or `"uniform"` (every window alike). Default balanced.
+    pub sampling: Sampling,
+    /// Updates at the start of the run during which only the world model learns (the actor and
+    /// value wait for a model worth imagining in; the prefill's pretraining counts). Default 0.
+    pub behavior_warmup: u64,
+    /// Weight `η` of the actor's entropy bonus `η·H[π]` (DreamerV2). Default 0 (DreamerV1).
+    pub actor_entropy: f32,
+    /// Weight `c` of the penalty `c·mean(μ²)` on the actor's pre-tanh means over the imagined
+    /// states. Default 0 (DreamerV1).
+    pub actor_mean_reg: f32,
+    /// Rewards are multiplied by this before the world model sees them (the reward head is a
+    /// unit-variance Normal; returns in the logs are in the simulator's units). Default 1.
+    pub reward_scale: f32,
     /// Discount γ (the constant one, and the pcont target's scale). Default 0.99.
     pub gamma: f32,
     /// λ of the λ-return. Default 0.95.
@@ -184,6 +199,11 @@ impl Default for TrainConfig {
             train_steps: 100,
             horizon: 15,
             imag_starts: 0,
+            sampling: Sampling::Balanced,
+            reward_scale: 1.0,
+            actor_entropy: 0.0,
+            actor_mean_reg: 0.0,
+            behavior_warmup: 0,
             gamma: 0.99,
             lambda: 0.95,
             model_lr: 6e-4,
@@ -197,6 +217,29 @@ impl Default for TrainConfig {
     }
 }
 
+/// How the agent acts when evaluated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EvalAction {
+    /// `tanh` of the actor's mean, filtering with the posterior mean (deterministic).
+    #[default]
+    #[serde(rename = "mean")]
+    Mean,
+    /// DreamerV1's: a sampled posterior latent and the most likely of 100 actor samples (the
+    /// tanh-Normal's density, change of variables included).
+    #[serde(rename = "best_of_100")]
+    BestOf100,
+}
+
+impl EvalAction {
+    /// The name used in configs and file names.
+    pub fn name(self) -> &'static str {
+        match self {
+            EvalAction::Mean => "mean",
+            EvalAction::BestOf100 => "best_of_100",
+        }
+    }
+}
+
 /// Evaluation and checkpoints during training.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -205,6 +248,10 @@ pub struct ScheduleConfig {
     pub eval_every: u64,
     /// Episodes per evaluation (grid start, 40 s, mode action). Default 5.
     pub eval_episodes: usize,
+    /// How evaluations act: the first mode's results go to `eval.jsonl` (the curve, the peak),
+    /// each further mode's to `eval_<mode>.jsonl`, on the same weights. Default
+    /// `["best_of_100", "mean"]` (DreamerV1's first).
+    pub eval_actions: Vec<EvalAction>,
     /// Agent steps between checkpoints (taken at the next episode end). Default 50,000.
     pub checkpoint_every: u64,
     /// Checkpoints kept (oldest removed first). Default 2.
@@ -216,6 +263,7 @@ impl Default for ScheduleConfig {
         ScheduleConfig {
             eval_every: 10_000,
             eval_episodes: 5,
+            eval_actions: vec![EvalAction::BestOf100, EvalAction::Mean],
             checkpoint_every: 50_000,
             keep_checkpoints: 2,
         }
@@ -332,6 +380,7 @@ impl DreamerConfig {
             ("train.value_lr", t.value_lr),
             ("train.adam_eps", t.adam_eps),
             ("train.grad_clip", t.grad_clip),
+            ("train.reward_scale", t.reward_scale),
             ("model.actor_init_std", m.actor_init_std),
             ("model.actor_mean_scale", m.actor_mean_scale),
         ] {
@@ -351,6 +400,17 @@ impl DreamerConfig {
         }
         if !(t.expl_noise.is_finite() && t.expl_noise >= 0.0) {
             return bad("train.expl_noise", "must be a non-negative number");
+        }
+        for (key, v) in [
+            ("train.actor_entropy", t.actor_entropy),
+            ("train.actor_mean_reg", t.actor_mean_reg),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(key, "must be a non-negative number");
+            }
+        }
+        if s.eval_actions.is_empty() {
+            return bad("schedule.eval_actions", "must name at least one mode");
         }
         if t.replay_capacity < t.length as u64 {
             return bad("train.replay_capacity", "must hold at least one sequence");

@@ -44,5 +44,8 @@ pub mod train;
 pub mod world_model;
 
 pub use agent::{Agent, Losses};
-pub use config::{DreamerConfig, ModelConfig, ObsKind, PrefillPolicy, ScheduleConfig, TrainConfig};
+pub use config::{
+    DreamerConfig, EvalAction, ModelConfig, ObsKind, PrefillPolicy, ScheduleConfig, TrainConfig,
+};
 pub use error::AgentError;
+pub use replay::Sampling;

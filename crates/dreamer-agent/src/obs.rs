@@ -127,7 +127,8 @@ impl ObsCodec {
         }
     }
 
-    /// Writes the encoder input of `scan` (metres) into `out`.
+    /// Writes the encoder input of `scan` (metres) into `out`: the normalised scan, or the chart
+    /// centred on zero (pixels − ½, as DreamerV1 centres its images).
     ///
     /// # Errors
     /// [`AgentError::Obs`] for a scan of the wrong length or with negative ranges.
@@ -138,6 +139,7 @@ impl ObsCodec {
             }
             ObsKind::Polarbarchart => {
                 self.chart.encode(scan, out).map_err(encode_err)?;
+                out.iter_mut().for_each(|v| *v -= 0.5);
             }
         }
         Ok(())
@@ -149,7 +151,12 @@ impl ObsCodec {
     /// As [`ObsCodec::input`], and for a non-finite pose.
     pub fn target(&self, scan: &[f32], pose: Pose, out: &mut [f32]) -> Result<(), AgentError> {
         match self.kind {
-            ObsKind::Lidar | ObsKind::Polarbarchart => self.input(scan, out),
+            ObsKind::Lidar => self.input(scan, out),
+            // The Bernoulli decoder's target: the chart's pixels in [0, 1], not centred.
+            ObsKind::Polarbarchart => {
+                self.chart.encode(scan, out).map_err(encode_err)?;
+                Ok(())
+            }
             ObsKind::Lidaroccupancy => {
                 let d = &self.track.drivable;
                 let map = MapView::new(
@@ -205,10 +212,14 @@ mod tests {
 
         let chart = codec(ObsKind::Polarbarchart);
         let mut img = vec![0.0; 64 * 64];
-        chart.input(&scan, &mut img).unwrap();
+        chart.target(&scan, start, &mut img).unwrap();
         // 3 m of 15 m: bars 12.8 px high.
         assert_eq!(img[63 * 64], 1.0);
         assert_eq!(img[0], 0.0);
+        // The encoder sees the same chart centred on zero.
+        let mut centred = vec![0.0; 64 * 64];
+        chart.input(&scan, &mut centred).unwrap();
+        assert!(centred.iter().zip(&img).all(|(c, t)| *c == t - 0.5));
         assert!(chart.input(&scan[..10], &mut img).is_err());
     }
 }

@@ -1,15 +1,25 @@
-//! The replay: whole episodes stored compactly, uniform sampling of fixed-length sequences.
+//! The replay: whole episodes stored compactly, sampled as fixed-length sequences.
 //!
 //! A step keeps its scan as u16 millimetres (2 bytes a ray; 15 m fits with 1 mm steps), the pose,
 //! the action that led to it (DreamerV1 stores `a_{t−1}` with `o_t`; zeros at the first step),
 //! the reward received on arriving and the discount flag (0 on a terminal step). Sequences never
-//! cross an episode boundary; every window of every episode is equally likely.
+//! cross an episode boundary. Two ways to draw them ([`Sampling`]):
+//!
+//! - `uniform`: every window of every episode equally likely. An episode shorter than the window
+//!   is never drawn and a crash appears only in its episode's last window, so early crashes are
+//!   invisible to the world model.
+//! - `balanced` (racing_dreamer's `balance`): an episode with weight `max(len, T)`, the start drawn
+//!   over the whole episode and clamped to its last window (`min(U{0..len}, len − T)`), so every
+//!   episode's end is drawn `T` times as often as another window; a terminal episode shorter than
+//!   `T` is drawn from its first step and padded past its end with absorbing steps (the crash
+//!   observation again, action 0, reward 0, discount 0; [`Episode::step_or_absorbing`]).
 
 use std::io::{Read, Write};
 use std::path::Path;
 
 use racing_sim::Pose;
 use rand::Rng;
+use serde::{Deserialize, Serialize};
 
 use crate::AgentError;
 
@@ -75,6 +85,34 @@ impl Episode {
         let [x, y, yaw] = self.poses[t];
         Pose { x, y, yaw }
     }
+
+    /// Whether the last stored step is terminal (a crash), not a time limit.
+    pub fn is_terminal(&self) -> bool {
+        self.discounts.last() == Some(&0.0)
+    }
+
+    /// The stored step that stands for step `t` and whether `t` lies past a terminal end: steps
+    /// past the end of a terminal episode are absorbing (the last observation again, action 0,
+    /// reward 0, discount 0).
+    ///
+    /// # Panics
+    /// If the episode is empty.
+    pub fn step_or_absorbing(&self, t: usize) -> (usize, bool) {
+        let last = self.len() - 1;
+        (t.min(last), t > last)
+    }
+
+    /// `G_t = Σ_{j>t} γ^{j−t−1}·r_j`, the discounted return that followed each step up to the
+    /// episode's end (what an imagined return from step `t` estimates).
+    pub fn returns_to_go(&self, gamma: f32) -> Vec<f32> {
+        let mut out = vec![0.0; self.len()];
+        let mut g = 0.0;
+        for t in (0..self.len()).rev() {
+            out[t] = g;
+            g = self.rewards[t] + gamma * g;
+        }
+        out
+    }
 }
 
 /// Finished episodes, bounded in steps.
@@ -84,6 +122,17 @@ pub struct Replay {
     capacity: u64,
     episodes: Vec<Episode>,
     steps: u64,
+}
+
+/// How sequences are drawn from the replay (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sampling {
+    /// Every window of every episode equally likely (episodes shorter than `T` never drawn).
+    Uniform,
+    /// Episode ends pinned, short terminal episodes padded with absorbing steps.
+    #[default]
+    Balanced,
 }
 
 /// Where a sampled sequence starts.
@@ -139,17 +188,37 @@ impl Replay {
             .sum()
     }
 
-    /// `n` sequence starts drawn uniformly over all windows of `length` steps.
+    /// An episode's weight: its windows (`uniform`), or `max(len, T)` where it can be drawn at
+    /// all (`balanced`: long enough, or terminal and padded).
+    fn weight(e: &Episode, length: usize, sampling: Sampling) -> u64 {
+        match sampling {
+            Sampling::Uniform => (e.len() + 1).saturating_sub(length) as u64,
+            Sampling::Balanced if e.len() >= length || (e.is_terminal() && e.len() > 1) => {
+                e.len().max(length) as u64
+            }
+            Sampling::Balanced => 0,
+        }
+    }
+
+    /// `n` sequence starts of `length` steps, drawn as `sampling` says (module docs). A start
+    /// may leave fewer than `length` stored steps only for a short terminal episode
+    /// (`balanced`), whose remaining steps are absorbing.
     ///
     /// # Errors
-    /// [`AgentError::Replay`] when no episode is `length` steps long.
+    /// [`AgentError::Replay`] when no episode can be drawn.
     pub fn sample(
         &self,
         n: usize,
         length: usize,
+        sampling: Sampling,
         rng: &mut impl Rng,
     ) -> Result<Vec<SeqIndex>, AgentError> {
-        let total = self.windows(length);
+        let weights: Vec<u64> = self
+            .episodes
+            .iter()
+            .map(|e| Self::weight(e, length, sampling))
+            .collect();
+        let total: u64 = weights.iter().sum();
         if total == 0 {
             return Err(AgentError::Replay(format!(
                 "no stored episode has {length} steps ({} episodes, {} steps)",
@@ -160,13 +229,16 @@ impl Replay {
         Ok((0..n)
             .map(|_| {
                 let mut k = rng.random_range(0..total);
-                for (i, e) in self.episodes.iter().enumerate() {
-                    let w = (e.len() + 1).saturating_sub(length) as u64;
+                for (i, &w) in weights.iter().enumerate() {
                     if k < w {
-                        return SeqIndex {
-                            episode: i,
-                            start: k as usize,
+                        let len = self.episodes[i].len();
+                        let start = match sampling {
+                            Sampling::Uniform => k as usize,
+                            // `k` is uniform over max(len, T): the start over the whole
+                            // episode, clamped to its last window.
+                            Sampling::Balanced => (k as usize).min(len.saturating_sub(length)),
                         };
+                        return SeqIndex { episode: i, start };
                     }
                     k -= w;
                 }
@@ -321,14 +393,62 @@ mod tests {
         r.add(episode(9, 1, 2.0)); // 7 windows
         assert_eq!(r.windows(3), 9);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let idx = r.sample(9000, 3, &mut rng).unwrap();
+        let idx = r.sample(9000, 3, Sampling::Uniform, &mut rng).unwrap();
         let first = idx.iter().filter(|i| i.episode == 0).count();
         assert!(idx.iter().all(|i| i.episode != 1));
         assert!(idx
             .iter()
             .all(|i| i.start + 3 <= r.episodes()[i.episode].len()));
         assert!((first as f32 - 2000.0).abs() < 200.0, "{first}");
-        assert!(Replay::new(1, 10).sample(1, 3, &mut rng).is_err());
+        assert!(Replay::new(1, 10)
+            .sample(1, 3, Sampling::Uniform, &mut rng)
+            .is_err());
+    }
+
+    /// Regression: with uniform windows an episode shorter than `T` (every early crash) was
+    /// never drawn, and a terminal step only in its episode's last window.
+    #[test]
+    fn balanced_sampling_draws_short_crashes_and_pins_episode_ends() {
+        let mut r = Replay::new(1, 10_000);
+        r.add(episode(10, 1, 0.0)); // a crash shorter than T = 32
+        r.add(episode(320, 1, 1.0));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let n = 20_000;
+        let uniform = r.sample(n, 32, Sampling::Uniform, &mut rng).unwrap();
+        assert!(uniform.iter().all(|i| i.episode == 1));
+        let ends = |idx: &[SeqIndex]| idx.iter().filter(|i| i.start == 320 - 32).count();
+        let balanced = r.sample(n, 32, Sampling::Balanced, &mut rng).unwrap();
+        // Weights 32 : 320, so the short crash is drawn 1/11 of the time, from its first step.
+        let short: Vec<_> = balanced.iter().filter(|i| i.episode == 0).collect();
+        assert!(
+            (short.len() as f32 - n as f32 / 11.0).abs() < 300.0,
+            "{}",
+            short.len()
+        );
+        assert!(short.iter().all(|i| i.start == 0));
+        // The long episode's end: 32 of its 320 weight units (vs 1 of 289 windows uniformly).
+        let want = n as f32 * 10.0 / 11.0 * 32.0 / 320.0;
+        assert!(
+            (ends(&balanced) as f32 - want).abs() < 150.0,
+            "{}",
+            ends(&balanced)
+        );
+        assert!(ends(&uniform) < 200, "{}", ends(&uniform));
+        // A short episode that was cut (not a crash) has no absorbing end: never drawn.
+        let mut cut = episode(10, 1, 2.0);
+        cut.discounts[9] = 1.0;
+        let mut r2 = Replay::new(1, 100);
+        r2.add(cut);
+        assert!(r2.sample(1, 32, Sampling::Balanced, &mut rng).is_err());
+    }
+
+    #[test]
+    fn absorbing_steps_and_returns_to_go() {
+        let e = episode(3, 1, 0.0); // rewards 0, 1, 2; terminal at 2
+        assert_eq!(e.step_or_absorbing(1), (1, false));
+        assert_eq!(e.step_or_absorbing(5), (2, true));
+        let g = e.returns_to_go(0.5);
+        assert_eq!(g, vec![1.0 + 0.5 * 2.0, 2.0, 0.0]);
     }
 
     #[test]

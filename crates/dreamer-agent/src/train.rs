@@ -5,6 +5,7 @@
 //! (`seed · 1_000_003 + k`). Checkpoints are taken between episodes, so `--resume` continues
 //! with the same numbers an uninterrupted run would produce (same thread count).
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -19,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use crate::agent::{explore, Agent, Losses};
 use crate::checkpoint::{self, Counters, EpisodeStats, RngState, TrainState};
 use crate::replay::{Episode, Replay};
-use crate::{AgentError, DreamerConfig, PrefillPolicy};
+use crate::{AgentError, DreamerConfig, EvalAction, PrefillPolicy};
 
 /// One line of `metrics.jsonl`: a training round.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -319,16 +320,26 @@ impl Trainer {
 
     /// `n` gradient updates, logged as one metrics line.
     fn train_round(&mut self, n: u64) -> Result<(), AgentError> {
-        let mut sums = Losses::new();
+        // Sums and counts: a diagnostic is NaN on a batch that does not define it, and the
+        // round's mean skips those batches (and the key, where no batch defined it).
+        let mut sums: BTreeMap<String, (f64, u32)> = BTreeMap::new();
         for _ in 0..n {
             let t0 = Instant::now();
             let batch = self.agent.sample_batch(&self.replay, &mut self.rng)?;
             let t1 = Instant::now();
-            let losses = self.agent.train_step(&batch, &mut self.rng)?;
+            let learn_behavior =
+                self.counters.train_steps >= self.agent.config.train.behavior_warmup;
+            let losses = self
+                .agent
+                .train_step(&batch, learn_behavior, &mut self.rng)?;
             self.times.batch_s += (t1 - t0).as_secs_f64();
             self.times.train_s += t1.elapsed().as_secs_f64();
             for (k, v) in losses {
-                *sums.entry(k).or_insert(0.0) += v;
+                let e = sums.entry(k).or_insert((0.0, 0));
+                if v.is_finite() {
+                    e.0 += f64::from(v);
+                    e.1 += 1;
+                }
             }
             self.counters.train_steps += 1;
         }
@@ -344,7 +355,11 @@ impl Trainer {
             train_steps: self.counters.train_steps,
             wall_s: wall,
             fps,
-            loss: sums.into_iter().map(|(k, v)| (k, v / n as f32)).collect(),
+            loss: sums
+                .into_iter()
+                .filter(|(_, (_, count))| *count > 0)
+                .map(|(k, (sum, count))| (k, (sum / f64::from(count)) as f32))
+                .collect(),
             time: std::mem::take(&mut self.times),
             episodes: std::mem::take(&mut self.counters.round_episodes),
         };
@@ -352,13 +367,24 @@ impl Trainer {
         Ok(())
     }
 
+    /// Evaluates in each of `schedule.eval_actions`: the first into `eval.jsonl`, the others
+    /// into `eval_<mode>.jsonl`.
     fn evaluate(&mut self, progress: &mut dyn Progress) -> Result<(), AgentError> {
         let t0 = Instant::now();
         let protocol = eval_protocol(&self.agent.config);
-        let evaluation = protocol.run_in_mode(&mut self.eval_env, &mut self.agent)?;
-        let record = EvalRecord::new(self.counters.env_steps, &evaluation);
-        self.run.append_eval(&record)?;
-        progress.eval(self.counters.env_steps, record.progress);
+        let actions = self.agent.config.schedule.eval_actions.clone();
+        for (i, &action) in actions.iter().enumerate() {
+            self.agent.set_eval_action(action);
+            let evaluation = protocol.run_in_mode(&mut self.eval_env, &mut self.agent)?;
+            let record = EvalRecord::new(self.counters.env_steps, &evaluation);
+            if i == 0 {
+                self.run.append_eval(&record)?;
+                progress.eval(self.counters.env_steps, record.progress);
+            } else {
+                eval::append_jsonl(&extra_eval_path(&self.run, action), &record)?;
+            }
+        }
+        self.agent.set_eval_action(actions[0]);
         self.times.eval_s += t0.elapsed().as_secs_f64();
         Ok(())
     }
@@ -392,6 +418,11 @@ pub fn eval_protocol(config: &DreamerConfig) -> EvalProtocol {
     }
 }
 
+/// Where evaluations in a further mode of `schedule.eval_actions` go: `eval_<mode>.jsonl`.
+pub fn extra_eval_path(run: &RunDir, action: EvalAction) -> PathBuf {
+    run.path().join(format!("eval_{}.jsonl", action.name()))
+}
+
 /// The smallest multiple of `every` above `step`.
 fn next_multiple(step: u64, every: u64) -> u64 {
     (step / every + 1) * every
@@ -416,6 +447,14 @@ fn truncate_logs(run: &RunDir, step: u64) -> Result<(), AgentError> {
         (run.eval_path(), jsonl(&keep_e)),
     ] {
         nn::checkpoint::write_atomic(&path, lines.as_bytes())?;
+    }
+    for action in [EvalAction::Mean, EvalAction::BestOf100] {
+        let path = extra_eval_path(run, action);
+        if path.exists() {
+            let records = eval::read_jsonl::<EvalRecord>(&path)?.records;
+            let keep: Vec<_> = records.into_iter().filter(|r| r.step <= step).collect();
+            nn::checkpoint::write_atomic(&path, jsonl(&keep).as_bytes())?;
+        }
     }
     Ok(())
 }

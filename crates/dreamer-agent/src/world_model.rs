@@ -28,8 +28,20 @@ pub struct Batch {
     pub actions: Tensor,
     /// Rewards `[T·B, 1]`.
     pub rewards: Tensor,
-    /// Discount flags (0 = terminal) `[T·B, 1]`.
+    /// Discount flags (0 = terminal or absorbing) `[T·B, 1]`.
     pub discounts: Tensor,
+    /// Whether a row is an absorbing step past a terminal end (padding of a short crash), `T·B`.
+    pub absorbing: Vec<bool>,
+    /// The discounted return that followed each row in its episode, in the simulator's units
+    /// (`Σ_{j>t} γ^{j−t−1} r_j`; 0 on absorbing rows), `T·B`: what imagination estimates.
+    pub returns_to_go: Vec<f32>,
+}
+
+impl Batch {
+    /// Rows on which imagination may start: not terminal, not absorbing.
+    pub fn live_rows(&self) -> Vec<bool> {
+        self.discounts.data().iter().map(|&d| d > 0.0).collect()
+    }
 }
 
 /// The world model's modules.
@@ -60,6 +72,10 @@ pub struct ModelLoss<'t> {
     pub terms: Vec<(&'static str, Var<'t>)>,
     /// Posteriors and priors of the batch.
     pub observed: Observed<'t>,
+    /// The reward head's mean on every row (`[T·B, 1]`, for the diagnostics).
+    pub reward_mean: Var<'t>,
+    /// The discount head's logits on every row, when learned.
+    pub pcont_logits: Option<Var<'t>>,
 }
 
 impl WorldModel {
@@ -124,26 +140,28 @@ impl WorldModel {
             .decoder
             .log_prob(self.decoder.forward(feat), &batch.target)
             .mean();
-        let reward = -unit_normal_log_prob(
-            self.reward.forward(feat),
-            tape.constant(batch.rewards.clone()),
-        )
-        .mean();
+        let reward_mean = self.reward.forward(feat);
+        let reward =
+            -unit_normal_log_prob(reward_mean, tape.constant(batch.rewards.clone())).mean();
         let div = self.rssm.divergence_loss(&observed);
         let mut loss = image + reward + div.loss;
         let mut terms = vec![("image", image), ("reward", reward)];
+        let mut pcont_logits = None;
         if let Some(head) = &self.pcont {
             let target = tape.constant(batch.discounts.map(|d| d * self.gamma));
             let logits = head.forward(feat);
             let pcont = -(target * logits - logits.softplus()).mean();
             loss = loss + pcont * self.pcont_scale;
             terms.push(("pcont", pcont));
+            pcont_logits = Some(logits);
         }
         terms.push(("div", div.value));
         ModelLoss {
             loss,
             terms,
             observed,
+            reward_mean,
+            pcont_logits,
         }
     }
 

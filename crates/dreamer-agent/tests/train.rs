@@ -102,7 +102,10 @@ fn imagination_gradients_reach_the_actor_and_only_the_right_losses_reach_each_mo
         let tape = Tape::new(&agent.store);
         let model = agent.world_model.loss(&tape, &batch, &mut rng);
         let start = model.observed.flatten();
-        let behavior = agent.behavior.loss(&agent.world_model, &start, &mut rng);
+        let behavior =
+            agent
+                .behavior
+                .loss(&agent.world_model, &start, &batch.live_rows(), &mut rng);
         let g_model = tape.backward_retain(model.loss).unwrap();
         let g_actor = tape.backward_retain(behavior.actor).unwrap();
         let g_value = tape.backward(behavior.value).unwrap();
@@ -195,7 +198,81 @@ fn resume_after_a_stop_gives_the_same_metrics_as_an_uninterrupted_run() {
     };
     assert!(evals(&ra).len() >= 3);
     assert_eq!(evals(&ra), evals(&rb));
+    // The second evaluation mode's log is cut and rewritten on resume too.
+    let other = |run: &RunDir| std::fs::read_to_string(run.path().join("eval_mean.jsonl")).unwrap();
+    assert_eq!(other(&ra).lines().count(), evals(&ra).len());
+    assert_eq!(other(&ra), other(&rb));
     for d in [a, b] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn behavior_warmup_updates_only_the_world_model() {
+    let (mut agent, replay) = agent_and_replay(&[]);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let snapshot = |agent: &Agent, prefix: &str| -> Vec<f32> {
+        agent
+            .store
+            .ids_with_prefix(prefix)
+            .iter()
+            .flat_map(|&id| agent.store.get(id).data().to_vec())
+            .collect()
+    };
+    let (actor, value, rssm) = (
+        snapshot(&agent, "actor/"),
+        snapshot(&agent, "value/"),
+        snapshot(&agent, "rssm/"),
+    );
+    let batch = agent.sample_batch(&replay, &mut rng).unwrap();
+    let losses = agent.train_step(&batch, false, &mut rng).unwrap();
+    assert!(!losses.contains_key("actor") && losses.contains_key("model"));
+    assert_eq!(snapshot(&agent, "actor/"), actor);
+    assert_eq!(snapshot(&agent, "value/"), value);
+    assert_ne!(snapshot(&agent, "rssm/"), rssm);
+    let losses = agent.train_step(&batch, true, &mut rng).unwrap();
+    assert!(losses.contains_key("actor_mean_motor") && losses.contains_key("reward_ev"));
+    assert_ne!(snapshot(&agent, "actor/"), actor);
+}
+
+#[test]
+fn an_exported_policy_evaluates_like_its_checkpoint() {
+    use dreamer_agent::checkpoint;
+    use eval::Stochastic;
+    let out = scratch("export");
+    Trainer::new(&options(out.clone(), &["train.steps=450"]))
+        .unwrap()
+        .run(None, &mut Silent)
+        .unwrap();
+    let ckpt = checkpoint::resolve(&out).unwrap();
+    let load = |dir: &std::path::Path| {
+        let config = checkpoint::config(dir).unwrap();
+        let mut agent = Agent::new(&config, austria(), 0).unwrap();
+        checkpoint::load_weights(dir, &mut agent, false).unwrap();
+        agent.set_eval_action(dreamer_agent::EvalAction::Mean);
+        agent.set_act_mode(eval::ActMode::Mode);
+        agent
+    };
+    // A run directory holding only the exported policy (as shipped) resolves to it.
+    let shipped = scratch("export-shipped");
+    let bytes = checkpoint::export_policy(&load(&ckpt), &ckpt, &shipped.join("policy")).unwrap();
+    assert!(bytes > 0);
+    let policy = checkpoint::resolve(&shipped).unwrap();
+    assert_eq!(policy, shipped.join("policy"));
+    assert!(!policy.join("replay.bin").exists());
+    let config = checkpoint::config(&ckpt).unwrap();
+    let protocol = dreamer_agent::train::eval_protocol(&config);
+    let progress = |mut agent: Agent| {
+        let mut env = protocol.env(austria(), &config.env).unwrap();
+        protocol
+            .run(&mut env, &mut agent)
+            .unwrap()
+            .aggregate
+            .progress
+            .mean
+    };
+    assert_eq!(progress(load(&ckpt)), progress(load(&policy)));
+    for d in [out, shipped] {
         let _ = std::fs::remove_dir_all(d);
     }
 }

@@ -12,7 +12,7 @@
 //! Resumable: a run whose directory has `done` is skipped, one whose directory exists without it
 //! is continued with `--resume`, the others start fresh.
 
-mod exec;
+pub(crate) mod exec;
 mod grid;
 mod report;
 mod slurm;

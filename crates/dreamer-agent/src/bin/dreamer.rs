@@ -2,8 +2,9 @@
 //!
 //! ```text
 //! dreamer train  --config cpu --track austria --seed 0 --out runs/NAME [--set k=v]... [--resume]
-//! dreamer eval   --checkpoint runs/NAME --track columbia [--episodes 5]
+//! dreamer eval   --checkpoint runs/NAME --track columbia [--episodes 5] [--action mean]
 //! dreamer record --checkpoint runs/NAME --track austria --out runs/NAME/record
+//! dreamer export --checkpoint runs/NAME/checkpoints/step-N --out runs/NAME/policy
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -13,7 +14,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use dreamer_agent::checkpoint::{self, Counters};
 use dreamer_agent::train::{eval_protocol, Progress, TrainOptions, Trainer};
-use dreamer_agent::{Agent, DreamerConfig};
+use dreamer_agent::{Agent, DreamerConfig, EvalAction};
 use eval::{ActMode, Stochastic};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use racing_sim::record::{render_top_view, write_mcap, EpisodeLog, TopViewParams};
@@ -40,6 +41,41 @@ enum Command {
     Eval(EvalArgs),
     /// Record one evaluation episode of a checkpoint: an .mcap log and a PNG of the line.
     Record(RecordArgs),
+    /// Write a checkpoint's policy (weights and config, no replay or optimiser state).
+    Export(ExportArgs),
+}
+
+#[derive(Args)]
+struct ExportArgs {
+    /// A run directory or a checkpoint folder.
+    #[arg(long)]
+    checkpoint: PathBuf,
+    /// Output folder (`dreamer eval --checkpoint` accepts it, or the run directory holding it
+    /// as `policy/`).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// How `dreamer eval` and `dreamer record` act.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ActionArg {
+    /// tanh of the actor's mean, posterior mean.
+    Mean,
+    /// DreamerV1's most likely of 100 samples, sampled posterior.
+    #[value(name = "best_of_100")]
+    BestOf100,
+    /// Each of the two, one after the other.
+    All,
+}
+
+impl ActionArg {
+    fn modes(self) -> Vec<EvalAction> {
+        match self {
+            ActionArg::Mean => vec![EvalAction::Mean],
+            ActionArg::BestOf100 => vec![EvalAction::BestOf100],
+            ActionArg::All => vec![EvalAction::BestOf100, EvalAction::Mean],
+        }
+    }
 }
 
 #[derive(Args)]
@@ -81,6 +117,9 @@ struct EvalArgs {
     /// Episodes (default: the run's schedule.eval_episodes).
     #[arg(long)]
     episodes: Option<usize>,
+    /// How the agent acts.
+    #[arg(long, value_enum, default_value = "all")]
+    action: ActionArg,
     /// Print the evaluation as JSON.
     #[arg(long)]
     json: bool,
@@ -97,6 +136,9 @@ struct RecordArgs {
     /// Output folder for episode.mcap and trajectory.png.
     #[arg(long)]
     out: PathBuf,
+    /// How the agent acts.
+    #[arg(long, value_enum, default_value = "best_of_100")]
+    action: ActionArg,
 }
 
 fn main() -> Result<()> {
@@ -109,6 +151,7 @@ fn main() -> Result<()> {
         Command::Train(a) => train(a),
         Command::Eval(a) => evaluate(a),
         Command::Record(a) => record(a),
+        Command::Export(a) => export(a),
     }
 }
 
@@ -151,6 +194,7 @@ fn train(a: TrainArgs) -> Result<()> {
     if a.resume && !a.sets.is_empty() {
         bail!("--set cannot change a run being resumed (its config.toml is used)");
     }
+    check_resume(&a)?;
     let opts = TrainOptions {
         config,
         track: load_track(&a.track)?,
@@ -161,6 +205,7 @@ fn train(a: TrainArgs) -> Result<()> {
         stop_after: None,
     };
     let mut trainer = Trainer::new(&opts)?;
+    record_invocation(&a)?;
     let [wm, actor, value] = trainer.agent.param_counts();
     let cfg = &trainer.agent.config;
     eprintln!(
@@ -219,37 +264,130 @@ fn evaluate(a: EvalArgs) -> Result<()> {
         protocol.episodes = n;
     }
     let mut env = protocol.env(track, &agent.config.env)?;
-    let result = protocol.run_in_mode(&mut env, &mut agent)?;
+    let mut results = Vec::new();
+    for mode in a.action.modes() {
+        agent.set_eval_action(mode);
+        results.push((mode, protocol.run_in_mode(&mut env, &mut agent)?));
+    }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&result)?);
+        let json: serde_json::Map<String, serde_json::Value> = results
+            .iter()
+            .map(|(m, r)| Ok((m.name().to_string(), serde_json::to_value(r)?)))
+            .collect::<Result<_>>()?;
+        println!("{}", serde_json::to_string_pretty(&json)?);
         return Ok(());
     }
     println!("{} on {}:", a.checkpoint.display(), a.track);
-    for e in &result.episodes {
+    for (mode, result) in &results {
+        println!(" acting {}:", mode.name());
+        for e in &result.episodes {
+            println!(
+                "  seed {:>3}: progress {:.3}, laps {}, {}, mean speed {:.2} m/s",
+                e.seed,
+                e.progress,
+                e.laps,
+                if e.collision {
+                    "collision"
+                } else {
+                    "no collision"
+                },
+                e.mean_speed
+            );
+        }
+        let agg = &result.aggregate;
         println!(
-            "  seed {:>3}: progress {:.3}, laps {}, {}, mean speed {:.2} m/s",
-            e.seed,
-            e.progress,
-            e.laps,
-            if e.collision {
-                "collision"
-            } else {
-                "no collision"
-            },
-            e.mean_speed
+            "  mean progress {:.3} (min {:.3}, max {:.3}), collisions {}/{}",
+            agg.progress.mean, agg.progress.min, agg.progress.max, agg.collisions, agg.episodes
         );
     }
-    let agg = &result.aggregate;
+    Ok(())
+}
+
+fn export(a: ExportArgs) -> Result<()> {
+    let ckpt = checkpoint::resolve(&a.checkpoint)?;
+    let config = checkpoint::config(&ckpt)?;
+    // The track only sizes the observation codec; the weights do not depend on it.
+    let mut agent = Agent::new(&config, load_track("austria")?, 0)?;
+    checkpoint::load_weights(&ckpt, &mut agent, false)
+        .with_context(|| format!("loading {}", ckpt.display()))?;
+    let bytes = checkpoint::export_policy(&agent, &ckpt, &a.out)?;
     println!(
-        "  mean progress {:.3} (min {:.3}, max {:.3}), collisions {}/{}",
-        agg.progress.mean, agg.progress.min, agg.progress.max, agg.collisions, agg.episodes
+        "wrote {} ({:.1} MB of weights) from {}",
+        a.out.display(),
+        bytes as f64 / 1e6,
+        ckpt.display()
     );
+    Ok(())
+}
+
+/// One line of a run's `invocations.jsonl`: how each `dreamer train` on it was started.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Invocation {
+    argv: Vec<String>,
+    cwd: String,
+    git_commit: String,
+    git_dirty: bool,
+    track: String,
+    seed: u64,
+    resume: bool,
+    unix_time: u64,
+}
+
+fn git(args: &[&str]) -> Option<String> {
+    let out = std::process::Command::new("git").args(args).output().ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+/// On resume, refuses a track or seed other than the run's first invocation's.
+fn check_resume(a: &TrainArgs) -> Result<()> {
+    let path = a.out.join("invocations.jsonl");
+    if a.resume && path.exists() {
+        let first: Invocation = eval::read_jsonl(&path)?
+            .records
+            .into_iter()
+            .next()
+            .context("invocations.jsonl is empty")?;
+        if first.track != a.track || first.seed != a.seed {
+            bail!(
+                "{} was started with --track {} --seed {}; resume it with the same (got --track {} --seed {})",
+                a.out.display(),
+                first.track,
+                first.seed,
+                a.track,
+                a.seed
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Appends this invocation (command line, commit, track, seed) to `<out>/invocations.jsonl`.
+fn record_invocation(a: &TrainArgs) -> Result<()> {
+    let path = a.out.join("invocations.jsonl");
+    let line = Invocation {
+        argv: std::env::args().collect(),
+        cwd: std::env::current_dir()?.display().to_string(),
+        git_commit: git(&["rev-parse", "HEAD"]).unwrap_or_else(|| "unknown".into()),
+        git_dirty: git(&["status", "--porcelain", "--untracked-files=no"])
+            .is_some_and(|s| !s.is_empty()),
+        track: a.track.clone(),
+        seed: a.seed,
+        resume: a.resume,
+        unix_time: std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs()),
+    };
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    eval::append_jsonl(&path, &line)?;
     Ok(())
 }
 
 fn record(a: RecordArgs) -> Result<()> {
     let track = load_track(&a.track)?;
     let mut agent = load_agent(&a.checkpoint, track.clone())?;
+    agent.set_eval_action(a.action.modes()[0]);
     let protocol = eval_protocol(&agent.config);
     let mut env = protocol.env(track.clone(), &agent.config.env)?;
     let mut log = EpisodeLog::default();

@@ -1,0 +1,109 @@
+//! `cargo xtask learn-check`: a short controlled `dreamer train` run that says whether the agent
+//! learns, for iterating on the learning pipeline (not in CI: it takes about a quarter of an
+//! hour on a 2-core machine).
+//!
+//! The run is counted in agent steps, not wall time, so that it is the same run on every
+//! machine (same seed and thread count, same numbers). It passes when the best evaluation
+//! reaches `--pass` and the last one keeps at least `--hold` of it (no collapse afterwards).
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use eval::EvalRecord;
+
+use crate::ablate::exec::dreamer_bin;
+use crate::cli::Flags;
+
+/// Defaults, measured on the 2-core development machine (docs/dreamer.md, "learn-check").
+const DEFAULT_TRACK: &str = "columbia";
+const DEFAULT_STEPS: u64 = 30_000;
+const DEFAULT_PASS: f32 = 0.5;
+const DEFAULT_HOLD: f32 = 0.6;
+
+pub fn run(args: &[String]) -> anyhow::Result<()> {
+    let flags = Flags::parse(
+        args,
+        &[
+            "track", "steps", "seed", "config", "out", "pass", "hold", "threads", "set",
+        ],
+        &[],
+    )?;
+    let track = flags.value("track").unwrap_or(DEFAULT_TRACK).to_string();
+    let steps: u64 = flags.parsed("steps", DEFAULT_STEPS)?;
+    let seed: u64 = flags.parsed("seed", 0)?;
+    let pass: f32 = flags.parsed("pass", DEFAULT_PASS)?;
+    let hold: f32 = flags.parsed("hold", DEFAULT_HOLD)?;
+    let threads: usize = flags.parsed("threads", 0)?;
+    let config = flags.value("config").unwrap_or("cpu").to_string();
+    let out = PathBuf::from(flags.value("out").map_or_else(
+        || format!("runs/learn-check-{track}-s{seed}"),
+        str::to_string,
+    ));
+    if out.join("config.toml").exists() {
+        bail!(
+            "{} already holds a run; remove it or pass another --out",
+            out.display()
+        );
+    }
+    let bin = dreamer_bin(true)?;
+    let mut cmd = Command::new(&bin);
+    cmd.args(["train", "--quiet", "--config", &config, "--track", &track])
+        .args(["--seed", &seed.to_string(), "--steps", &steps.to_string()])
+        .args(["--threads", &threads.to_string()])
+        .arg("--out")
+        .arg(&out);
+    for s in flags.values("set") {
+        cmd.args(["--set", s]);
+    }
+    eprintln!(
+        "learn-check: {config} on {track}, seed {seed}, {steps} agent steps -> {}",
+        out.display()
+    );
+    let t0 = Instant::now();
+    let status = cmd
+        .status()
+        .with_context(|| format!("running {}", bin.display()))?;
+    if !status.success() {
+        bail!("dreamer train failed ({status}); see {}", out.display());
+    }
+    let records = eval::read_jsonl::<EvalRecord>(&out.join("eval.jsonl"))?.records;
+    let Some(last) = records.last() else {
+        bail!("{} has no evaluation", out.join("eval.jsonl").display());
+    };
+    println!("agent steps   progress   mean speed (m/s)   collisions");
+    for r in &records {
+        let n = r.episodes.len().max(1) as f32;
+        let speed = r.episodes.iter().map(|e| e.mean_speed).sum::<f32>() / n;
+        let crashes = r.episodes.iter().filter(|e| e.collision).count();
+        let bar = "#".repeat((r.progress.clamp(0.0, 2.0) * 20.0) as usize);
+        println!(
+            "{:>11}   {:>8.3}   {:>16.2}   {:>4}/{}   {bar}",
+            r.step,
+            r.progress,
+            speed,
+            crashes,
+            r.episodes.len()
+        );
+    }
+    let best = records
+        .iter()
+        .max_by(|a, b| a.progress.total_cmp(&b.progress))
+        .expect("at least one record");
+    let ok = best.progress >= pass && last.progress >= hold * best.progress;
+    println!(
+        "{}: peak {:.3} at {} agent steps (pass ≥ {pass}), last {:.3} (must hold ≥ {:.0} % of \
+         the peak); {:.1} min",
+        if ok { "PASS" } else { "FAIL" },
+        best.progress,
+        best.step,
+        last.progress,
+        hold * 100.0,
+        t0.elapsed().as_secs_f64() / 60.0
+    );
+    if !ok {
+        std::process::exit(1);
+    }
+    Ok(())
+}
