@@ -18,8 +18,8 @@ use crate::cli::Flags;
 
 /// Defaults, measured on the 2-core development machine (docs/dreamer.md, "learn-check").
 const DEFAULT_TRACK: &str = "columbia";
-const DEFAULT_STEPS: u64 = 30_000;
-const DEFAULT_PASS: f32 = 0.5;
+const DEFAULT_STEPS: u64 = 15_000;
+const DEFAULT_PASS: f32 = 1.0;
 const DEFAULT_HOLD: f32 = 0.6;
 
 pub fn run(args: &[String]) -> anyhow::Result<()> {

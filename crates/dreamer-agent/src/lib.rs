@@ -36,6 +36,7 @@ pub mod agent;
 pub mod behavior;
 pub mod checkpoint;
 pub mod config;
+pub mod diagnostics;
 mod error;
 pub mod networks;
 pub mod obs;

@@ -79,6 +79,8 @@ pub trait Progress {
     fn step(&mut self, _counters: &Counters, _total: u64) {}
     /// Called after every evaluation with the mean progress.
     fn eval(&mut self, _step: u64, _progress: f32) {}
+    /// Called after every training round with its `metrics.jsonl` line.
+    fn round(&mut self, _record: &MetricsRecord) {}
 }
 
 /// A progress reporter that reports nothing.
@@ -248,7 +250,7 @@ impl Trainer {
             self.finish_episode(ep);
         }
         self.times.env_s += started.elapsed().as_secs_f64();
-        self.train_round(t.pretrain)?;
+        self.train_round(t.pretrain, progress)?;
         self.counters.prefilled = true;
         self.counters.next_train = self.counters.env_steps + t.train_every;
         self.counters.next_eval = self.counters.env_steps;
@@ -277,7 +279,7 @@ impl Trainer {
             if self.counters.env_steps >= self.counters.next_train {
                 self.times.env_s += env_time.elapsed().as_secs_f64();
                 let n = self.agent.config.train.train_steps;
-                self.train_round(n)?;
+                self.train_round(n, progress)?;
                 self.counters.next_train += train_every;
                 env_time = Instant::now();
             }
@@ -319,7 +321,7 @@ impl Trainer {
     }
 
     /// `n` gradient updates, logged as one metrics line.
-    fn train_round(&mut self, n: u64) -> Result<(), AgentError> {
+    fn train_round(&mut self, n: u64, progress: &mut dyn Progress) -> Result<(), AgentError> {
         // Sums and counts: a diagnostic is NaN on a batch that does not define it, and the
         // round's mean skips those batches (and the key, where no batch defined it).
         let mut sums: BTreeMap<String, (f64, u32)> = BTreeMap::new();
@@ -364,6 +366,7 @@ impl Trainer {
             episodes: std::mem::take(&mut self.counters.round_episodes),
         };
         self.run.append_metrics(&record)?;
+        progress.round(&record);
         Ok(())
     }
 

@@ -13,7 +13,7 @@ use std::sync::Arc;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use dreamer_agent::checkpoint::{self, Counters};
-use dreamer_agent::train::{eval_protocol, Progress, TrainOptions, Trainer};
+use dreamer_agent::train::{eval_protocol, MetricsRecord, Progress, TrainOptions, Trainer};
 use dreamer_agent::{Agent, DreamerConfig, EvalAction};
 use eval::{ActMode, Stochastic};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -161,10 +161,12 @@ fn load_track(name: &str) -> Result<Arc<Track>> {
     ))
 }
 
-/// The indicatif bar: agent steps, updates, last evaluation, steps/s.
+/// The indicatif bar: agent steps, updates, last evaluation, steps/s, and the latest round's
+/// learning diagnostics.
 struct Bar {
     bar: ProgressBar,
     last_eval: Option<f32>,
+    diagnostics: String,
 }
 
 impl Progress for Bar {
@@ -175,13 +177,30 @@ impl Progress for Bar {
             let eval = self
                 .last_eval
                 .map_or_else(|| "-".to_string(), |p| format!("{p:.3}"));
-            self.bar
-                .set_message(format!("updates {} | eval progress {eval}", c.train_steps));
+            self.bar.set_message(format!(
+                "updates {} | eval progress {eval}{}",
+                c.train_steps, self.diagnostics
+            ));
         }
     }
 
     fn eval(&mut self, _step: u64, progress: f32) {
         self.last_eval = Some(progress);
+    }
+
+    fn round(&mut self, r: &MetricsRecord) {
+        let v = |k: &str| r.loss.get(k).copied().unwrap_or(f32::NAN);
+        self.diagnostics = format!(
+            " | reward EV {:.2} | crash acc {:.2} | motor {:+.2}±{:.2} steer {:+.2}±{:.2} | return {:.1}/{:.1}",
+            v("reward_ev"),
+            v("pcont_acc_terminal"),
+            v("actor_mean_motor"),
+            v("actor_std_motor"),
+            v("actor_mean_steer"),
+            v("actor_std_steer"),
+            v("imag_return_start"),
+            v("real_return_start"),
+        );
     }
 }
 
@@ -232,6 +251,7 @@ fn train(a: TrainArgs) -> Result<()> {
     let mut progress = Bar {
         bar,
         last_eval: None,
+        diagnostics: String::new(),
     };
     let finished = trainer.run(None, &mut progress)?;
     progress.bar.finish();
