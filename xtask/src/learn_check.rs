@@ -1,6 +1,6 @@
 //! `cargo xtask learn-check`: a short controlled `dreamer train` run that says whether the agent
-//! learns, for iterating on the learning pipeline (not in CI: it takes about a quarter of an
-//! hour on a 2-core machine).
+//! learns, for iterating on the learning pipeline (not in CI: it takes about 8 minutes on an idle
+//! 2-core machine).
 //!
 //! The run is counted in agent steps, not wall time, so that it is the same run on every
 //! machine (same seed and thread count, same numbers). It passes when the best evaluation
