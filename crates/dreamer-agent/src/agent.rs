@@ -381,6 +381,10 @@ impl Agent {
 /// DreamerV1's evaluation action: of the tanh-Normal samples `tanh(μ + σ·ε_k)` (one per row of
 /// `noise`), the one of highest density `ln N(u; μ, σ) − Σ_d ln(1 − tanh² u_d)`, as a `[1, d]`
 /// tensor. `mean` and `std` are one row of `d` values.
+///
+/// The density is [`nn::dist::TanhNormal::log_prob_pre_tanh`]'s, written out on plain floats
+/// for one row: the argmax over 100 samples is sensitive to the last bit, and the committed
+/// evaluations were made with this form (the tape's vectorised softplus rounds differently).
 pub fn best_of_samples(mean: &[f32], std: &[f32], noise: &[f32]) -> Tensor {
     let d = mean.len();
     let softplus = |x: f32| x.max(0.0) + (-x.abs()).exp().ln_1p();

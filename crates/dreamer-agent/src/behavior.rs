@@ -1,7 +1,8 @@
 //! Behaviour learning in imagination (DreamerV1, algorithms.md §2).
 //!
 //! From the batch's non-terminal posterior states (gradient stopped; a random subset of at most
-//! `train.imag_starts`), the actor drives the prior for `H` steps. With imagined rewards `r`, discounts `γ` (the pcont head's mean) and values `v`:
+//! `train.imag_starts`), the actor drives the prior for `H` steps. With imagined rewards `r`,
+//! discounts `γ` (the pcont head's mean) and values `v`:
 //!
 //! - λ-return, backwards from the bootstrap `V_{H−1} = v_{H−1}`:
 //!   `V_t = r_t + γ_t·((1 − λ)·v_{t+1} + λ·V_{t+1})` for `t < H − 1`;

@@ -434,30 +434,21 @@ fn next_multiple(step: u64, every: u64) -> u64 {
 /// Drops log lines written after the checkpoint a run resumes from (they will be written again).
 fn truncate_logs(run: &RunDir, step: u64) -> Result<(), AgentError> {
     let metrics = run.read_metrics::<MetricsRecord>()?;
-    let evals = run.read_eval()?;
     let keep_m: Vec<_> = metrics
         .records
         .into_iter()
         .filter(|r| r.step <= step)
         .collect();
-    let keep_e: Vec<_> = evals
-        .records
+    nn::checkpoint::write_atomic(&run.metrics_path(), jsonl(&keep_m).as_bytes())?;
+    // `eval.jsonl` always, and the further modes' logs where the run wrote them.
+    let extra = [EvalAction::Mean, EvalAction::BestOf100]
+        .map(|a| extra_eval_path(run, a))
         .into_iter()
-        .filter(|r| r.step <= step)
-        .collect();
-    for (path, lines) in [
-        (run.metrics_path(), jsonl(&keep_m)),
-        (run.eval_path(), jsonl(&keep_e)),
-    ] {
-        nn::checkpoint::write_atomic(&path, lines.as_bytes())?;
-    }
-    for action in [EvalAction::Mean, EvalAction::BestOf100] {
-        let path = extra_eval_path(run, action);
-        if path.exists() {
-            let records = eval::read_jsonl::<EvalRecord>(&path)?.records;
-            let keep: Vec<_> = records.into_iter().filter(|r| r.step <= step).collect();
-            nn::checkpoint::write_atomic(&path, jsonl(&keep).as_bytes())?;
-        }
+        .filter(|p| p.exists());
+    for path in std::iter::once(run.eval_path()).chain(extra) {
+        let records = eval::read_jsonl::<EvalRecord>(&path)?.records;
+        let keep: Vec<_> = records.into_iter().filter(|r| r.step <= step).collect();
+        nn::checkpoint::write_atomic(&path, jsonl(&keep).as_bytes())?;
     }
     Ok(())
 }
