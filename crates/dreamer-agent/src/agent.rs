@@ -57,12 +57,15 @@ struct Acting {
 }
 
 impl Agent {
-    /// A freshly initialised agent for `track`, its weights drawn from `seed`.
+    /// A freshly initialised agent for `track`, its weights drawn from `seed`. Sets `nn`'s
+    /// process-wide compute mode from `train.compute`.
     ///
     /// # Errors
     /// [`AgentError::Config`] or [`AgentError::Obs`] for an unusable config.
     pub fn new(config: &DreamerConfig, track: Arc<Track>, seed: u64) -> Result<Self, AgentError> {
         config.validate()?;
+        // The products' arithmetic is process-wide in nn; the agent's config decides it.
+        nn::set_compute(config.train.compute.resolve());
         let codec = ObsCodec::new(
             config.model.obs,
             &config.env,

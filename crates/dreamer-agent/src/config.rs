@@ -12,6 +12,7 @@ use racing_sim::EnvParams;
 use rssm::RssmConfig;
 use serde::{Deserialize, Serialize};
 
+use crate::compute::ComputeChoice;
 use crate::replay::Sampling;
 use crate::AgentError;
 
@@ -184,6 +185,9 @@ pub struct TrainConfig {
     pub expl_noise: f32,
     /// Replay capacity in agent steps; the oldest episodes go first. Default 2,000,000.
     pub replay_capacity: u64,
+    /// Arithmetic of the matrix products: `"auto"` (bf16 on AMX where the CPU has it, else
+    /// f32), `"f32"` or `"bf16"`. Default auto (measured in docs/nn.md).
+    pub compute: ComputeChoice,
 }
 
 impl Default for TrainConfig {
@@ -213,6 +217,7 @@ impl Default for TrainConfig {
             grad_clip: 1.0,
             expl_noise: 0.3,
             replay_capacity: 2_000_000,
+            compute: ComputeChoice::Auto,
         }
     }
 }
@@ -501,6 +506,10 @@ mod tests {
         assert!(e.to_string().contains("nosuchpreset"), "{e}");
         let e = DreamerConfig::load("cpu", &["novalue".into()]).unwrap_err();
         assert!(e.to_string().contains("key=value"), "{e}");
+        let e = DreamerConfig::load("cpu", &["train.compute=fp8".into()]).unwrap_err();
+        assert!(e.to_string().contains("fp8"), "{e}");
+        let c = DreamerConfig::load("cpu", &["train.compute=f32".into()]).unwrap();
+        assert_eq!(c.train.compute, ComputeChoice::F32);
     }
 
     #[test]

@@ -35,6 +35,7 @@
 pub mod agent;
 pub mod behavior;
 pub mod checkpoint;
+pub mod compute;
 pub mod config;
 pub mod diagnostics;
 mod error;
@@ -45,6 +46,7 @@ pub mod train;
 pub mod world_model;
 
 pub use agent::{Agent, Losses};
+pub use compute::ComputeChoice;
 pub use config::{
     DreamerConfig, EvalAction, ModelConfig, ObsKind, PrefillPolicy, ScheduleConfig, TrainConfig,
 };

@@ -128,17 +128,21 @@ fn shift_diagonal_represents_a_translation() {
     }
 }
 
-/// `Σ r ⊙ s'` for fixed weights `r`, on a tape over `store`.
+/// `Σ r ⊙ s'` for fixed weights `r`, on a tape over `store`, with f32 products (the numeric
+/// side of a gradient check is exact whatever mode the analytic side runs in, as in
+/// `nn::gradcheck`).
 fn weighted_step(store: &ParamStore, c: &Ls3cCell, x: &Tensor, s: &Tensor, r: &Tensor) -> f64 {
-    let tape = Tape::inference(store);
-    let y = c
-        .step(tape.constant(x.clone()), tape.constant(s.clone()))
-        .value();
-    y.data()
-        .iter()
-        .zip(r.data())
-        .map(|(&a, &b)| a as f64 * b as f64)
-        .sum()
+    nn::compute::with_compute(nn::Compute::F32, || {
+        let tape = Tape::inference(store);
+        let y = c
+            .step(tape.constant(x.clone()), tape.constant(s.clone()))
+            .value();
+        y.data()
+            .iter()
+            .zip(r.data())
+            .map(|(&a, &b)| a as f64 * b as f64)
+            .sum()
+    })
 }
 
 #[test]

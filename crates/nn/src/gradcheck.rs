@@ -4,10 +4,16 @@
 //! The checked scalar is `L = Σ r ⊙ f(x)` with fixed pseudo-random weights `r`, so every output
 //! element contributes with a different weight. Analytic gradients come from the tape; numeric ones
 //! from central differences `(L(x+ε) − L(x−ε)) / 2ε`, with `L` accumulated in f64.
+//!
+//! The numeric side always runs with f32 products; the analytic side runs in the caller's
+//! [`crate::compute`] mode. Under bf16 (`NN_COMPUTE=bf16`, with `NN_AMX_MIN=1` so that even the
+//! tests' small products take the tiles) a check therefore asks that the tape's gradients,
+//! computed with bf16 products, match the exact derivative within the tolerances.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::compute::{with_compute, Compute};
 use crate::{tape, Op, Tensor, Var};
 
 /// Tolerances of a check: `|analytic − numeric| ≤ atol + rtol·|numeric|` per element.
@@ -72,14 +78,16 @@ impl GradCheck {
         let loss = y.apply(WeightedSum { r: r.clone() }, &[]);
         let grads = t.backward(loss).map_err(|e| e.to_string())?;
         let weighted = |xs: &[Tensor]| -> f64 {
-            let t = tape();
-            let vars: Vec<Var<'_>> = xs.iter().map(|x| t.constant(x.clone())).collect();
-            let y = f(&vars).value();
-            y.data()
-                .iter()
-                .zip(r.data())
-                .map(|(&a, &b)| a as f64 * b as f64)
-                .sum()
+            with_compute(Compute::F32, || {
+                let t = tape();
+                let vars: Vec<Var<'_>> = xs.iter().map(|x| t.constant(x.clone())).collect();
+                let y = f(&vars).value();
+                y.data()
+                    .iter()
+                    .zip(r.data())
+                    .map(|(&a, &b)| a as f64 * b as f64)
+                    .sum()
+            })
         };
         for (i, v) in vars.iter().enumerate() {
             let analytic = grads

@@ -30,6 +30,7 @@
 //! op name and shapes (see [`error`]).
 
 pub mod checkpoint;
+pub mod compute;
 pub mod dist;
 pub mod error;
 mod grad_part;
@@ -45,6 +46,7 @@ mod tape;
 mod tensor;
 pub mod threads;
 
+pub use compute::{set_compute, Compute};
 pub use error::{NnError, Result};
 pub use grad_part::GradPart;
 pub use grads::Grads;

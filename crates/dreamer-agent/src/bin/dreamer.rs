@@ -228,13 +228,14 @@ fn train(a: TrainArgs) -> Result<()> {
     let [wm, actor, value] = trainer.agent.param_counts();
     let cfg = &trainer.agent.config;
     eprintln!(
-        "{}: {} + {:?} + {:?} on {}, seed {}; parameters: world model {wm}, actor {actor}, value {value}",
+        "{}: {} + {:?} + {:?} on {}, seed {}; parameters: world model {wm}, actor {actor}, value {value}; {} products",
         a.out.display(),
         cfg.model.obs.name(),
         cfg.rssm.cell,
         cfg.rssm.divergence,
         a.track,
-        a.seed
+        a.seed,
+        nn::compute::active()
     );
     let bar = if a.quiet {
         ProgressBar::hidden()
@@ -351,6 +352,9 @@ struct Invocation {
     seed: u64,
     resume: bool,
     unix_time: u64,
+    /// The arithmetic the products ran in (`train.compute` resolved on this machine).
+    #[serde(default)]
+    compute: String,
 }
 
 fn git(args: &[&str]) -> Option<String> {
@@ -383,7 +387,8 @@ fn check_resume(a: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
-/// Appends this invocation (command line, commit, track, seed) to `<out>/invocations.jsonl`.
+/// Appends this invocation (command line, commit, track, seed, compute mode) to
+/// `<out>/invocations.jsonl`; called once the agent exists (it sets the compute mode).
 fn record_invocation(a: &TrainArgs) -> Result<()> {
     let path = a.out.join("invocations.jsonl");
     let line = Invocation {
@@ -398,6 +403,7 @@ fn record_invocation(a: &TrainArgs) -> Result<()> {
         unix_time: std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0, |d| d.as_secs()),
+        compute: nn::compute::active().name().to_string(),
     };
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     eval::append_jsonl(&path, &line)?;

@@ -1,7 +1,10 @@
-//! Row-major GEMM on faer: `C = beta·C + A·B` with optional transposes.
+//! Row-major GEMM: `C = beta·C + A·B` with optional transposes, on faer's f32 kernels or, in
+//! [`Compute::Bf16`] mode, on AMX tiles ([`super::gemm_bf16`]).
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
+
+use crate::compute::{self, Compute};
 
 /// Whether an operand is used as stored or transposed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -15,6 +18,10 @@ pub enum Trans {
 /// Computes `C (m×n) = [C +] op(A) · op(B)` for row-major slices, where `op(A)` is `m×k` and
 /// `op(B)` is `k×n`; `A` is stored `m×k` (or `k×m` when transposed), `B` is stored `k×n` (or `n×k`).
 /// With `accumulate` the product is added to `C`, otherwise `C` is overwritten.
+///
+/// In bf16 mode ([`compute::active`]) products at least [`compute::amx_min`] in every dimension
+/// run on AMX tiles with bf16 operands; smaller ones, where packing the operands costs more than
+/// the tiles save, stay f32.
 ///
 /// # Panics
 /// If a slice length does not match its dimensions.
@@ -41,6 +48,13 @@ pub fn gemm(
     if k == 0 {
         if !accumulate {
             c.fill(0.0);
+        }
+        return;
+    }
+    if m.min(n).min(k) >= compute::amx_min() && compute::active() == Compute::Bf16 {
+        // SAFETY: `active` is bf16 only where AMX is available; lengths are checked above.
+        unsafe {
+            super::gemm_bf16::gemm_bf16(c, a, ta, b, tb, m, k, n, accumulate, par.degree());
         }
         return;
     }
@@ -166,8 +180,13 @@ mod tests {
         t
     }
 
+    // These test the f32 kernels; the bf16 path has its own tests against an f64 product.
     #[test]
     fn all_transpose_combinations_match_naive() {
+        crate::compute::with_compute(Compute::F32, all_transpose_combinations_f32);
+    }
+
+    fn all_transpose_combinations_f32() {
         let (m, k, n) = (7, 5, 3);
         let a: Vec<f32> = (0..m * k).map(|i| (i as f32 * 0.37).sin()).collect();
         let b: Vec<f32> = (0..k * n).map(|i| (i as f32 * 0.11).cos()).collect();
@@ -188,6 +207,10 @@ mod tests {
     // Batch-1 products take the dot-product kernel: every remainder of 4 rows and 16 lanes.
     #[test]
     fn single_row_products_match_naive() {
+        crate::compute::with_compute(Compute::F32, single_row_products_f32);
+    }
+
+    fn single_row_products_f32() {
         for (k, n) in [(1, 1), (15, 3), (16, 4), (17, 5), (230, 7), (400, 9)] {
             let a: Vec<f32> = (0..k).map(|i| (i as f32 * 0.37).sin()).collect();
             let b: Vec<f32> = (0..k * n).map(|i| (i as f32 * 0.11).cos()).collect();

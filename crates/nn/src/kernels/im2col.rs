@@ -74,33 +74,54 @@ pub fn im2col(img: &[f32], g: &ConvGeom, cols: &mut [f32]) {
 
 #[inline(always)]
 fn im2col_body(img: &[f32], g: &ConvGeom, cols: &mut [f32]) {
-    let (c, rl, run) = (g.c, g.row_len(), g.kw * g.c);
+    let rl = g.row_len();
     for oy in 0..g.oh {
         for ox in 0..g.ow {
-            let row = &mut cols[(oy * g.ow + ox) * rl..][..rl];
-            for ky in 0..g.kh {
-                let iy = (oy * g.stride + ky) as isize - g.pad as isize;
-                let dst = &mut row[ky * run..][..run];
-                if iy < 0 || iy >= g.h as isize {
-                    dst.fill(0.0);
-                    continue;
-                }
-                let ix0 = (ox * g.stride) as isize - g.pad as isize;
-                if ix0 >= 0 && ix0 as usize + g.kw <= g.w {
-                    // The whole kernel row is inside the image: one contiguous run.
-                    let src = (iy as usize * g.w + ix0 as usize) * c;
-                    copy_run(dst, &img[src..src + run]);
+            im2col_pixel(img, g, oy, ox, &mut cols[(oy * g.ow + ox) * rl..][..rl]);
+        }
+    }
+}
+
+/// Rows `first..` of the columns of consecutive images (`h·w·c` values each), as many rows as
+/// `out` holds: the rows of the product that the bf16 convolutions generate on demand.
+pub fn im2col_rows(images: &[f32], g: &ConvGeom, first: usize, out: &mut [f32]) {
+    widest(
+        #[inline(always)]
+        || {
+            let (rl, pix, hwc) = (g.row_len(), g.oh * g.ow, g.h * g.w * g.c);
+            for (i, row) in out.chunks_exact_mut(rl).enumerate() {
+                let (img, p) = ((first + i) / pix, (first + i) % pix);
+                im2col_pixel(&images[img * hwc..][..hwc], g, p / g.ow, p % g.ow, row);
+            }
+        },
+    );
+}
+
+/// The receptive field of output pixel `(oy, ox)`, `kh·kw·c` values, zeros outside the image.
+#[inline(always)]
+fn im2col_pixel(img: &[f32], g: &ConvGeom, oy: usize, ox: usize, row: &mut [f32]) {
+    let (c, run) = (g.c, g.kw * g.c);
+    for ky in 0..g.kh {
+        let iy = (oy * g.stride + ky) as isize - g.pad as isize;
+        let dst = &mut row[ky * run..][..run];
+        if iy < 0 || iy >= g.h as isize {
+            dst.fill(0.0);
+            continue;
+        }
+        let ix0 = (ox * g.stride) as isize - g.pad as isize;
+        if ix0 >= 0 && ix0 as usize + g.kw <= g.w {
+            // The whole kernel row is inside the image: one contiguous run.
+            let src = (iy as usize * g.w + ix0 as usize) * c;
+            copy_run(dst, &img[src..src + run]);
+        } else {
+            for kx in 0..g.kw {
+                let ix = ix0 + kx as isize;
+                let d = &mut dst[kx * c..][..c];
+                if ix < 0 || ix >= g.w as isize {
+                    d.fill(0.0);
                 } else {
-                    for kx in 0..g.kw {
-                        let ix = ix0 + kx as isize;
-                        let d = &mut dst[kx * c..][..c];
-                        if ix < 0 || ix >= g.w as isize {
-                            d.fill(0.0);
-                        } else {
-                            let src = (iy as usize * g.w + ix as usize) * c;
-                            copy_run(d, &img[src..src + c]);
-                        }
-                    }
+                    let src = (iy as usize * g.w + ix as usize) * c;
+                    copy_run(d, &img[src..src + c]);
                 }
             }
         }
@@ -186,5 +207,24 @@ mod tests {
             let rhs: f64 = x.iter().zip(&back).map(|(a, b)| (a * b) as f64).sum();
             assert!((lhs - rhs).abs() < 1e-4, "{lhs} vs {rhs}");
         }
+    }
+
+    // Generated rows are im2col piece by piece, across image boundaries: the same numbers.
+    #[test]
+    fn generated_rows_match_whole_im2col() {
+        let g = ConvGeom::new(6, 5, 3, 3, 2, 1);
+        let (hwc, cpi, rl) = (6 * 5 * 3, g.cols_per_image(), g.row_len());
+        let x: Vec<f32> = (0..2 * hwc).map(|i| (i as f32 * 0.37).sin()).collect();
+        let mut cols = vec![0.0; 2 * cpi];
+        for i in 0..2 {
+            im2col(&x[i * hwc..][..hwc], &g, &mut cols[i * cpi..][..cpi]);
+        }
+        let rows = 2 * g.oh * g.ow;
+        let mut gen = vec![0.0; rows * rl];
+        for first in (0..rows).step_by(5) {
+            let n = 5.min(rows - first);
+            im2col_rows(&x, &g, first, &mut gen[first * rl..][..n * rl]);
+        }
+        assert_eq!(gen, cols);
     }
 }

@@ -89,6 +89,8 @@ pub fn split_items<R: Send>(
     if workers == 1 {
         return vec![f(0..n_items, out)];
     }
+    // Workers run their products in the caller's compute mode.
+    let mode = crate::compute::requested();
     let mut parts: Vec<(std::ops::Range<usize>, &mut [f32])> = Vec::with_capacity(workers);
     let mut rest = out;
     let mut start = 0;
@@ -108,7 +110,7 @@ pub fn split_items<R: Send>(
         .into_par_iter()
         .map(|(r, o)| {
             clear_upper_state();
-            f(r, o)
+            crate::compute::with_compute(mode, || f(r, o))
         })
         .collect()
 }

@@ -105,9 +105,11 @@ mod tests {
         );
         let w = store.get(lin.weight).clone();
         let tape = Tape::new(&store);
-        let y = lin
-            .forward(tape.constant(Tensor::from_vec(vec![1.0, -1.0], [1, 2])))
-            .value();
+        // Exact f32 arithmetic is what this checks (bf16 products round the weights).
+        let y = crate::compute::with_compute(crate::Compute::F32, || {
+            lin.forward(tape.constant(Tensor::from_vec(vec![1.0, -1.0], [1, 2])))
+                .value()
+        });
         for o in 0..3 {
             let want = w.data()[o * 2] - w.data()[o * 2 + 1] + (o + 1) as f32;
             assert!((y.data()[o] - want).abs() < 1e-6);

@@ -3,8 +3,10 @@
 //!
 //! With `cols = im2col(x)` (`[N·OH·OW, kh·kw·C]`) and `W` viewed as `[C_out, kh·kw·C]`, the
 //! forward pass is `y = cols·Wᵀ + b`. Derivative: `∂L/∂W = Gᵀ·cols`, `∂L/∂b = Σ_rows G`,
-//! `∂L/∂x = col2im(G·W)` (col2im is the adjoint of im2col).
+//! `∂L/∂x = col2im(G·W)` (col2im is the adjoint of im2col). In bf16 mode the products whose
+//! operand is `cols` unfold the patches straight into the AMX tiles ([`super::conv_bf16`]).
 
+use super::conv_bf16::{unfolded_times_weight_t, use_bf16, weight_grad};
 use crate::kernels::column_sums::column_sums;
 use crate::kernels::gemm::{gemm, Trans};
 use crate::kernels::im2col::{col2im, im2col, ConvGeom};
@@ -125,27 +127,33 @@ impl Op for Conv2dOp {
             } else {
                 Par::Seq
             };
-            let mut cols = vec![0.0; per.min(range.len()) * cpi];
+            let bf16 = use_bf16(per.min(range.len()) * pix, k, c_out);
+            let mut cols = vec![0.0; if bf16 { 0 } else { per.min(range.len()) * cpi }];
             for i0 in range.clone().step_by(per) {
                 let m = per.min(range.end - i0);
-                let cols = &mut cols[..m * cpi];
-                for (i, c) in cols.chunks_exact_mut(cpi).enumerate() {
-                    im2col(&xd[(i0 + i) * hwc..][..hwc], &g, c);
-                }
                 let rows = m * pix;
                 let out = &mut y[(i0 - range.start) * pix * c_out..][..rows * c_out];
-                gemm(
-                    out,
-                    cols,
-                    Trans::No,
-                    wd,
-                    Trans::Yes,
-                    rows,
-                    k,
-                    c_out,
-                    has_bias,
-                    par,
-                );
+                if bf16 {
+                    let images = &xd[i0 * hwc..][..m * hwc];
+                    unfolded_times_weight_t(out, has_bias, images, &g, wd, c_out, par.degree());
+                } else {
+                    let cols = &mut cols[..m * cpi];
+                    for (i, c) in cols.chunks_exact_mut(cpi).enumerate() {
+                        im2col(&xd[(i0 + i) * hwc..][..hwc], &g, c);
+                    }
+                    gemm(
+                        out,
+                        cols,
+                        Trans::No,
+                        wd,
+                        Trans::Yes,
+                        rows,
+                        k,
+                        c_out,
+                        has_bias,
+                        par,
+                    );
+                }
                 if self.relu {
                     relu_in_place(out);
                 }
@@ -184,6 +192,10 @@ impl Op for Conv2dOp {
                 Par::Seq
             };
             let mut gw = need_w.then(|| vec![0.0; wd.len()]);
+            // In bf16 the weight gradient unfolds patches straight into the tiles; the input
+            // gradient goes through the columns in both modes (folding the product's blocks
+            // straight into the images measured slower).
+            let bf16 = use_bf16(per.min(range.len()) * pix, k, c_out);
             let mut cols = vec![0.0; per.min(range.len()) * cpi];
             let mut masked = vec![
                 0.0;
@@ -206,21 +218,27 @@ impl Op for Conv2dOp {
                     &gd[off..][..rows * c_out]
                 };
                 if let Some(gw) = gw.as_mut() {
-                    for (i, c) in cols.chunks_exact_mut(cpi).enumerate() {
-                        im2col(&xd[(i0 + i) * hwc..][..hwc], &g, c);
+                    let accumulate = i0 > range.start;
+                    if bf16 {
+                        let images = &xd[i0 * hwc..][..m * hwc];
+                        weight_grad(gw, accumulate, g_chunk, c_out, images, &g, par.degree());
+                    } else {
+                        for (i, c) in cols.chunks_exact_mut(cpi).enumerate() {
+                            im2col(&xd[(i0 + i) * hwc..][..hwc], &g, c);
+                        }
+                        gemm(
+                            gw,
+                            g_chunk,
+                            Trans::Yes,
+                            cols,
+                            Trans::No,
+                            c_out,
+                            rows,
+                            k,
+                            accumulate,
+                            par,
+                        );
                     }
-                    gemm(
-                        gw,
-                        g_chunk,
-                        Trans::Yes,
-                        cols,
-                        Trans::No,
-                        c_out,
-                        rows,
-                        k,
-                        i0 > range.start,
-                        par,
-                    );
                 }
                 if !gx.is_empty() {
                     gemm(
@@ -362,11 +380,16 @@ mod tests {
         let (oh, ow) = ((h + 2 * p - k) / s + 1, (w + 2 * p - k) / s + 1);
         assert_eq!(y.dims(), &[n, oh, ow, co]);
         let (xd, wd) = (x.data(), wt.data());
+        // bf16 products round each operand to 2⁻⁸ relative.
+        let bf16_bound = match crate::compute::active() {
+            crate::Compute::Bf16 => 2f32.powi(-7),
+            crate::Compute::F32 => 0.0,
+        };
         for img in [0, 17, 39] {
             for oy in 0..oh {
                 for ox in 0..ow {
                     for o in 0..co {
-                        let mut acc = 0.0f32;
+                        let (mut acc, mut abs) = (0.0f32, 0.0f32);
                         for ky in 0..k {
                             for kx in 0..k {
                                 let (iy, ix) = (
@@ -377,14 +400,17 @@ mod tests {
                                     continue;
                                 }
                                 for ci in 0..c {
-                                    acc += xd[((img * h + iy as usize) * w + ix as usize) * c + ci]
+                                    let v = xd
+                                        [((img * h + iy as usize) * w + ix as usize) * c + ci]
                                         * wd[((o * k + ky) * k + kx) * c + ci];
+                                    acc += v;
+                                    abs += v.abs();
                                 }
                             }
                         }
                         let got = y.data()[((img * oh + oy) * ow + ox) * co + o];
                         assert!(
-                            (got - acc).abs() < 1e-4,
+                            (got - acc).abs() < 1e-4 + bf16_bound * abs,
                             "img {img} ({oy},{ox},{o}): {got} vs {acc}"
                         );
                     }

@@ -2,11 +2,13 @@
 //!
 //! With `W` viewed as `[C_in, kh·kw·C_out]`, the forward pass is `y = col2im(x·W) + b`, i.e. the
 //! adjoint of a convolution of the output image. Derivative: with `D = im2col(G)` (`G = ∂L/∂y`),
-//! `∂L/∂x = D·Wᵀ`, `∂L/∂W = xᵀ·D`, `∂L/∂b = Σ_pixels G`.
+//! `∂L/∂x = D·Wᵀ`, `∂L/∂W = xᵀ·D`, `∂L/∂b = Σ_pixels G`. In bf16 mode the backward products
+//! unfold `D` straight into the AMX tiles instead of storing it ([`super::conv_bf16`]).
 
 use super::conv2d::{
     bias_grad, images_per_chunk, mask_by_output, reduce_partials, relu_in_place, ConvParams,
 };
+use super::conv_bf16::{unfolded_times_weight_t, use_bf16, weight_grad};
 use crate::kernels::gemm::{gemm, Trans};
 use crate::kernels::im2col::{col2im, im2col, ConvGeom};
 use crate::kernels::par_loop::split_items;
@@ -135,6 +137,40 @@ impl Op for ConvTranspose2dOp {
                 Par::Seq
             };
             let mut gw = need_w.then(|| vec![0.0; wd.len()]);
+            let bf16 = use_bf16(per.min(range.len()) * pix_in, k, c_in);
+            if bf16 {
+                // The unfolded gradient is generated twice (once per product) from the masked
+                // output gradient of the chunk, instead of being stored.
+                let mut masked = vec![
+                    0.0;
+                    if self.relu {
+                        per.min(range.len()) * out_img
+                    } else {
+                        0
+                    }
+                ];
+                for i0 in range.clone().step_by(per) {
+                    let m = per.min(range.end - i0);
+                    let rows = m * pix_in;
+                    let off = i0 * out_img;
+                    let g_imgs = if self.relu {
+                        let dst = &mut masked[..m * out_img];
+                        mask_by_output(dst, &gd[off..][..m * out_img], &yd[off..][..m * out_img]);
+                        &*dst
+                    } else {
+                        &gd[off..][..m * out_img]
+                    };
+                    if !gx.is_empty() {
+                        let dst = &mut gx[(i0 - range.start) * pix_in * c_in..][..rows * c_in];
+                        unfolded_times_weight_t(dst, false, g_imgs, &g, wd, c_in, par.degree());
+                    }
+                    if let Some(gw) = gw.as_mut() {
+                        let xc = &xd[i0 * pix_in * c_in..][..rows * c_in];
+                        weight_grad(gw, i0 > range.start, xc, c_in, g_imgs, &g, par.degree());
+                    }
+                }
+                return gw;
+            }
             let mut cols = vec![0.0; per.min(range.len()) * cpi];
             let mut masked = vec![0.0; if self.relu { out_img } else { 0 }];
             for i0 in range.clone().step_by(per) {
@@ -336,6 +372,22 @@ mod tests {
             .zip(cx.data())
             .map(|(a, b)| (a * b) as f64)
             .sum();
-        assert!((lhs - rhs).abs() < 1e-3, "{lhs} vs {rhs}");
+        // bf16 products round each operand to 2⁻⁸ relative: bound by the sums of magnitudes.
+        let magnitude: f64 = yt
+            .data()
+            .iter()
+            .zip(y.data())
+            .map(|(a, b)| (a * b).abs() as f64)
+            .sum::<f64>()
+            + x.data()
+                .iter()
+                .zip(cx.data())
+                .map(|(a, b)| (a * b).abs() as f64)
+                .sum::<f64>();
+        let tol = match crate::compute::active() {
+            crate::Compute::Bf16 => 1e-3 + magnitude * 2f64.powi(-6),
+            crate::Compute::F32 => 1e-3,
+        };
+        assert!((lhs - rhs).abs() < tol, "{lhs} vs {rhs}");
     }
 }

@@ -12,6 +12,7 @@ pub mod clamp;
 pub mod concat;
 pub mod concat_rows;
 pub mod conv2d;
+mod conv_bf16;
 pub mod conv_transpose2d;
 pub mod div;
 pub mod elu;
