@@ -128,25 +128,68 @@ fn sim(args: &[String]) -> anyhow::Result<()> {
     }
     let steps_per_s = median(rounds);
 
-    // VecEnv throughput on 2 threads (policy included: constant actions keep it cheap).
-    let mut vec_rows = Vec::new();
-    for n in [2usize, 8] {
-        let mut venv = VecEnv::new(track.clone(), params.clone(), EpisodeMode::Train, n, 2)?;
-        let mut obs = venv.reset(0);
-        let mut drivers: Vec<FollowTheGap> = (0..n).map(|_| FollowTheGap::default()).collect();
-        let iters = 400;
+    // The same with the driver's time counted: the work one agent step is when the policy runs.
+    let mut rounds = Vec::new();
+    let mut obs = env.reset(Some(0));
+    for _ in 0..5 {
         let t = Instant::now();
-        for _ in 0..iters {
-            let actions: Vec<_> = drivers
-                .iter_mut()
-                .zip(&obs)
-                .map(|(d, o)| d.act(o))
-                .collect();
-            let steps = venv.step(&actions)?;
-            obs = steps.iter().map(|s| s.next_obs().clone()).collect();
+        for _ in 0..2000 {
+            let step = env.step(driver.act(&obs))?;
+            obs = if step.done() {
+                env.reset(None)
+            } else {
+                step.obs
+            };
         }
-        let sps = (iters * n) as f64 / t.elapsed().as_secs_f64();
-        vec_rows.push(serde_json::json!({"envs": n, "threads": 2, "steps_per_s": sps}));
+        rounds.push(2000.0 / t.elapsed().as_secs_f64());
+    }
+    let with_driver_per_s = median(rounds);
+
+    // VecEnv throughput, follow-the-gap driving: `step` (actions chosen on the calling thread,
+    // then stepped in parallel) and `step_with` (each driver acts on its environment's thread).
+    let mut vec_rows = Vec::new();
+    for threads in [1usize, 2] {
+        for n in [2usize, 8] {
+            for mode in ["step", "step_with"] {
+                let mut venv = VecEnv::new(
+                    track.clone(),
+                    params.clone(),
+                    EpisodeMode::Train,
+                    n,
+                    threads,
+                )?;
+                let mut obs = venv.reset(0);
+                let mut drivers: Vec<FollowTheGap> =
+                    (0..n).map(|_| FollowTheGap::default()).collect();
+                let iters = 2000 / n;
+                let mut rates = Vec::new();
+                for _ in 0..5 {
+                    let t = Instant::now();
+                    for _ in 0..iters {
+                        let steps = if mode == "step" {
+                            let actions: Vec<_> = drivers
+                                .iter_mut()
+                                .zip(&obs)
+                                .map(|(d, o)| d.act(o))
+                                .collect();
+                            venv.step(&actions)?
+                        } else {
+                            venv.step_with(&mut drivers, &obs)?
+                        };
+                        obs = steps
+                            .into_iter()
+                            .map(|s| s.reset_obs.unwrap_or(s.step.obs))
+                            .collect();
+                    }
+                    rates.push((iters * n) as f64 / t.elapsed().as_secs_f64());
+                }
+                let sps = median(rates);
+                vec_rows.push(serde_json::json!({
+                    "envs": n, "threads": threads, "method": mode, "steps_per_s": sps,
+                    "vs_one_core_with_driver": sps / with_driver_per_s,
+                }));
+            }
+        }
     }
 
     let report = serde_json::json!({
@@ -156,6 +199,7 @@ fn sim(args: &[String]) -> anyhow::Result<()> {
         "scan_us": scan_us,
         "parry_scan_us": parry_us,
         "agent_steps_per_s_one_core": steps_per_s,
+        "agent_steps_per_s_one_core_with_driver": with_driver_per_s,
         "physics_steps_per_agent_step": params.action_repeat,
         "rays": lidar.n_rays,
         "vec_env": vec_rows,
@@ -177,11 +221,17 @@ fn sim(args: &[String]) -> anyhow::Result<()> {
             steps_per_s,
             1e6 / steps_per_s
         );
+        println!(
+            "with follow-the-gap choosing each action: {with_driver_per_s:.0} steps/s on one core"
+        );
         for r in &vec_rows {
             println!(
-                "VecEnv {} envs on 2 threads: {:.0} steps/s (FTG policy included)",
+                "VecEnv {} envs on {} thread(s), {}: {:.0} steps/s ({:.2}x one core with the driver)",
                 r["envs"],
-                r["steps_per_s"].as_f64().unwrap_or(0.0)
+                r["threads"],
+                r["method"].as_str().unwrap_or(""),
+                r["steps_per_s"].as_f64().unwrap_or(0.0),
+                r["vs_one_core_with_driver"].as_f64().unwrap_or(0.0)
             );
         }
     }

@@ -1,6 +1,6 @@
 //! A small, fast CPU compute core for the project's learners: f32 tensors, reverse-mode autodiff on
 //! a per-step tape, layers, distributions, Adam and safetensors checkpoints, with matrix products
-//! on faer's GEMM.
+//! on faer's f32 GEMM or, in [`Compute::Bf16`] mode, on the CPU's AMX tiles.
 //!
 //! ```
 //! use nn::{ParamStore, Tape, Tensor, layers::LinearConfig, optim::{Adam, AdamConfig}};

@@ -5,7 +5,7 @@ mod common;
 use std::sync::Arc;
 
 use racing_sim::{
-    run_episode, EnvParams, EpisodeMode, Policy, Pose, RacingEnv, SimError, Track, VecEnv,
+    run_episode, EnvParams, EpisodeMode, Obs, Policy, Pose, RacingEnv, SimError, Track, VecEnv,
 };
 
 use common::{circle_track, CentrelineFollower};
@@ -62,6 +62,89 @@ fn vec_env_is_reproducible_across_thread_counts() {
         (poses, obs)
     };
     assert_eq!(run(1), run(2));
+    assert_eq!(run(1), run(3));
+}
+
+/// Acts with `[1, sin(0.1·k + offset)]`, `k` counting its calls.
+struct Weave {
+    k: usize,
+    offset: f32,
+}
+
+impl Policy for Weave {
+    fn name(&self) -> &str {
+        "weave"
+    }
+    fn act(&mut self, _: &Obs) -> [f32; 2] {
+        self.k += 1;
+        [1.0, ((self.k - 1) as f32 * 0.1 + self.offset).sin()]
+    }
+}
+
+// Policies acting on their environments' threads give what the same actions chosen on the
+// caller give, on any thread count; a policy or observation count that does not match is an
+// error.
+#[test]
+fn step_with_policies_matches_step_with_their_actions() {
+    let track = circle_track("stepwith", 8.0, 3.0);
+    let make = |threads| {
+        VecEnv::new(
+            track.clone(),
+            EnvParams::default(),
+            EpisodeMode::Train,
+            5,
+            threads,
+        )
+        .unwrap()
+    };
+    let policies = || -> Vec<Weave> {
+        (0..5)
+            .map(|i| Weave {
+                k: 0,
+                offset: i as f32,
+            })
+            .collect()
+    };
+    let mut reference = make(1);
+    let mut obs = reference.reset(3);
+    let mut drivers = policies();
+    let mut want = Vec::new();
+    for _ in 0..150 {
+        let actions: Vec<_> = drivers
+            .iter_mut()
+            .zip(&obs)
+            .map(|(d, o)| d.act(o))
+            .collect();
+        let steps = reference.step(&actions).unwrap();
+        want.extend(steps.iter().map(|s| s.step.info.pose));
+        obs = steps.iter().map(|s| s.next_obs().clone()).collect();
+    }
+    for threads in [1, 2, 4] {
+        let mut venv = make(threads);
+        let mut obs = venv.reset(3);
+        let mut drivers = policies();
+        let mut got = Vec::new();
+        for _ in 0..150 {
+            let steps = venv.step_with(&mut drivers, &obs).unwrap();
+            got.extend(steps.iter().map(|s| s.step.info.pose));
+            obs = steps.iter().map(|s| s.next_obs().clone()).collect();
+        }
+        assert_eq!(got, want, "{threads} threads");
+        assert!(matches!(
+            venv.step_with(&mut drivers[..2], &obs),
+            Err(SimError::ActionCount {
+                expected: 5,
+                got: 2
+            })
+        ));
+        assert!(matches!(
+            venv.step_with(&mut drivers, &obs[..4]),
+            Err(SimError::ActionCount {
+                expected: 5,
+                got: 4
+            })
+        ));
+    }
 }
 
 #[test]
