@@ -9,7 +9,7 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use baselines::classical::FollowTheGap;
 use racing_sim::lidar::{CastScratch, LidarParams, ParryCaster, SegmentCaster};
-use racing_sim::{EnvParams, EpisodeMode, Policy, RacingEnv, Track, VecEnv};
+use racing_sim::{EnvParams, EpisodeMode, Policy, RacingEnv, Track, VecEnv, VecStep};
 
 use crate::cli::Flags;
 
@@ -176,10 +176,7 @@ fn sim(args: &[String]) -> anyhow::Result<()> {
                         } else {
                             venv.step_with(&mut drivers, &obs)?
                         };
-                        obs = steps
-                            .into_iter()
-                            .map(|s| s.reset_obs.unwrap_or(s.step.obs))
-                            .collect();
+                        obs = steps.into_iter().map(VecStep::into_next_obs).collect();
                     }
                     rates.push((iters * n) as f64 / t.elapsed().as_secs_f64());
                 }

@@ -142,6 +142,12 @@ pub fn amx_min() -> usize {
     })
 }
 
+/// Whether an `m×k` by `k×n` product runs in bf16 on AMX tiles on this thread: bf16 is
+/// [`active`] and every dimension is at least [`amx_min`].
+pub fn uses_tiles(m: usize, k: usize, n: usize) -> bool {
+    m.min(k).min(n) >= amx_min() && active() == Compute::Bf16
+}
+
 /// Runs `f` with `mode` on the calling thread (and in the crate's parallel loops it starts).
 pub fn with_compute<R>(mode: Compute, f: impl FnOnce() -> R) -> R {
     struct Restore(Option<Compute>);

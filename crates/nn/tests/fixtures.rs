@@ -20,13 +20,17 @@ fn fixture(name: &str) -> BTreeMap<String, Tensor> {
 /// Agreement with PyTorch's f32: 1e-5 relative in f32 mode; with bf16 products
 /// (`NN_COMPUTE=bf16`) each operand is rounded to 2⁻⁸ relative, and a few layers of that give
 /// about 1 %.
+fn rtol() -> f32 {
+    match nn::compute::active() {
+        nn::Compute::F32 => 1e-5,
+        nn::Compute::Bf16 => 3e-2,
+    }
+}
+
 #[track_caller]
 fn assert_close(what: &str, got: &Tensor, want: &Tensor) {
     assert_eq!(got.dims(), want.dims(), "{what}: shape");
-    let rtol = match nn::compute::active() {
-        nn::Compute::F32 => 1e-5,
-        nn::Compute::Bf16 => 3e-2,
-    };
+    let rtol = rtol();
     for (i, (&g, &w)) in got.data().iter().zip(want.data()).enumerate() {
         assert!(
             (g - w).abs() <= rtol * w.abs().max(1.0),
@@ -80,11 +84,7 @@ fn mlp_gradients_clipping_and_adam_match_torch() {
     let mut grads = grads;
     let ids = store.ids();
     let norm = clip_grad_norm(&mut grads, &ids, 0.5);
-    let rtol = match nn::compute::active() {
-        nn::Compute::F32 => 1e-5,
-        nn::Compute::Bf16 => 3e-2,
-    };
-    assert!((norm - f["norm_before_clip"].item()).abs() < rtol * norm);
+    assert!((norm - f["norm_before_clip"].item()).abs() < rtol() * norm);
     let mut opt = Adam::new(
         ids,
         AdamConfig {

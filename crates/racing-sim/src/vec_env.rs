@@ -26,6 +26,11 @@ impl VecStep {
     pub fn next_obs(&self) -> &Obs {
         self.reset_obs.as_ref().unwrap_or(&self.step.obs)
     }
+
+    /// [`VecStep::next_obs`], taken out of the step without a copy.
+    pub fn into_next_obs(self) -> Obs {
+        self.reset_obs.unwrap_or(self.step.obs)
+    }
 }
 
 /// `n` environments on one track sharing the wall geometry, stepped in parallel.

@@ -351,31 +351,16 @@ mod avx512 {
 mod tests {
     use super::*;
 
-    fn skipped(test: &str) {
-        use std::io::Write;
-        let _ = writeln!(
-            std::io::stderr(),
-            "NOTICE: {test} SKIPPED: no AMX with AVX-512 BF16 here"
-        );
-    }
+    use crate::kernels::test_support::{skipped, values};
 
-    fn values(len: usize, seed: u32) -> Vec<f32> {
-        (0..len)
-            .map(|i| {
-                let h = (i as u32)
-                    .wrapping_mul(2654435761)
-                    .wrapping_add(seed.wrapping_mul(40503));
-                ((h >> 8) as f32 / (1 << 24) as f32 - 0.5) * 4.0
-            })
-            .collect()
-    }
+    const NO_AMX: &str = "no AMX with AVX-512 BF16 here";
 
     // The vector packing writes exactly what the scalar reference writes, for every layout and
     // edge (K past a tile, partial row and column blocks).
     #[test]
     fn vector_packing_matches_scalar_packing() {
         if !super::super::amx::available() {
-            skipped("vector_packing_matches_scalar_packing");
+            skipped(NO_AMX, "vector_packing_matches_scalar_packing");
             return;
         }
         for (rows, k) in [(1, 1), (17, 33), (32, 64), (45, 70), (70, 15)] {
@@ -405,7 +390,7 @@ mod tests {
     #[test]
     fn step_packing_matches_block_packing() {
         if !super::super::amx::available() {
-            skipped("step_packing_matches_block_packing");
+            skipped(NO_AMX, "step_packing_matches_block_packing");
             return;
         }
         for (k, n) in [(1, 1), (33, 17), (64, 70), (100, 32)] {

@@ -1,10 +1,10 @@
 //! Row-major GEMM: `C = beta·C + A·B` with optional transposes, on faer's f32 kernels or, in
-//! [`Compute::Bf16`] mode, on AMX tiles ([`super::gemm_bf16`]).
+//! [`crate::Compute::Bf16`] mode, on AMX tiles ([`super::gemm_bf16`]).
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 
-use crate::compute::{self, Compute};
+use crate::compute;
 
 /// Whether an operand is used as stored or transposed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -19,8 +19,8 @@ pub enum Trans {
 /// `op(B)` is `k×n`; `A` is stored `m×k` (or `k×m` when transposed), `B` is stored `k×n` (or `n×k`).
 /// With `accumulate` the product is added to `C`, otherwise `C` is overwritten.
 ///
-/// In bf16 mode ([`compute::active`]) products at least [`compute::amx_min`] in every dimension
-/// run on AMX tiles with bf16 operands; smaller ones, where packing the operands costs more than
+/// In bf16 mode, products at least [`compute::amx_min`] in every dimension
+/// ([`compute::uses_tiles`]) run on AMX tiles with bf16 operands; smaller ones, where packing the operands costs more than
 /// the tiles save, stay f32.
 ///
 /// # Panics
@@ -51,7 +51,7 @@ pub fn gemm(
         }
         return;
     }
-    if m.min(n).min(k) >= compute::amx_min() && compute::active() == Compute::Bf16 {
+    if compute::uses_tiles(m, k, n) {
         // SAFETY: `active` is bf16 only where AMX is available; lengths are checked above.
         unsafe {
             super::gemm_bf16::gemm_bf16(c, a, ta, b, tb, m, k, n, accumulate, par.degree());
@@ -183,7 +183,7 @@ mod tests {
     // These test the f32 kernels; the bf16 path has its own tests against an f64 product.
     #[test]
     fn all_transpose_combinations_match_naive() {
-        crate::compute::with_compute(Compute::F32, all_transpose_combinations_f32);
+        crate::compute::with_compute(crate::Compute::F32, all_transpose_combinations_f32);
     }
 
     fn all_transpose_combinations_f32() {
@@ -207,7 +207,7 @@ mod tests {
     // Batch-1 products take the dot-product kernel: every remainder of 4 rows and 16 lanes.
     #[test]
     fn single_row_products_match_naive() {
-        crate::compute::with_compute(Compute::F32, single_row_products_f32);
+        crate::compute::with_compute(crate::Compute::F32, single_row_products_f32);
     }
 
     fn single_row_products_f32() {

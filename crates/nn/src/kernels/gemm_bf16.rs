@@ -326,22 +326,7 @@ mod tests {
     use super::super::amx::{self, from_bf16, to_bf16};
     use super::*;
 
-    /// Says, past the test harness's output capture, that a test did not run here.
-    fn skipped(why: &str, test: &str) {
-        use std::io::Write;
-        let _ = writeln!(std::io::stderr(), "NOTICE: {test} SKIPPED: {why}");
-    }
-
-    fn values(len: usize, seed: u32) -> Vec<f32> {
-        (0..len)
-            .map(|i| {
-                let h = (i as u32)
-                    .wrapping_mul(2654435761)
-                    .wrapping_add(seed.wrapping_mul(40503));
-                ((h >> 8) as f32 / (1 << 24) as f32 - 0.5) * 4.0
-            })
-            .collect()
-    }
+    use crate::kernels::test_support::{skipped, values};
 
     /// op(X)[i][j] of a row-major matrix stored `rows×cols` (or transposed).
     fn get(x: &[f32], t: Trans, i: usize, j: usize, rows: usize, cols: usize) -> f64 {

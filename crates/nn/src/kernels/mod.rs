@@ -9,4 +9,6 @@ pub(crate) mod gemm_bf16;
 pub mod im2col;
 pub mod par_loop;
 pub mod simd;
+#[cfg(test)]
+mod test_support;
 pub mod vzeroupper;

@@ -6,7 +6,8 @@
 //! `∂L/∂x = col2im(G·W)` (col2im is the adjoint of im2col). In bf16 mode the products whose
 //! operand is `cols` unfold the patches straight into the AMX tiles ([`super::conv_bf16`]).
 
-use super::conv_bf16::{unfolded_times_weight_t, use_bf16, weight_grad};
+use super::conv_bf16::{unfolded_times_weight_t, weight_grad};
+use crate::compute::uses_tiles;
 use crate::kernels::column_sums::column_sums;
 use crate::kernels::gemm::{gemm, Trans};
 use crate::kernels::im2col::{col2im, im2col, ConvGeom};
@@ -127,7 +128,7 @@ impl Op for Conv2dOp {
             } else {
                 Par::Seq
             };
-            let bf16 = use_bf16(per.min(range.len()) * pix, k, c_out);
+            let bf16 = uses_tiles(per.min(range.len()) * pix, k, c_out);
             let mut cols = vec![0.0; if bf16 { 0 } else { per.min(range.len()) * cpi }];
             for i0 in range.clone().step_by(per) {
                 let m = per.min(range.end - i0);
@@ -195,8 +196,16 @@ impl Op for Conv2dOp {
             // In bf16 the weight gradient unfolds patches straight into the tiles; the input
             // gradient goes through the columns in both modes (folding the product's blocks
             // straight into the images measured slower).
-            let bf16 = use_bf16(per.min(range.len()) * pix, k, c_out);
-            let mut cols = vec![0.0; per.min(range.len()) * cpi];
+            let bf16 = uses_tiles(per.min(range.len()) * pix, k, c_out);
+            let needs_cols = !bf16 || !gx.is_empty();
+            let mut cols = vec![
+                0.0;
+                if needs_cols {
+                    per.min(range.len()) * cpi
+                } else {
+                    0
+                }
+            ];
             let mut masked = vec![
                 0.0;
                 if self.relu {
@@ -208,7 +217,7 @@ impl Op for Conv2dOp {
             for i0 in range.clone().step_by(per) {
                 let m = per.min(range.end - i0);
                 let rows = m * pix;
-                let cols = &mut cols[..m * cpi];
+                let cols = &mut cols[..if needs_cols { m * cpi } else { 0 }];
                 let off = i0 * pix * c_out;
                 let g_chunk = if self.relu {
                     let dst = &mut masked[..rows * c_out];

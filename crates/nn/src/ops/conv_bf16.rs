@@ -11,15 +11,9 @@
 //! (`y = im2col(x)·Wᵀ`, `∂W = Gᵀ·im2col(x)`); the transposed convolution's backward pass uses
 //! the same two with its operands swapped.
 
-use crate::compute::{self, Compute};
 use crate::kernels::gemm::Trans;
 use crate::kernels::gemm_bf16::{product, Source};
 use crate::kernels::im2col::{im2col_rows, ConvGeom};
-
-/// Whether a product of these dimensions runs in bf16 on the tiles.
-pub(crate) fn use_bf16(m: usize, k: usize, n: usize) -> bool {
-    m.min(k).min(n) >= compute::amx_min() && compute::active() == Compute::Bf16
-}
 
 /// `out (rows×n) (+)= im2col(images)·op(W)` with `W` stored `[n, kh·kw·c]` (`Trans::Yes`: the
 /// convolution's forward pass, the transposed convolution's input gradient).
@@ -34,7 +28,7 @@ pub(crate) fn unfolded_times_weight_t(
 ) {
     let (rows, k) = (out.len() / n, g.row_len());
     let fill = |first: usize, rows_out: &mut [f32]| im2col_rows(images, g, first, rows_out);
-    // SAFETY: `use_bf16` (the callers' condition) implies AMX; the generator fills the rows asked
+    // SAFETY: `compute::uses_tiles` (the callers' condition) implies AMX; the generator fills the rows asked
     // for; `out` is rows × n and `w` is n × k.
     unsafe {
         product(

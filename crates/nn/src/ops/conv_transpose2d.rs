@@ -8,7 +8,8 @@
 use super::conv2d::{
     bias_grad, images_per_chunk, mask_by_output, reduce_partials, relu_in_place, ConvParams,
 };
-use super::conv_bf16::{unfolded_times_weight_t, use_bf16, weight_grad};
+use super::conv_bf16::{unfolded_times_weight_t, weight_grad};
+use crate::compute::uses_tiles;
 use crate::kernels::gemm::{gemm, Trans};
 use crate::kernels::im2col::{col2im, im2col, ConvGeom};
 use crate::kernels::par_loop::split_items;
@@ -137,7 +138,7 @@ impl Op for ConvTranspose2dOp {
                 Par::Seq
             };
             let mut gw = need_w.then(|| vec![0.0; wd.len()]);
-            let bf16 = use_bf16(per.min(range.len()) * pix_in, k, c_in);
+            let bf16 = uses_tiles(per.min(range.len()) * pix_in, k, c_in);
             if bf16 {
                 // The unfolded gradient is generated twice (once per product) from the masked
                 // output gradient of the chunk, instead of being stored.
