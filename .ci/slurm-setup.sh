@@ -10,7 +10,7 @@ set -uo pipefail
 
 start=$(date +%s)
 skip() {
-    echo "slurm-setup: skipped: $*" >&2
+    echo "SKIPPED: slurm-setup: $*" >&2
     exit 0
 }
 elapsed() { echo "$(($(date +%s) - start)) s"; }

@@ -3,13 +3,12 @@
 //! `sim` runs here; the others run their crates' benchmark examples in release mode.
 
 use std::process::Command;
-use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
 use baselines::classical::FollowTheGap;
 use racing_sim::lidar::{CastScratch, LidarParams, ParryCaster, SegmentCaster};
-use racing_sim::{EnvParams, EpisodeMode, Policy, RacingEnv, Track, VecEnv, VecStep};
+use racing_sim::{EnvParams, EpisodeMode, Policy, RacingEnv, VecEnv, VecStep};
 
 use crate::cli::Flags;
 
@@ -55,19 +54,20 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn sim(args: &[String]) -> anyhow::Result<()> {
-    let flags = Flags::parse(args, &["track"], &["json"])?;
-    let name = flags.value("track").unwrap_or("austria");
+    let flags = Flags::parse(args, &["track", "start"], &["json"])?;
+    let spec = flags.value("track").unwrap_or("austria");
 
     let load_ms = median(
         (0..3)
             .map(|_| {
                 let t = Instant::now();
-                let _ = Track::load(name);
+                let _ = crate::cli::load_track(spec, flags.value("start"));
                 t.elapsed().as_secs_f64() * 1e3
             })
             .collect(),
     );
-    let track = Arc::new(Track::load(name)?);
+    let track = flags.track("austria")?;
+    let name = track.name.as_str();
     let params = EnvParams::default();
 
     // Scan-only cost at poses along the centreline, both casters.
@@ -108,7 +108,7 @@ fn sim(args: &[String]) -> anyhow::Result<()> {
 
     // Agent steps driven by follow-the-gap; only `env.step` is timed.
     let mut env = RacingEnv::new(track.clone(), params.clone(), EpisodeMode::Eval)?;
-    let mut driver = FollowTheGap::default();
+    let mut driver = FollowTheGap::default().with_vehicle(&params.vehicle);
     let mut rounds = Vec::new();
     let mut obs = env.reset(Some(0));
     for _ in 0..5 {
@@ -159,8 +159,9 @@ fn sim(args: &[String]) -> anyhow::Result<()> {
                     threads,
                 )?;
                 let mut obs = venv.reset(0);
-                let mut drivers: Vec<FollowTheGap> =
-                    (0..n).map(|_| FollowTheGap::default()).collect();
+                let mut drivers: Vec<FollowTheGap> = (0..n)
+                    .map(|_| FollowTheGap::default().with_vehicle(&params.vehicle))
+                    .collect();
                 let iters = 2000 / n;
                 let mut rates = Vec::new();
                 for _ in 0..5 {

@@ -2,7 +2,8 @@
 //! grid start for one evaluation episode (40 s, seed 0), as a markdown table.
 //!
 //! Flags: `--json` prints one JSON object per line instead of the table; `--out FILE` also writes
-//! the markdown table to FILE; `--tracks a,b` and `--controllers x,y` select subsets.
+//! the markdown table to FILE; `--tracks a,b` (shipped names or paths, see `racing_track::TrackSource`;
+//! `--start X,Y,YAW` for a ROS map) and `--controllers x,y` select subsets.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -12,6 +13,7 @@ use baselines::classical::{
     DisparityExtender, FollowTheGap, Mpc, MpcParams, PurePursuit, PurePursuitParams,
     SolveTimeStats, VectorPursuit, VectorPursuitParams,
 };
+use racing_sim::vehicle::VehicleParams;
 use racing_sim::{run_episode, EnvParams, EpisodeMode, EpisodeSummary, Policy, RacingEnv, Track};
 
 /// Tracks of the paper's evaluation.
@@ -44,6 +46,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     let mut json = false;
     let mut out = None;
     let mut tracks: Vec<String> = TRACKS.iter().map(|s| s.to_string()).collect();
+    let mut start = None;
     let mut controllers: Vec<String> = CONTROLLERS.iter().map(|s| s.to_string()).collect();
     let mut it = args.iter();
     while let Some(a) = it.next() {
@@ -55,7 +58,8 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         match a.as_str() {
             "--json" => json = true,
             "--out" => out = Some(value("--out")?),
-            "--tracks" => tracks = value("--tracks")?.split(',').map(String::from).collect(),
+            "--tracks" | "--track" => tracks = value(a)?.split(',').map(String::from).collect(),
+            "--start" => start = Some(value("--start")?),
             "--controllers" => {
                 controllers = value("--controllers")?
                     .split(',')
@@ -64,7 +68,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
             }
             other => bail!(
                 "unknown argument {other:?}; usage: cargo xtask classical [--json] [--out FILE] \
-                 [--tracks a,b] [--controllers {}]",
+                 [--tracks NAME|PATH,...] [--start X,Y,YAW] [--controllers {}]",
                 CONTROLLERS.join(",")
             ),
         }
@@ -80,8 +84,9 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     }
 
     let mut rows = Vec::new();
-    for name in &tracks {
-        let track = Arc::new(Track::load(name).with_context(|| format!("loading track {name}"))?);
+    for spec in &tracks {
+        let track = crate::cli::load_track(spec, start.as_deref())?;
+        let name = &track.name;
         for controller in &controllers {
             let row = run_one(controller, &track)?;
             if json {
@@ -95,7 +100,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
             rows.push(row);
         }
     }
-    let table = markdown(&rows);
+    let table = format!("{}\n{}\n", markdown(&rows), eval::Provenance::capture());
     if !json {
         print!("{table}");
     }
@@ -107,17 +112,19 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
 
 /// One evaluation episode of `controller` on `track`.
 fn run_one(controller: &str, track: &Arc<Track>) -> anyhow::Result<Row> {
-    let mut env = RacingEnv::new(track.clone(), EnvParams::default(), EpisodeMode::Eval)?;
+    let params = EnvParams::default();
+    let vehicle = params.vehicle.clone();
+    let mut env = RacingEnv::new(track.clone(), params, EpisodeMode::Eval)?;
     let start = Instant::now();
     let mut episode = |policy: &mut dyn Policy| run_episode(&mut env, policy, Some(0), |_, _| {});
     let (summary, mpc_times, fallbacks) = match controller {
         "mpc" => {
-            let mut mpc = Mpc::new(MpcParams::default(), track.clone());
+            let mut mpc = Mpc::new(MpcParams::default(), track.clone()).with_vehicle(&vehicle);
             let s = episode(&mut mpc)?;
             (s, mpc.solve_time_stats(), Some(mpc.fallbacks()))
         }
         other => {
-            let mut policy = driver(other, track)?;
+            let mut policy = driver(other, track, &vehicle)?;
             (episode(policy.as_mut())?, None, None)
         }
     };
@@ -131,20 +138,23 @@ fn run_one(controller: &str, track: &Arc<Track>) -> anyhow::Result<Row> {
     })
 }
 
-/// The classical driver `name` (one of [`CONTROLLERS`]) with default parameters, for `track`.
-pub(crate) fn driver(name: &str, track: &Arc<Track>) -> anyhow::Result<Box<dyn Policy>> {
+/// The classical driver `name` (one of [`CONTROLLERS`]) with default parameters, for `track`,
+/// driving the car `vehicle` (the environment's).
+pub(crate) fn driver(
+    name: &str,
+    track: &Arc<Track>,
+    vehicle: &VehicleParams,
+) -> anyhow::Result<Box<dyn Policy>> {
     Ok(match name {
-        "follow_the_gap" => Box::new(FollowTheGap::default()),
-        "disparity_extender" => Box::new(DisparityExtender::default()),
-        "pure_pursuit" => Box::new(PurePursuit::new(
-            PurePursuitParams::default(),
-            track.clone(),
-        )),
-        "vector_pursuit" => Box::new(VectorPursuit::new(
-            VectorPursuitParams::default(),
-            track.clone(),
-        )),
-        "mpc" => Box::new(Mpc::new(MpcParams::default(), track.clone())),
+        "follow_the_gap" => Box::new(FollowTheGap::default().with_vehicle(vehicle)),
+        "disparity_extender" => Box::new(DisparityExtender::default().with_vehicle(vehicle)),
+        "pure_pursuit" => Box::new(
+            PurePursuit::new(PurePursuitParams::default(), track.clone()).with_vehicle(vehicle),
+        ),
+        "vector_pursuit" => Box::new(
+            VectorPursuit::new(VectorPursuitParams::default(), track.clone()).with_vehicle(vehicle),
+        ),
+        "mpc" => Box::new(Mpc::new(MpcParams::default(), track.clone()).with_vehicle(vehicle)),
         other => bail!(
             "unknown controller {other:?}; known: {}",
             CONTROLLERS.join(", ")

@@ -1,6 +1,9 @@
 //! A tiny flag parser: `--name value` pairs and `--switch`es, with errors for unknown flags.
 
+use std::sync::Arc;
+
 use anyhow::{bail, Context};
+use racing_sim::Track;
 
 /// Parsed flags of one task.
 pub struct Flags {
@@ -66,5 +69,19 @@ impl Flags {
             None => Ok(default),
             Some(v) => v.parse().map_err(|e| anyhow::anyhow!("--{name} {v}: {e}")),
         }
+    }
+}
+
+/// The track a `--track` value names, with an optional `--start X,Y,YAW`: a shipped name or a
+/// path (racecar_gym folder, ROS map `.yaml`, centreline `.csv`; see `racing_track::TrackSource`).
+pub fn load_track(spec: &str, start: Option<&str>) -> anyhow::Result<Arc<Track>> {
+    let start = start.map(racing_sim::track::parse_pose).transpose()?;
+    Ok(Arc::new(racing_sim::track::resolve_track(spec, start)?))
+}
+
+impl Flags {
+    /// The track of `--track` (or `default`) and `--start`; see [`load_track`].
+    pub fn track(&self, default: &str) -> anyhow::Result<Arc<Track>> {
+        load_track(self.value("track").unwrap_or(default), self.value("start"))
     }
 }

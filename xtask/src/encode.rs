@@ -13,7 +13,6 @@ use lidar_encode::{
     PolarBarChartParams, ScanGeometry,
 };
 use racing_sim::lidar::{CastScratch, LidarParams, SegmentCaster};
-use racing_sim::Track;
 
 use crate::cli::Flags;
 use crate::image::{upscale, write_gray, write_rgb};
@@ -21,8 +20,9 @@ use crate::image::{upscale, write_gray, write_rgb};
 const PANEL: usize = 256;
 
 pub fn run(args: &[String]) -> anyhow::Result<()> {
-    let flags = Flags::parse(args, &["track", "pose", "out"], &[])?;
-    let name = flags.value("track").unwrap_or("austria");
+    let flags = Flags::parse(args, &["track", "start", "pose", "out"], &[])?;
+    let track = flags.track("austria")?;
+    let name = track.name.as_str();
     let pose_text = flags.value("pose").unwrap_or("6,0,0");
     let pose: Vec<f32> = pose_text
         .split(',')
@@ -35,7 +35,6 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     let out = PathBuf::from(flags.value("out").unwrap_or("runs/encode"));
     std::fs::create_dir_all(&out)?;
 
-    let track = Track::load(name)?;
     if !track.drivable.is_drivable(glam_vec(x, y)) {
         bail!("pose ({x}, {y}) is not on the drivable area of {name}");
     }

@@ -2,7 +2,8 @@
 //! track, with a vertical line at each curve's peak.
 //!
 //! Only methods with an evaluation curve are drawn. Today those are the rows of Table 5 that are
-//! points of the ablation grid, read from `cargo xtask ablate`'s run directories (seed 0):
+//! points of the ablation grid, read from `cargo xtask ablate`'s run directories (seed 0) or else
+//! from the committed training records ([`crate::records`]):
 //! dreamerv1+lidar (lidar, GRU, KL), dreamerv1+lidaroccupancy (lidaroccupancy, GRU, KL) and the
 //! proposed method (polarbarchart, LS3C, DCD). The classical drivers do not learn (one
 //! evaluation at step 0), so they have no curve. Where no method has one, no plot is written.
@@ -13,7 +14,7 @@ use anyhow::Context;
 use eval::plot::{self, Chart, Dash, Format, LineStyle};
 use eval::{CurvePoint, RunDir};
 
-use crate::classical::TRACKS;
+use crate::records::{sim_steps_per_agent_step, to_sim_steps};
 
 /// Table 5 rows that are ablation-grid points: `(method, run-directory prefix)`; the run
 /// directory is `<prefix>-<track>-s0`.
@@ -43,21 +44,27 @@ pub struct MethodCurves {
     pub method: String,
     /// Its line style.
     pub style: LineStyle,
-    /// Per track of [`TRACKS`], its evaluation curve.
-    pub curves: [Vec<CurvePoint>; 3],
+    /// Per track of the table's columns, its evaluation curve.
+    pub curves: Vec<Vec<CurvePoint>>,
+    /// Whether a curve comes from a run of made-up records (its `SYNTHETIC` marker).
+    pub synthetic: bool,
 }
 
-/// The curves of the [`FROM_ABLATE`] methods found under `ablate_dir`.
-pub fn from_ablate(ablate_dir: &Path) -> anyhow::Result<Vec<MethodCurves>> {
+/// The curves of the [`FROM_ABLATE`] methods on `tracks` (names) found under `ablate_dir`, in
+/// simulator steps of 0.01 s.
+pub fn from_ablate(ablate_dir: &Path, tracks: &[String]) -> anyhow::Result<Vec<MethodCurves>> {
     let mut methods = Vec::new();
     for (i, (method, prefix)) in FROM_ABLATE.iter().enumerate() {
-        let mut curves: [Vec<CurvePoint>; 3] = Default::default();
-        for (t, track) in TRACKS.iter().enumerate() {
+        let mut curves = vec![Vec::new(); tracks.len()];
+        let mut synthetic = false;
+        for (t, track) in tracks.iter().enumerate() {
             let dir = ablate_dir.join(format!("{prefix}-{track}-s0"));
             if dir.join("config.toml").exists() {
-                curves[t] = RunDir::open(&dir)
-                    .and_then(|rd| rd.eval_curve())
-                    .with_context(|| format!("reading {}", dir.display()))?;
+                let reading = || format!("reading {}", dir.display());
+                let rd = RunDir::open(&dir).with_context(reading)?;
+                let per_agent = sim_steps_per_agent_step(&rd.config().with_context(reading)?);
+                curves[t] = to_sim_steps(rd.eval_curve().with_context(reading)?, per_agent);
+                synthetic |= rd.synthetic()?.is_some();
             }
         }
         let family = if *method == "proposed method" {
@@ -69,31 +76,45 @@ pub fn from_ablate(ablate_dir: &Path) -> anyhow::Result<Vec<MethodCurves>> {
             method: method.to_string(),
             style: style(i, family),
             curves,
+            synthetic,
         });
     }
     Ok(methods)
 }
 
-/// Writes `<out_dir>/figure7.svg` and `.png` (one panel per track) when any method has a
-/// curve; returns the files, or none.
-pub fn write(out_dir: &Path, methods: &[MethodCurves]) -> anyhow::Result<Vec<PathBuf>> {
+/// Writes `<out_dir>/figure7.svg` and `.png` (one panel per track of `tracks`) when any method
+/// has a curve; returns the files, or none.
+pub fn write(
+    out_dir: &Path,
+    methods: &[MethodCurves],
+    tracks: &[String],
+) -> anyhow::Result<Vec<PathBuf>> {
     if methods.iter().all(|m| m.curves.iter().all(Vec::is_empty)) {
         return Ok(Vec::new());
     }
-    let panels = ["Austria", "Columbia", "Treitlstrasse"]
+    let panels = tracks
         .iter()
         .enumerate()
-        .map(|(t, title)| {
+        .map(|(t, name)| {
+            let mut title = name.clone();
+            if let Some(first) = title.get_mut(..1) {
+                first.make_ascii_uppercase();
+            }
             let per_track: Vec<_> = methods
                 .iter()
                 .map(|m| (m.method.clone(), m.style, m.curves[t].clone()))
                 .collect();
-            plot::figure7_panel(title, &per_track)
+            plot::figure7_panel(&title, &per_track)
         })
         .collect();
     let chart = Chart {
         title: "Figure 7: progress of the learning methods (vertical lines: peaks)".to_string(),
         panels,
+    };
+    let chart = if methods.iter().any(|m| m.synthetic) {
+        chart.synthetic()
+    } else {
+        chart
     };
     Ok(plot::write(
         &chart,
@@ -106,6 +127,12 @@ pub fn write(out_dir: &Path, methods: &[MethodCurves]) -> anyhow::Result<Vec<Pat
 mod tests {
     use super::*;
 
+    fn paper_tracks() -> Vec<String> {
+        ["austria", "columbia", "treitlstrasse"]
+            .map(String::from)
+            .to_vec()
+    }
+
     fn temp_dir(name: &str) -> PathBuf {
         let dir = std::env::temp_dir().join(format!("xtask-fig7-{}-{name}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
@@ -115,9 +142,9 @@ mod tests {
     #[test]
     fn nothing_is_plotted_without_curves() {
         let dir = temp_dir("empty");
-        let methods = from_ablate(&dir).unwrap();
+        let methods = from_ablate(&dir, &paper_tracks()).unwrap();
         assert_eq!(methods.len(), 3);
-        assert!(write(&dir, &methods).unwrap().is_empty());
+        assert!(write(&dir, &methods, &paper_tracks()).unwrap().is_empty());
         assert!(!dir.join("figure7.svg").exists());
     }
 
@@ -133,15 +160,20 @@ mod tests {
             text += &line;
             std::fs::write(&path, text).unwrap();
         }
-        let methods = from_ablate(&dir).unwrap();
+        let before = from_ablate(&dir, &paper_tracks()).unwrap();
+        assert!(before.iter().all(|m| !m.synthetic));
+        rd.mark_synthetic("xtask's figure7 test").unwrap();
+        let methods = from_ablate(&dir, &paper_tracks()).unwrap();
+        assert!(methods[2].synthetic && !methods[0].synthetic);
         assert_eq!(methods[2].curves[1].len(), 3);
         assert!(methods[0].curves.iter().all(Vec::is_empty));
         assert_eq!(methods[2].style.dash, Dash::Solid);
         assert_eq!(methods[0].style.dash, Dash::Dashed);
-        let files = write(&dir, &methods).unwrap();
+        let files = write(&dir, &methods, &paper_tracks()).unwrap();
         assert_eq!(files.len(), 2);
         let svg = std::fs::read_to_string(&files[0]).unwrap();
         assert!(svg.contains("proposed method") && svg.contains("1.56"));
+        assert!(svg.contains("SYNTHETIC DATA — Figure 7"));
         assert!(
             !svg.contains("dreamerv1+lidar<"),
             "a method without a curve has a legend entry"

@@ -26,7 +26,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     let flags = Flags::parse(
         args,
         &[
-            "track", "steps", "seed", "config", "out", "pass", "hold", "threads", "set",
+            "track", "start", "steps", "seed", "config", "out", "pass", "hold", "threads", "set",
         ],
         &[],
     )?;
@@ -38,7 +38,13 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     let threads: usize = flags.parsed("threads", 0)?;
     let config = flags.value("config").unwrap_or("cpu").to_string();
     let out = PathBuf::from(flags.value("out").map_or_else(
-        || format!("runs/learn-check-{track}-s{seed}"),
+        || {
+            // A path names its run after the file: `maps/lab.yaml` -> `learn-check-lab-s0`.
+            let stem = std::path::Path::new(&track)
+                .file_stem()
+                .map_or_else(|| track.clone(), |s| s.to_string_lossy().into_owned());
+            format!("runs/learn-check-{stem}-s{seed}")
+        },
         str::to_string,
     ));
     if out.join("config.toml").exists() {
@@ -54,6 +60,9 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         .args(["--threads", &threads.to_string()])
         .arg("--out")
         .arg(&out);
+    if let Some(start) = flags.value("start") {
+        cmd.args(["--start", start]);
+    }
     for s in flags.values("set") {
         cmd.args(["--set", s]);
     }

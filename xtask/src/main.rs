@@ -12,6 +12,8 @@ mod image;
 mod learn_check;
 mod params;
 mod race;
+mod records;
+mod soak;
 mod table5;
 mod tracks;
 
@@ -20,19 +22,23 @@ usage: cargo xtask <task> [options]
 
 tasks:
   tracks [--json]                               length, min width, min radius of every track
-  race [--track NAME] [--out DIR] [--seed N]    follow-the-gap evaluation race -> mcap + PNG + summary
-  encode --track NAME --pose X,Y,YAW --out DIR  PNGs of the three LiDAR encodings at one pose
-  classical [--json] [--out FILE]               every classical controller on the three tracks (40 s, grid start)
+  race [--track NAME|PATH] [--start X,Y,YAW] [--out DIR] [--seed N]
+                                                follow-the-gap evaluation race -> mcap + PNG + summary
+  encode --track NAME|PATH --pose X,Y,YAW --out DIR  PNGs of the three LiDAR encodings at one pose
+  classical [--json] [--out FILE] [--tracks NAME|PATH,...] [--start X,Y,YAW]
+                                                every classical controller on the three tracks (40 s, grid start)
   params [--cell gru|ls3c] [--obs lidar|image] [--json]   parameter count of every RSSM module
-  table5 [--budget STEPS] [--only classical] [--episodes N] [--out-dir DIR] [--ablate-dir DIR]
+  table5 [--tracks NAME|PATH,...] [--budget STEPS] [--only classical] [--episodes N] [--out-dir DIR] [--ablate-dir DIR]
                                                 Table 5: the paper's numbers beside ours
-  ablate [--only FILTER] [--budget STEPS] [--seeds N] [--config cpu|paper|PATH] [--jobs N]
+  ablate [--tracks NAME|PATH,...] [--only FILTER] [--budget STEPS] [--seeds N] [--config cpu|paper|PATH] [--jobs N]
          [--out DIR] [--dry-run] [--report] [--executor local|slurm] [--slurm-cpus N]
          [--slurm-mem M] [--slurm-time T] [--slurm-partition P] [--no-wait]
                                                 the paper's ablations (Figures 4-6) as dreamer runs
-  learn-check [--track NAME] [--steps N] [--seed N] [--config cpu|PATH] [--set K=V]...
+  learn-check [--track NAME|PATH] [--steps N] [--seed N] [--config cpu|PATH] [--set K=V]...
               [--pass P] [--hold F] [--threads N] [--out DIR]
                                                 a short dreamer run: does the agent learn? (PASS/FAIL)
+  soak [--kills N] [--steps N] [--config debug|PATH] [--out DIR]
+                                                SIGKILL a training run N times, resume, compare (crash safety)
   bench sim [--json]                            simulator speed (steps/s, scan cost, VecEnv)
   bench encode [--json]                         LiDAR encoding speed (runs lidar-encode's bench)
   bench nn [full|rssm] [--json]                 world-model step speed beside PyTorch's workload (nn's bench)
@@ -57,6 +63,7 @@ fn main() -> anyhow::Result<()> {
         "table5" => table5::run(rest),
         "ablate" => ablate::run(rest),
         "learn-check" => learn_check::run(rest),
+        "soak" => soak::run(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

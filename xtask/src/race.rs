@@ -1,21 +1,21 @@
-//! `cargo xtask race`: one evaluation race of the follow-the-gap driver, recorded.
+//! `cargo xtask race [--track NAME|PATH] [--start X,Y,YAW]`: one evaluation race of the
+//! follow-the-gap driver, recorded.
 //!
 //! Writes `race.mcap` (open it in Foxglove Studio), `race.png` (top view, line coloured by
 //! speed) and `summary.json` into the output directory.
 
-use std::path::PathBuf;
-use std::sync::Arc;
-
 use anyhow::Context;
 use baselines::classical::FollowTheGap;
 use racing_sim::record::{render_top_view, write_mcap, EpisodeLog, TopViewParams};
-use racing_sim::{run_episode, EnvParams, EpisodeMode, RacingEnv, Track};
+use racing_sim::{run_episode, EnvParams, EpisodeMode, RacingEnv};
+use std::path::PathBuf;
 
 use crate::cli::Flags;
 
 pub fn run(args: &[String]) -> anyhow::Result<()> {
-    let flags = Flags::parse(args, &["track", "out", "seed"], &[])?;
-    let name = flags.value("track").unwrap_or("austria");
+    let flags = Flags::parse(args, &["track", "start", "out", "seed"], &[])?;
+    let track = flags.track("austria")?;
+    let name = track.name.as_str();
     let seed: u64 = flags.parsed("seed", 0)?;
     let out = PathBuf::from(
         flags
@@ -25,10 +25,9 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     );
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
 
-    let track = Arc::new(Track::load(name)?);
     let params = EnvParams::default();
     let mut env = RacingEnv::new(track.clone(), params.clone(), EpisodeMode::Eval)?;
-    let mut driver = FollowTheGap::default();
+    let mut driver = FollowTheGap::default().with_vehicle(&params.vehicle);
     let mut log = EpisodeLog::default();
     let summary = run_episode(&mut env, &mut driver, Some(seed), |a, s| log.push(a, s))?;
 
@@ -45,7 +44,9 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         &TopViewParams::default(),
     )?;
     let json = serde_json::json!({
-        "track": name, "driver": "follow_the_gap", "seed": seed, "summary": summary,
+        "track": flags.value("track").unwrap_or("austria"), "start": flags.value("start"),
+        "driver": "follow_the_gap", "seed": seed, "summary": summary,
+        "provenance": eval::Provenance::capture(),
     });
     std::fs::write(
         out.join("summary.json"),

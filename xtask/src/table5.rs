@@ -1,17 +1,23 @@
 //! `cargo xtask table5`: the paper's Table 5 with our numbers beside the paper's.
 //!
 //! Every row of the paper's table is listed; methods this project has not built yet are marked
-//! "not implemented" with empty cells for our numbers. The Dreamer rows that are points of the
+//! "not implemented", built methods without a run "not run", both with empty cells for our
+//! numbers. The Dreamer rows that are points of the
 //! ablation grid (DreamerV1 + lidar / lidaroccupancy, the proposed method) take their numbers
 //! from the seed-0 runs of `cargo xtask ablate` where those exist. Our classical drivers are evaluated with
 //! the paper's protocol and added below the paper's rows. Writes `table5.md` and `table5.csv` to
 //! the output directory.
 //!
-//! Flags: `--budget STEPS` (training budget of learning methods), `--only FAMILIES` (comma list of
+//! Flags: `--tracks NAME|PATH,...` (default the paper's three; any shipped name or user map, see
+//! `racing_track::TrackSource`, with `--start X,Y,YAW` for a ROS map; the paper's numbers appear in
+//! the columns of its tracks), `--budget STEPS` (training budget of learning methods), `--only FAMILIES` (comma list of
 //! classical, dreamer, model-based, model-free, proposed: which methods to run), `--episodes N`
 //! (default 5), `--out-dir DIR` (default `experiments/results`), `--ablate-dir DIR` (default
 //! `experiments/results/ablate`: where Figure 7 finds the curves of the learning methods that are
-//! ablation runs; see [`crate::figure7`]). Figure 7 is written beside the tables where any
+//! ablation runs; see [`crate::figure7`]), `--runs-dir DIR` (default
+//! `experiments/results/dreamer`: training records that fill a learned cell no ablation run
+//! covers, the newest seed-0 run per method and track; see [`crate::records`]). Learned steps are
+//! simulator steps of 0.01 s, the paper's unit. Figure 7 is written beside the tables where any
 //! method has a curve.
 
 use std::path::PathBuf;
@@ -50,11 +56,18 @@ struct Row {
     method: String,
     family: &'static str,
     status: &'static str,
-    /// Ours per track, `None` when not measured.
-    ours: [Option<Cell>; 3],
-    /// The paper's per track, `None` for methods the paper does not report.
-    paper: [Option<Cell>; 3],
+    /// Ours per column track, `None` when not measured.
+    ours: Vec<Option<Cell>>,
+    /// The paper's per column track, `None` for methods or tracks the paper does not report.
+    paper: Vec<Option<Cell>>,
 }
+
+/// Methods of the paper's table that this project builds, whatever runs exist.
+const BUILT: [&str; 3] = [
+    "dreamerv1+lidar",
+    "dreamerv1+lidaroccupancy",
+    "proposed method",
+];
 
 /// The family of a method of the paper's table.
 fn family(method: &str) -> &'static str {
@@ -67,15 +80,17 @@ fn family(method: &str) -> &'static str {
     }
 }
 
-/// Parses [`PAPER`] into rows without our numbers.
-fn paper_rows() -> anyhow::Result<Vec<Row>> {
+/// Parses [`PAPER`] into rows without our numbers, with columns for `tracks` (the paper's cells
+/// where a column is one of the paper's tracks).
+fn paper_rows(tracks: &[String]) -> anyhow::Result<Vec<Row>> {
     let mut rows = Vec::new();
     for (i, line) in PAPER.lines().enumerate().skip(1) {
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
         if f.len() != 7 {
             bail!("experiments/paper/table5.csv:{}: expected 7 fields", i + 1);
         }
-        let cell = |t: usize| {
+        let cell = |name: &String| {
+            let t = TRACKS.iter().position(|t| t == name)?;
             Some(Cell {
                 step: f[1 + 2 * t].to_string(),
                 progress: f[2 + 2 * t].to_string(),
@@ -84,9 +99,13 @@ fn paper_rows() -> anyhow::Result<Vec<Row>> {
         rows.push(Row {
             method: f[0].to_string(),
             family: family(f[0]),
-            status: "not implemented",
-            ours: [None, None, None],
-            paper: [cell(0), cell(1), cell(2)],
+            status: if BUILT.contains(&f[0]) {
+                "not run"
+            } else {
+                "not implemented"
+            },
+            ours: vec![None; tracks.len()],
+            paper: tracks.iter().map(cell).collect(),
         });
     }
     Ok(rows)
@@ -96,7 +115,16 @@ fn paper_rows() -> anyhow::Result<Vec<Row>> {
 pub fn run(args: &[String]) -> anyhow::Result<()> {
     let flags = Flags::parse(
         args,
-        &["budget", "only", "episodes", "out-dir", "ablate-dir"],
+        &[
+            "tracks",
+            "start",
+            "budget",
+            "only",
+            "episodes",
+            "out-dir",
+            "ablate-dir",
+            "runs-dir",
+        ],
         &[],
     )?;
     let budget = flags
@@ -120,15 +148,26 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         ..EvalProtocol::default()
     };
     protocol.validate()?;
+    let tracks: Vec<Arc<Track>> = match flags.value("tracks") {
+        None => TRACKS
+            .iter()
+            .map(|n| crate::cli::load_track(n, None))
+            .collect::<anyhow::Result<_>>()?,
+        Some(list) => list
+            .split(',')
+            .map(|spec| crate::cli::load_track(spec.trim(), flags.value("start")))
+            .collect::<anyhow::Result<_>>()?,
+    };
+    let names: Vec<String> = tracks.iter().map(|t| t.name.clone()).collect();
 
     let start = Instant::now();
-    let mut rows = paper_rows()?;
+    let mut rows = paper_rows(&names)?;
     let mut details = Vec::new();
     if only.iter().any(|f| f == "classical") {
-        let evaluations = evaluate_classical(&protocol)?;
+        let evaluations = evaluate_classical(&protocol, &tracks)?;
         for controller in CONTROLLERS {
-            let mut ours: [Option<Cell>; 3] = Default::default();
-            for (t, track) in TRACKS.iter().enumerate() {
+            let mut ours = vec![None; names.len()];
+            for (t, track) in names.iter().enumerate() {
                 let e = evaluations
                     .iter()
                     .find(|e| e.policy_key == controller && e.track == *track)
@@ -149,7 +188,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
                 family: "classical",
                 status: "evaluated",
                 ours,
-                paper: [None, None, None],
+                paper: vec![None; names.len()],
             });
         }
         details = evaluations;
@@ -160,7 +199,37 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
             .value("ablate-dir")
             .unwrap_or("experiments/results/ablate"),
     );
-    let learned = crate::figure7::from_ablate(&ablate_dir)?;
+    let mut learned = crate::figure7::from_ablate(&ablate_dir, &names)?;
+    // Where no ablate run exists, the newest seed-0 training record of the method and track.
+    let runs_dir = PathBuf::from(
+        flags
+            .value("runs-dir")
+            .unwrap_or("experiments/results/dreamer"),
+    );
+    let records = crate::records::newest_seed0(&runs_dir, &names)?;
+    let mut sources = Vec::new();
+    for m in &mut learned {
+        for (t, track) in names.iter().enumerate() {
+            let source = if m.curves[t].is_empty() {
+                let Some(r) = records
+                    .iter()
+                    .find(|r| r.method == m.method && &r.track == track)
+                else {
+                    continue;
+                };
+                m.curves[t] = r.curve.clone();
+                r.dir.clone()
+            } else {
+                ablate_dir.join(format!("(ablate run on {track})"))
+            };
+            sources.push(Source {
+                method: m.method.clone(),
+                track: track.clone(),
+                dir: source,
+                curve: m.curves[t].clone(),
+            });
+        }
+    }
     for m in &learned {
         let Some(row) = rows.iter_mut().find(|r| r.method == m.method) else {
             continue;
@@ -171,20 +240,21 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
                     step: p.step.to_string(),
                     progress: format!("{:.4}", p.progress),
                 });
-                row.status = "trained (ablate runs, seed 0)";
+                row.status = "trained (seed 0)";
             }
         }
     }
     let wall = start.elapsed().as_secs_f64();
 
     std::fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
-    let md = markdown(&rows, &details, &protocol, budget, &only, wall);
+    let mut md = markdown(&names, &rows, &details, &protocol, budget, &only, wall);
+    md += &sources_markdown(&sources);
     let md_path = out_dir.join("table5.md");
     std::fs::write(&md_path, &md).with_context(|| format!("writing {}", md_path.display()))?;
     let csv_path = out_dir.join("table5.csv");
-    std::fs::write(&csv_path, csv(&rows))
+    std::fs::write(&csv_path, csv(&names, &rows))
         .with_context(|| format!("writing {}", csv_path.display()))?;
-    let figure = crate::figure7::write(&out_dir, &learned)?;
+    let figure = crate::figure7::write(&out_dir, &learned, &names)?;
     print!("{md}");
     match figure.first() {
         Some(svg) => eprintln!("wrote Figure 7: {} (and PNG)", svg.display()),
@@ -201,25 +271,60 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Where a learned row's cell comes from.
+struct Source {
+    method: String,
+    track: String,
+    dir: PathBuf,
+    /// Its evaluations, in simulator steps of 0.01 s.
+    curve: Vec<CurvePoint>,
+}
+
+/// The learned cells' runs: which directory, how long it trained, its peak.
+fn sources_markdown(sources: &[Source]) -> String {
+    if sources.is_empty() {
+        return String::new();
+    }
+    let mut s = String::from(
+        "\n## Learned methods: the runs behind the numbers\n\n\
+         Steps are simulator steps of 0.01 s, the paper's unit: each run's agent steps times its \
+         `env.action_repeat` (and `env.physics_dt` / 0.01 s); racing_dreamer counts 4 per agent \
+         step at its action repeat 4, this simulator's default is 3. These are short CPU runs, \
+         not the paper's training budget.\n\n\
+         | method | track | run | evaluations | trained to (sim steps) | progress at peak | step at peak (sim steps) |\n\
+         |---|---|---|---:|---:|---:|---:|\n",
+    );
+    for src in sources {
+        let last = src.curve.last().map_or(0, |p| p.step);
+        let (progress, step) = peak(&src.curve).map_or(("–".into(), "–".into()), |p| {
+            (format!("{:.4}", p.progress), thousands(&p.step.to_string()))
+        });
+        s += &format!(
+            "| {} | {} | `{}` | {} | {} | {progress} | {step} |\n",
+            src.method,
+            src.track,
+            src.dir.display(),
+            src.curve.len(),
+            thousands(&last.to_string()),
+        );
+    }
+    s
+}
+
 /// One classical evaluation.
 struct Detail {
     policy_key: &'static str,
-    track: &'static str,
+    track: String,
     result: Evaluation,
 }
 
 /// Evaluates every classical driver on every track, the (driver, track) pairs spread over the
 /// machine's cores (the drivers are built inside the workers: they need not be `Send`).
-fn evaluate_classical(protocol: &EvalProtocol) -> anyhow::Result<Vec<Detail>> {
-    let tracks: Vec<Arc<Track>> = TRACKS
-        .iter()
-        .map(|n| {
-            Track::load(n)
-                .map(Arc::new)
-                .with_context(|| format!("loading track {n}"))
-        })
-        .collect::<anyhow::Result<_>>()?;
-    let jobs: Vec<(usize, &'static str)> = (0..TRACKS.len())
+fn evaluate_classical(
+    protocol: &EvalProtocol,
+    tracks: &[Arc<Track>],
+) -> anyhow::Result<Vec<Detail>> {
+    let jobs: Vec<(usize, &'static str)> = (0..tracks.len())
         .flat_map(|t| CONTROLLERS.iter().map(move |&c| (t, c)))
         .collect();
     let next = AtomicUsize::new(0);
@@ -228,27 +333,28 @@ fn evaluate_classical(protocol: &EvalProtocol) -> anyhow::Result<Vec<Detail>> {
         .map_or(1, |n| n.get())
         .min(jobs.len());
     // Plain references, so the `move` closures below copy them instead of borrowing locals.
-    let (jobs, next, results_ref, tracks) = (&jobs, &next, &results, &tracks);
+    let (jobs, next, results_ref) = (&jobs, &next, &results);
     std::thread::scope(|s| -> anyhow::Result<()> {
         let mut handles = Vec::new();
         for _ in 0..workers {
             handles.push(s.spawn(move || -> anyhow::Result<()> {
                 while let Some(&(t, controller)) = jobs.get(next.fetch_add(1, Ordering::Relaxed)) {
                     let track = &tracks[t];
-                    let mut policy = driver(controller, track)?;
+                    let env_params = EnvParams::default();
+                    let mut policy = driver(controller, track, &env_params.vehicle)?;
                     let result = protocol
-                        .evaluate(track.clone(), &EnvParams::default(), policy.as_mut())
-                        .with_context(|| format!("{controller} on {}", TRACKS[t]))?;
+                        .evaluate(track.clone(), &env_params, policy.as_mut())
+                        .with_context(|| format!("{controller} on {}", track.name))?;
                     eprintln!(
                         "{controller} on {}: progress {:.3}",
-                        TRACKS[t], result.aggregate.progress.mean
+                        track.name, result.aggregate.progress.mean
                     );
                     results_ref
                         .lock()
                         .expect("no worker panicked")
                         .push(Detail {
                             policy_key: controller,
-                            track: TRACKS[t],
+                            track: track.name.clone(),
                             result,
                         });
                 }
@@ -264,12 +370,19 @@ fn evaluate_classical(protocol: &EvalProtocol) -> anyhow::Result<Vec<Detail>> {
     // Table order, independent of which worker finished first.
     let key = |d: &Detail| {
         (
-            TRACKS.iter().position(|&t| t == d.track),
+            tracks.iter().position(|t| t.name == d.track),
             CONTROLLERS.iter().position(|&c| c == d.policy_key),
         )
     };
     results.sort_by_key(key);
     Ok(results)
+}
+
+/// `austria` → `Austria`, for column titles.
+fn title_case(name: &str) -> String {
+    let mut c = name.chars();
+    c.next()
+        .map_or_else(String::new, |f| f.to_uppercase().chain(c).collect())
 }
 
 /// `2963040` → `2,963,040` (as the paper prints step counts); other text unchanged.
@@ -284,6 +397,7 @@ fn thousands(s: &str) -> String {
 }
 
 fn markdown(
+    tracks: &[String],
     rows: &[Row],
     details: &[Detail],
     protocol: &EvalProtocol,
@@ -294,13 +408,13 @@ fn markdown(
     let mut s = String::from("# Table 5: comparison with other reinforcement learning models\n\n");
     s += "Each track: step at peak and progress at peak, ours beside the paper's.\n\n";
     s += "| method | family | status |";
-    for t in ["Austria", "Columbia", "Treitlstrasse"] {
+    for t in tracks.iter().map(|t| title_case(t)) {
         s += &format!(
             " {t} step (ours) | {t} step (paper) | {t} progress (ours) | {t} progress (paper) |"
         );
     }
     s += "\n|---|---|---|";
-    s += &"---:|".repeat(12);
+    s += &"---:|".repeat(4 * tracks.len());
     s += "\n";
     let text = |c: &Option<Cell>, step: bool| match c {
         Some(c) if step => thousands(&c.step),
@@ -309,7 +423,7 @@ fn markdown(
     };
     for r in rows {
         s += &format!("| {} | {} | {} |", r.method, r.family, r.status);
-        for t in 0..3 {
+        for t in 0..tracks.len() {
             s += &format!(
                 " {} | {} | {} | {} |",
                 text(&r.ours[t], true),
@@ -331,17 +445,20 @@ fn markdown(
          their step at peak is 0 by definition. Pure pursuit, vector pursuit and the MPC are \
          state-based (they read the pose and follow the centreline), so they are references, not \
          like-for-like competitors of the LiDAR agents (see docs/classical.md).\n\
-         - \"not implemented\": the method is not built in this project yet. Only the paper's \
-         numbers are shown; nothing is estimated in their place.\n\
-         - Training budget (`--budget`): {}; it applies to learning methods only, none of which \
-         ran.\n\
-         - Families run (`--only`): {}. Wall time of the evaluations: {wall:.1} s.\n",
+         - \"not implemented\": the method is not built in this project yet; \"not run\": it is \
+         built, but no run of it was found (see `cargo xtask ablate`). Only the paper's numbers \
+         are shown for both; nothing is estimated in their place.\n\
+         - Training budget (`--budget`): {}; it applies to learning methods only. This command \
+         trains none: the learned rows come from existing runs, listed at the end.\n\
+         - Families run (`--only`): {}. Wall time of the evaluations: {wall:.1} s.\n\
+         - {}\n",
         protocol.episodes,
         protocol.time_limit,
         protocol.seed,
         protocol.seed + protocol.episodes as u64 - 1,
         budget.map_or("not set".to_string(), |b| format!("{b} steps")),
         only.join(", "),
+        eval::Provenance::capture(),
     );
     if !details.is_empty() {
         s += "\n## Classical drivers: evaluation details\n\n\
@@ -368,9 +485,9 @@ fn markdown(
     s
 }
 
-fn csv(rows: &[Row]) -> String {
+fn csv(tracks: &[String], rows: &[Row]) -> String {
     let mut s = String::from("method,family,status");
-    for t in TRACKS {
+    for t in tracks {
         s += &format!(
             ",{t}_step_at_peak,{t}_progress_at_peak,{t}_paper_step_at_peak,{t}_paper_progress_at_peak"
         );
@@ -383,7 +500,7 @@ fn csv(rows: &[Row]) -> String {
     };
     for r in rows {
         s += &format!("{},{},{}", r.method, r.family, r.status);
-        for t in 0..3 {
+        for t in 0..tracks.len() {
             s += &format!(
                 ",{},{},{},{}",
                 field(&r.ours[t], true),
@@ -403,7 +520,8 @@ mod tests {
 
     #[test]
     fn paper_table_has_every_row_in_order() {
-        let rows = paper_rows().unwrap();
+        let tracks: Vec<String> = TRACKS.iter().map(|t| t.to_string()).collect();
+        let rows = paper_rows(&tracks).unwrap();
         let names: Vec<&str> = rows.iter().map(|r| r.method.as_str()).collect();
         assert_eq!(
             names,
@@ -424,11 +542,47 @@ mod tests {
             ]
         );
         assert!(rows.iter().all(|r| r.family != "other"));
+        // Built methods without a run say so; only the unbuilt ones are "not implemented".
+        for r in &rows {
+            let built = BUILT.contains(&r.method.as_str());
+            assert_eq!(r.status == "not run", built, "{}", r.method);
+            assert_eq!(r.status == "not implemented", !built, "{}", r.method);
+        }
         assert!(rows.iter().all(|r| r.ours.iter().all(Option::is_none)));
         let austria = rows[0].paper[0].as_ref().unwrap();
         assert_eq!(
             (austria.step.as_str(), austria.progress.as_str()),
             ("2963040", "1.1557")
+        );
+    }
+
+    #[test]
+    fn user_track_columns_carry_no_paper_numbers() {
+        let tracks = vec!["columbia".to_string(), "my_lab".to_string()];
+        let rows = paper_rows(&tracks).unwrap();
+        let sac = rows.iter().find(|r| r.method == "sac").unwrap();
+        assert_eq!(sac.paper.len(), 2);
+        // The paper's Columbia cell moves to column 0; the user track has none.
+        assert_eq!(sac.paper[0].as_ref().unwrap().progress, "2.0048");
+        assert!(sac.paper[1].is_none());
+        let md = markdown(
+            &tracks,
+            &rows,
+            &[],
+            &EvalProtocol::default(),
+            None,
+            &[],
+            0.0,
+        );
+        assert!(md.contains("My_lab progress (ours)") && !md.contains("Austria"));
+        assert_eq!(
+            csv(&tracks, &rows)
+                .lines()
+                .next()
+                .unwrap()
+                .split(',')
+                .count(),
+            3 + 8
         );
     }
 

@@ -1,57 +1,60 @@
-//! Closed-loop checks of the classical controllers on a synthetic circular track: pure and vector
-//! pursuit track a circle of known radius, the MPC keeps every bound at every step, an
-//! infeasible MPC problem falls back and is counted, and the LiDAR drivers go round without
-//! touching a wall.
+//! Closed-loop checks of the classical controllers on a ring track: pure and vector pursuit track
+//! a circle of known radius, the MPC keeps every bound at every step, an infeasible MPC problem
+//! falls back and is counted, the disparity extender goes round without touching a wall at racing
+//! speed, and every controller reads the car it drives from its `VehicleParams`.
 
 use std::sync::Arc;
 
 use baselines::classical::{
-    DisparityExtender, Mpc, MpcParams, PurePursuit, PurePursuitParams, ReferencePath, SpeedProfile,
-    SpeedProfileParams, VectorPursuit, VectorPursuitParams,
+    DisparityExtender, FollowTheGap, Mpc, MpcParams, PurePursuit, PurePursuitParams, ReferencePath,
+    SpeedProfile, SpeedProfileParams, VectorPursuit, VectorPursuitParams,
 };
-use racing_sim::vehicle::BodyVelocity;
-use racing_sim::{EnvParams, EpisodeMode, Obs, Policy, Pose, RacingEnv, Track};
+use racing_sim::vehicle::{BodyVelocity, VehicleParams};
+use racing_sim::{EnvParams, EpisodeMode, Info, Obs, Policy, Pose, RacingEnv, Track};
 
+/// Centreline radius of the test ring (m).
 const RADIUS: f32 = 5.0;
 
-/// A counter-clockwise circle of radius [`RADIUS`] about the origin, 1.2 m free on each side,
-/// starting at (R, 0) heading +y. Built once per test binary: tests run in parallel threads of one
-/// process, and each writing and deleting the same temp file made one fail to find it.
-fn circle_track() -> Arc<Track> {
-    static TRACK: std::sync::OnceLock<Arc<Track>> = std::sync::OnceLock::new();
-    TRACK.get_or_init(build_circle_track).clone()
-}
+/// Free width on each side of the centreline (m).
+const HALF_WIDTH: f32 = 1.2;
 
-fn build_circle_track() -> Arc<Track> {
-    let n = 320;
-    let mut csv = String::from("# x_m,y_m,w_tr_right_m,w_tr_left_m\n");
-    for i in 0..n {
-        let a = i as f32 / n as f32 * std::f32::consts::TAU;
-        csv += &format!("{},{},1.2,1.2\n", RADIUS * a.cos(), RADIUS * a.sin());
-    }
-    let path = std::env::temp_dir().join(format!("baselines-circle-{}.csv", std::process::id()));
-    std::fs::write(&path, csv).expect("temp file");
-    let track = Track::from_centreline_csv(&path, 0.05).expect("circle track");
-    let _ = std::fs::remove_file(&path);
-    Arc::new(track)
+/// The ring of centreline radius [`RADIUS`] about the origin, [`HALF_WIDTH`] free on each side,
+/// starting at (R, 0) heading +y; built once per test binary.
+fn ring_track() -> Arc<Track> {
+    static TRACK: std::sync::OnceLock<Arc<Track>> = std::sync::OnceLock::new();
+    TRACK
+        .get_or_init(|| {
+            Arc::new(Track::ring(RADIUS - HALF_WIDTH, RADIUS + HALF_WIDTH, 0.05).expect("ring"))
+        })
+        .clone()
 }
 
 fn env(track: &Arc<Track>) -> RacingEnv {
     RacingEnv::new(track.clone(), EnvParams::default(), EpisodeMode::Eval).expect("env")
 }
 
+/// What [`drive`] saw.
+struct Drive {
+    /// Radii of the rear axle over the last half of the steps (m).
+    radii: Vec<f32>,
+    /// The environment's diagnostics after the last step.
+    info: Info,
+}
+
 /// Drives `steps` control steps, calling `check` with the policy and observation before each
-/// step; panics on a wall hit. Returns the radii of the rear axle over the last half.
+/// step; panics on a wall hit.
 fn drive<P: Policy>(
     track: &Arc<Track>,
     policy: &mut P,
     steps: usize,
     mut check: impl FnMut(&P, &Obs),
-) -> Vec<f32> {
+) -> Drive {
     let mut env = env(track);
+    let lr = EnvParams::default().vehicle.lr;
     policy.reset();
     let mut obs = env.reset(Some(0));
     let mut radii = Vec::new();
+    let mut info = None;
     for i in 0..steps {
         let action = policy.act(&obs);
         check(policy, &obs);
@@ -63,11 +66,14 @@ fn drive<P: Policy>(
         );
         obs = step.obs;
         if i >= steps / 2 {
-            let rear = baselines::classical::rear_axle(obs.pose, 0.17145);
-            radii.push(rear.length());
+            radii.push(baselines::classical::rear_axle(obs.pose, lr).length());
         }
+        info = Some(step.info);
     }
-    radii
+    Drive {
+        radii,
+        info: info.expect("at least one step"),
+    }
 }
 
 fn slow_profile() -> SpeedProfileParams {
@@ -79,13 +85,13 @@ fn slow_profile() -> SpeedProfileParams {
 
 #[test]
 fn pure_pursuit_tracks_a_circle_of_known_radius() {
-    let track = circle_track();
+    let track = ring_track();
     let params = PurePursuitParams {
         profile: slow_profile(),
         ..PurePursuitParams::default()
     };
     let mut pp = PurePursuit::new(params, track.clone());
-    let radii = drive(&track, &mut pp, 400, |_, _| {});
+    let radii = drive(&track, &mut pp, 400, |_, _| {}).radii;
     // Pure pursuit cuts inside a circle by roughly L_d²/(2R)·(something small); 10 cm covers it.
     let worst = radii.iter().map(|r| (r - RADIUS).abs()).fold(0.0, f32::max);
     assert!(worst < 0.1, "radius error {worst}");
@@ -93,7 +99,7 @@ fn pure_pursuit_tracks_a_circle_of_known_radius() {
 
 #[test]
 fn vector_pursuit_tracks_a_circle_of_known_radius() {
-    let track = circle_track();
+    let track = ring_track();
     let pursuit = PurePursuitParams {
         profile: slow_profile(),
         ..PurePursuitParams::default()
@@ -105,14 +111,14 @@ fn vector_pursuit_tracks_a_circle_of_known_radius() {
         },
         track.clone(),
     );
-    let radii = drive(&track, &mut vp, 400, |_, _| {});
+    let radii = drive(&track, &mut vp, 400, |_, _| {}).radii;
     let worst = radii.iter().map(|r| (r - RADIUS).abs()).fold(0.0, f32::max);
     assert!(worst < 0.1, "radius error {worst}");
 }
 
 #[test]
 fn mpc_respects_every_bound_in_every_step() {
-    let track = circle_track();
+    let track = ring_track();
     // No time limit: on a loaded test machine a 20 ms limit could turn a solve into a fallback.
     let params = MpcParams {
         time_limit: 10.0,
@@ -121,6 +127,8 @@ fn mpc_respects_every_bound_in_every_step() {
     let mut mpc = Mpc::new(params, track.clone());
     let p = mpc.params().clone();
     let b = p.bounds.clone();
+    let car = mpc.vehicle().clone();
+    let (max_steer, max_steer_rate) = (car.max_steer as f64, car.max_steer_rate as f64);
     let tol = 1e-6;
     let mut checked = 0;
     let radii = drive(&track, &mut mpc, 300, |mpc, obs| {
@@ -131,9 +139,9 @@ fn mpc_respects_every_bound_in_every_step() {
             "every step solved: {checked} {:?} {obs:?}",
             mpc.last_status()
         );
-        let rate = b.max_steer_rate * p.dt + tol;
+        let rate = max_steer_rate * p.dt + tol;
         for (k, u) in plan.inputs.iter().enumerate() {
-            assert!(u[1].abs() <= b.max_steer + tol, "steer {k}: {u:?}");
+            assert!(u[1].abs() <= max_steer + tol, "steer {k}: {u:?}");
             assert!(
                 u[0] <= b.max_accel + tol && u[0] >= -b.max_brake - tol,
                 "accel {k}: {u:?}"
@@ -157,19 +165,20 @@ fn mpc_respects_every_bound_in_every_step() {
             );
         }
         checked += 1;
-    });
+    })
+    .radii;
     assert_eq!(checked, 300);
     assert_eq!(mpc.fallbacks(), 0);
     let worst = radii.iter().map(|r| (r - RADIUS).abs()).fold(0.0, f32::max);
     assert!(worst < 0.3, "radius error {worst}");
+    // Every step's computation is recorded (how long they took is for `cargo xtask classical`).
     let stats = mpc.solve_time_stats().expect("timed");
     assert_eq!(stats.count, 300);
-    assert!(stats.median_ms < 25.0, "{stats:?}");
 }
 
 #[test]
 fn an_infeasible_qp_falls_back_to_braking_and_is_counted() {
-    let track = circle_track();
+    let track = ring_track();
     let mut mpc = Mpc::new(MpcParams::default(), track.clone());
     // 9 m/s is far above the 5 m/s speed bound: no admissible deceleration reaches it within one
     // step, so the QP is primal infeasible.
@@ -189,8 +198,8 @@ fn an_infeasible_qp_falls_back_to_braking_and_is_counted() {
     assert!(mpc.plan().is_none());
     assert!(motor < 0.0, "brakes: {motor}");
     // The wheels move back towards straight, no faster than the steering rate.
-    let steer = steering * mpc.params().car_max_steer as f32;
-    let step = (mpc.params().bounds.max_steer_rate * mpc.params().control_period) as f32;
+    let steer = steering * mpc.vehicle().max_steer;
+    let step = mpc.vehicle().max_steer_rate * mpc.params().control_period as f32;
     assert!(steer < 0.3 && steer >= 0.3 - step - 1e-6, "{steer}");
     assert!(!matches!(
         mpc.last_status(),
@@ -199,15 +208,21 @@ fn an_infeasible_qp_falls_back_to_braking_and_is_counted() {
 }
 
 #[test]
-fn disparity_extender_drives_round_the_circle() {
-    let track = circle_track();
+fn disparity_extender_laps_the_ring_at_speed_without_a_wall_hit() {
+    let track = ring_track();
     let mut de = DisparityExtender::default();
-    drive(&track, &mut de, 300, |_, _| {});
+    // 600 steps of 30 ms: 18 s on the 31.4 m ring. The driver covers 2.03 laps (laps of 9.0 and
+    // 8.7 s); at its 1.5 m/s minimum target speed it would cover 0.86, and a driver that stops or
+    // turns back fails too.
+    let info = drive(&track, &mut de, 600, |_, _| {}).info;
+    assert!(info.best_lap_progress >= 1.8, "{info:?}");
+    assert!(info.laps >= 1 && info.lap_times[0] < 10.0, "{info:?}");
+    assert!(!info.wrong_way, "{info:?}");
 }
 
 #[test]
 fn speed_profile_on_a_circle_is_the_lateral_acceleration_limit() {
-    let track = circle_track();
+    let track = ring_track();
     let params = SpeedProfileParams::default();
     let profile = SpeedProfile::new(&track.centreline, &params);
     // Constant curvature: v = sqrt(a_lat R) = 5 m/s for R = 5 m and 5 m/s², capped at 4.5 m/s.
@@ -220,7 +235,7 @@ fn speed_profile_on_a_circle_is_the_lateral_acceleration_limit() {
 
 #[test]
 fn lookahead_point_lies_on_the_circle_of_the_lookahead_distance() {
-    let track = circle_track();
+    let track = ring_track();
     let mut path = ReferencePath::new(track.clone(), &SpeedProfileParams::default());
     let from = racing_sim::glam::Vec2::new(RADIUS - 0.3, 0.1);
     let s0 = path.project(from).s;
@@ -232,5 +247,72 @@ fn lookahead_point_lies_on_the_circle_of_the_lookahead_distance() {
             p.distance(from)
         );
         assert!(s > s0, "ahead of the car");
+    }
+}
+
+/// Every controller turns its wheel angle into the steering command with the steering limit of
+/// the car it drives: a car whose limit is twice the default's gets half the command.
+#[test]
+fn controllers_scale_steering_by_the_steering_limit_of_their_vehicle() {
+    let track = ring_track();
+    let default_car = VehicleParams::default();
+    let wide_lock = VehicleParams {
+        max_steer: 2.0 * default_car.max_steer,
+        ..default_car.clone()
+    };
+    // On the centreline, turned 0.3 rad towards the inner wall: every driver steers, and none
+    // saturates (the disparity extender would with the car straight, its target the far tangent
+    // of the inner wall).
+    let start = track.grid_starts[0];
+    let mut e = env(&track);
+    e.reset(Some(0));
+    let obs = e.reset_to(Pose::new(start.x, start.y, start.yaw + 0.3));
+    type Build = Box<dyn Fn(&VehicleParams) -> Box<dyn Policy>>;
+    let t = track.clone();
+    let drivers: [(&str, Build); 5] = [
+        (
+            "follow_the_gap",
+            Box::new(|v| Box::new(FollowTheGap::default().with_vehicle(v))),
+        ),
+        (
+            "disparity_extender",
+            Box::new(|v| Box::new(DisparityExtender::default().with_vehicle(v))),
+        ),
+        ("pure_pursuit", {
+            let t = t.clone();
+            Box::new(move |v| {
+                Box::new(PurePursuit::new(PurePursuitParams::default(), t.clone()).with_vehicle(v))
+            })
+        }),
+        ("vector_pursuit", {
+            let t = t.clone();
+            Box::new(move |v| {
+                let p = VectorPursuitParams::default();
+                Box::new(VectorPursuit::new(p, t.clone()).with_vehicle(v))
+            })
+        }),
+        ("mpc", {
+            let t = t.clone();
+            Box::new(move |v| {
+                let p = MpcParams {
+                    time_limit: 10.0,
+                    ..MpcParams::default()
+                };
+                Box::new(Mpc::new(p, t.clone()).with_vehicle(v))
+            })
+        }),
+    ];
+    for (name, build) in &drivers {
+        let [_, steer_default] = build(&default_car).act(&obs);
+        let [_, steer_wide] = build(&wide_lock).act(&obs);
+        assert!(
+            steer_default.abs() > 0.05 && steer_default.abs() < 0.99,
+            "{name}: steers, unsaturated: {steer_default}"
+        );
+        // The MPC's QP bounds move with the limit; inactive, they shift its solution slightly.
+        assert!(
+            (steer_default - 2.0 * steer_wide).abs() < 1e-3,
+            "{name}: {steer_default} vs 2 x {steer_wide}"
+        );
     }
 }

@@ -57,7 +57,7 @@ fn main() -> anyhow::Result<()> {
     // A replay of follow-the-gap episodes.
     let mut env = RacingEnv::new(track, cfg.env.clone(), EpisodeMode::Train)?;
     let mut replay = Replay::new(cfg.env.lidar.n_rays, 1 << 30);
-    let mut ftg = FollowTheGap::default();
+    let mut ftg = FollowTheGap::default().with_vehicle(&cfg.env.vehicle);
     for k in 0..4 {
         let mut obs = env.reset(Some(k));
         let mut ep = Episode::default();

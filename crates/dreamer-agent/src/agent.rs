@@ -211,7 +211,9 @@ impl Agent {
     /// `train.behavior_warmup` updates.
     ///
     /// # Errors
-    /// [`AgentError::Diverged`] when a loss is not finite (the weights are then left untouched).
+    /// [`AgentError::Diverged`], naming the module and the loss term, gradient or parameter:
+    /// when a loss or a gradient norm is not finite (the weights are then left untouched), or
+    /// when a parameter is not finite after the update.
     pub fn train_step(
         &mut self,
         batch: &Batch,
@@ -240,8 +242,16 @@ impl Agent {
                 losses.insert("return".into(), b.mean_return);
                 losses.insert("actor_entropy".into(), b.entropy);
             }
-            if let Some((name, v)) = losses.iter().find(|(_, v)| !v.is_finite()) {
-                return Err(AgentError::Diverged(format!("loss `{name}` is {v}")));
+            // The most specific term: the total `model` only when no term of it is named.
+            let bad = losses
+                .iter()
+                .filter(|(_, v)| !v.is_finite())
+                .min_by_key(|(name, _)| name.as_str() == "model");
+            if let Some((name, v)) = bad {
+                return Err(AgentError::Diverged(format!(
+                    "loss term `{name}` of the {} is {v}",
+                    module_of_loss(name)
+                )));
             }
             let scale = self.config.train.reward_scale;
             losses.extend(crate::diagnostics::diagnostics(
@@ -273,24 +283,46 @@ impl Agent {
         };
         let mut norms = vec![(
             "model_grad_norm",
+            "world model",
             clip_grad_norm(&mut g_model, model_ids, clip),
         )];
         if let Some((g_actor, g_value)) = &mut g_behavior {
-            norms.push(("actor_grad_norm", clip_grad_norm(g_actor, actor_ids, clip)));
-            norms.push(("value_grad_norm", clip_grad_norm(g_value, value_ids, clip)));
+            let actor = clip_grad_norm(g_actor, actor_ids, clip);
+            let value = clip_grad_norm(g_value, value_ids, clip);
+            norms.push(("actor_grad_norm", "actor", actor));
+            norms.push(("value_grad_norm", "value", value));
         }
-        for (name, n) in norms {
+        for (name, module, n) in norms {
             if !n.is_finite() {
-                return Err(AgentError::Diverged(format!("{name} is {n}")));
+                return Err(AgentError::Diverged(format!(
+                    "the gradient norm of the {module} ({name}) is {n}"
+                )));
             }
             losses.insert(name.into(), n);
         }
         self.model_opt.step(&mut self.store, &g_model);
+        self.check_finite(model_ids, "world model")?;
         if let Some((g_actor, g_value)) = &g_behavior {
             self.actor_opt.step(&mut self.store, g_actor);
             self.value_opt.step(&mut self.store, g_value);
+            self.check_finite(actor_ids, "actor")?;
+            self.check_finite(value_ids, "value")?;
         }
         Ok(losses)
+    }
+
+    /// [`AgentError::Diverged`] naming the first parameter of `ids` that holds a non-finite
+    /// value (an optimiser step can overflow even from finite gradients).
+    fn check_finite(&self, ids: &[ParamId], module: &str) -> Result<(), AgentError> {
+        for &id in ids {
+            if let Some(v) = self.store.get(id).data().iter().find(|v| !v.is_finite()) {
+                return Err(AgentError::Diverged(format!(
+                    "parameter `{}` of the {module} is {v} after the update",
+                    self.store.name(id)
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// An actor-space action (`[-1, 1]²`) as the simulator's `[motor, steering]`: the motor is
@@ -440,6 +472,15 @@ impl Stochastic for Agent {
 
     fn set_act_mode(&mut self, mode: ActMode) {
         self.acting.mode = mode;
+    }
+}
+
+/// The module a loss term of [`Agent::train_step`] trains, for divergence messages.
+fn module_of_loss(term: &str) -> &'static str {
+    match term {
+        "actor" | "actor_entropy" | "return" => "actor",
+        "value" => "value",
+        _ => "world model",
     }
 }
 

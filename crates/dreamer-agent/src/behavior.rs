@@ -1,4 +1,4 @@
-//! Behaviour learning in imagination (DreamerV1, algorithms.md §2).
+//! Behaviour learning in imagination (DreamerV1, docs/reference/algorithms.md §2).
 //!
 //! From the batch's non-terminal posterior states (gradient stopped; a random subset of at most
 //! `train.imag_starts`), the actor drives the prior for `H` steps. With imagined rewards `r`,

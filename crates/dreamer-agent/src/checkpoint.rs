@@ -6,9 +6,16 @@
 //! temporary name and renamed when complete, so a run killed mid-write leaves the previous one.
 //! Checkpoints are taken between episodes: the simulator's state is then only the episode
 //! counter, from which the next episode's seed follows.
+//!
+//! `--resume` continues from [`resume_point`]: the newest checkpoint that loads completely; a
+//! newer one that does not is moved aside to `rejected-step-…` with a warning naming its
+//! problem, and resuming fails only when none loads.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
+use eval::RunDir;
+use racing_sim::Track;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -235,13 +242,14 @@ pub fn export_policy(agent: &Agent, ckpt: &Path, out: &Path) -> Result<u64, Agen
 pub fn config(ckpt: &Path) -> Result<DreamerConfig, AgentError> {
     let path = ckpt.join("config.toml");
     let text = std::fs::read_to_string(&path).map_err(|e| AgentError::io(&path, e))?;
-    DreamerConfig::from_toml(&text, &path.display().to_string(), &[])
+    DreamerConfig::from_resolved_toml(&text, &path.display().to_string())
 }
 
 /// Loads weights (and, when `with_optimisers`, the Adam moments) into `agent`.
 ///
 /// # Errors
-/// [`AgentError::Nn`] for a missing or mismatching tensor.
+/// [`AgentError::Nn`] for an unreadable file or a missing tensor, [`AgentError::Checkpoint`]
+/// naming the file for a tensor of another shape than the agent's.
 pub fn load_weights(
     ckpt: &Path,
     agent: &mut Agent,
@@ -255,7 +263,7 @@ pub fn load_weights(
         value_opt,
         ..
     } = agent;
-    if with_optimisers {
+    let loaded = if with_optimisers {
         nn::checkpoint::load(
             &path,
             store,
@@ -264,22 +272,171 @@ pub fn load_weights(
                 ("actor_opt", actor_opt),
                 ("value_opt", value_opt),
             ],
-        )?;
+        )
     } else {
-        nn::checkpoint::load(&path, store, &mut [])?;
-    }
-    Ok(())
+        nn::checkpoint::load(&path, store, &mut [])
+    };
+    loaded.map_err(|e| match e {
+        nn::NnError::ShapeMismatch { .. } => {
+            AgentError::Checkpoint(format!("{}: {e}", path.display()))
+        }
+        other => other.into(),
+    })
 }
 
-/// Reads `state.json` and `replay.bin`.
+/// Reads `state.json` and `replay.bin`, checking the replay against the checkpoint's
+/// `config.toml` (a replay of other scans than the config's LiDAR would be cut at the wrong
+/// places when sampled).
 ///
 /// # Errors
-/// [`AgentError::Io`], [`AgentError::Checkpoint`] or [`AgentError::Replay`].
+/// [`AgentError::Io`], [`AgentError::Config`], [`AgentError::Checkpoint`] or
+/// [`AgentError::Replay`], each naming the file.
 pub fn load_state(ckpt: &Path) -> Result<(TrainState, Replay), AgentError> {
     let path = ckpt.join("state.json");
     let text = std::fs::read_to_string(&path).map_err(|e| AgentError::io(&path, e))?;
     let state: TrainState = serde_json::from_str(&text)
         .map_err(|e| AgentError::Checkpoint(format!("{}: {e}", path.display())))?;
-    let replay = Replay::load(&ckpt.join("replay.bin"))?;
+    for rng in [&state.train_rng, &state.acting_rng] {
+        rng.restore()
+            .map_err(|e| AgentError::Checkpoint(format!("{}: {e}", path.display())))?;
+    }
+    let config = config(ckpt)?;
+    let replay_path = ckpt.join("replay.bin");
+    let replay = Replay::load(&replay_path)?;
+    let (n_rays, capacity) = (config.env.lidar.n_rays, config.train.replay_capacity);
+    if replay.n_rays() != n_rays || replay.capacity() != capacity {
+        return Err(AgentError::Replay(format!(
+            "{}: holds scans of {} rays and a capacity of {} steps, but {} says \
+             env.lidar.n_rays = {n_rays} and train.replay_capacity = {capacity}",
+            replay_path.display(),
+            replay.n_rays(),
+            replay.capacity(),
+            ckpt.join("config.toml").display()
+        )));
+    }
     Ok((state, replay))
+}
+
+/// A checkpoint that `--resume` passed over, and why.
+#[derive(Debug)]
+pub struct Rejected {
+    /// The checkpoint folder.
+    pub path: PathBuf,
+    /// What is wrong with it (the error naming the file).
+    pub error: AgentError,
+}
+
+/// The newest checkpoint of `run` that loads completely (config, weights and Adam moments into
+/// an agent built for `track`, state and replay), and the newer ones passed over, newest first.
+/// Nothing is removed: a rejected checkpoint stays on disk for inspection.
+///
+/// Everything is read once here and again by the caller; a replay is read twice on resume.
+///
+/// # Errors
+/// [`AgentError::Checkpoint`] when the run has no checkpoint, or none that loads (each one's
+/// problem named); [`AgentError::Config`] naming the run's `config.toml` when it is malformed.
+pub fn newest_good(
+    run: &RunDir,
+    track: Arc<Track>,
+) -> Result<(PathBuf, Vec<Rejected>), AgentError> {
+    let run_config = run.config_path();
+    let text = std::fs::read_to_string(&run_config).map_err(|e| AgentError::io(&run_config, e))?;
+    DreamerConfig::from_resolved_toml(&text, &run_config.display().to_string()).map_err(|e| {
+        AgentError::Config(format!(
+            "{} (every checkpoint holds a copy of the run's config as config.toml)",
+            strip_config_prefix(e)
+        ))
+    })?;
+    let all = list(&run.checkpoints_dir())?;
+    if all.is_empty() {
+        return Err(resolve(&run.checkpoints_dir()).expect_err("no checkpoint to resolve"));
+    }
+    let mut rejected = Vec::new();
+    for ckpt in all.into_iter().rev() {
+        match check_loads(&ckpt, track.clone()) {
+            Ok(()) => return Ok((ckpt, rejected)),
+            Err(error) => rejected.push(Rejected { path: ckpt, error }),
+        }
+    }
+    let reasons: Vec<String> = rejected
+        .iter()
+        .map(|r| format!("{}: {}", r.path.display(), r.error))
+        .collect();
+    Err(AgentError::Checkpoint(format!(
+        "no checkpoint of {} loads: {}",
+        run.path().display(),
+        reasons.join("; ")
+    )))
+}
+
+/// The checkpoint `--resume` continues from: [`newest_good`], with each checkpoint passed over
+/// moved aside to `rejected-step-…` in the same folder (kept for inspection, and out of the way
+/// of the checkpoint the resumed run writes at the same step) and a warning on stderr naming it
+/// and why.
+///
+/// # Errors
+/// As [`newest_good`]; [`AgentError::Io`] when a rejected checkpoint cannot be moved.
+pub fn resume_point(run: &RunDir, track: Arc<Track>) -> Result<PathBuf, AgentError> {
+    let (ckpt, rejected) = newest_good(run, track)?;
+    for r in &rejected {
+        let aside = set_aside(&r.path)?;
+        eprintln!(
+            "warning: not resuming from {}: {}; moved it to {} (nothing is deleted)",
+            r.path.display(),
+            r.error,
+            aside.display()
+        );
+    }
+    if !rejected.is_empty() {
+        eprintln!("warning: resuming from {}", ckpt.display());
+    }
+    Ok(ckpt)
+}
+
+/// Renames checkpoint `path` to a free `rejected-<name>[-k]` beside it.
+fn set_aside(path: &Path) -> Result<PathBuf, AgentError> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let free = (0..)
+        .map(|k| {
+            let suffix = if k == 0 {
+                String::new()
+            } else {
+                format!("-{k}")
+            };
+            path.with_file_name(format!("rejected-{name}{suffix}"))
+        })
+        .find(|p| !p.exists())
+        .expect("some name is free");
+    std::fs::rename(path, &free).map_err(|e| AgentError::io(path, e))?;
+    Ok(free)
+}
+
+fn check_loads(ckpt: &Path, track: Arc<Track>) -> Result<(), AgentError> {
+    let config = config(ckpt)?;
+    let mut agent = Agent::new(&config, track, 0)?;
+    load_weights(ckpt, &mut agent, true)?;
+    let store = &agent.store;
+    if let Some(id) = store
+        .ids()
+        .into_iter()
+        .find(|&id| store.get(id).data().iter().any(|v| !v.is_finite()))
+    {
+        return Err(AgentError::Checkpoint(format!(
+            "{}: parameter `{}` holds a NaN or infinity",
+            ckpt.join(WEIGHTS).display(),
+            store.name(id)
+        )));
+    }
+    load_state(ckpt)?;
+    Ok(())
+}
+
+fn strip_config_prefix(e: AgentError) -> String {
+    match e {
+        AgentError::Config(m) => m,
+        other => other.to_string(),
+    }
 }

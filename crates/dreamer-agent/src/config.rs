@@ -1,10 +1,12 @@
 //! Every knob of a Dreamer run in one TOML file, with presets and `key=value` overrides.
 //!
 //! The defaults are the reference hyperparameters (DreamerV1 with racing_dreamer's overrides,
-//! `../shared/reference/algorithms.md` §2); `experiments/configs/paper.toml` spells them all out
-//! and `cpu.toml` is the laptop-sized default. A file and its overrides are merged as TOML values
+//! `docs/reference/algorithms.md` §2). Every preset and config file is an overlay on them:
+//! `experiments/configs/paper.toml` sets nothing, `cpu.toml` (the laptop-sized default) and
+//! `debug.toml` list only what they change. A file and its overrides are merged as TOML values
 //! first and then read into [`DreamerConfig`] once, so an unknown key anywhere, in the file or in
-//! `--set`, is an error that names it.
+//! `--set`, is an error that names it, and so is a derived key ([`DERIVED_KEYS`]). A run's
+//! resolved `config.toml` ([`DreamerConfig::to_toml`]) spells out every value.
 
 use std::path::Path;
 
@@ -15,6 +17,9 @@ use serde::{Deserialize, Serialize};
 use crate::compute::ComputeChoice;
 use crate::replay::Sampling;
 use crate::AgentError;
+
+mod toml_table;
+use toml_table::{apply_override, non_finite_key, parse_table, refuse_derived, strip_prefix};
 
 /// The presets shipped in `experiments/configs/`, embedded so the binary works anywhere.
 pub const PRESETS: [(&str, &str); 3] = [
@@ -283,7 +288,7 @@ pub struct DreamerConfig {
     pub env: EnvParams,
     /// The networks around the RSSM.
     pub model: ModelConfig,
-    /// The RSSM (`embed` and `action` are derived from `[model]` and replaced when built).
+    /// The RSSM (`embed` and `action` are derived from `[model]` when built: [`DERIVED_KEYS`]).
     pub rssm: RssmConfig,
     /// Schedule and optimisers.
     pub train: TrainConfig,
@@ -318,27 +323,69 @@ impl DreamerConfig {
         Self::from_toml(&text, &origin, overrides)
     }
 
-    /// Parses `text` (from `origin`, for messages) and applies `overrides`.
+    /// Parses `text` (from `origin`, for messages) and applies `overrides`. A derived key
+    /// ([`DERIVED_KEYS`]) in the text or an override is an error that names it.
     ///
     /// # Errors
     /// As [`DreamerConfig::load`].
     pub fn from_toml(text: &str, origin: &str, overrides: &[String]) -> Result<Self, AgentError> {
-        let mut table: toml::Table = text
-            .parse()
-            .map_err(|e| AgentError::Config(format!("{origin}: {e}")))?;
+        let mut table = parse_table(text, origin)?;
+        refuse_derived(&table, origin)?;
         for o in overrides {
+            let mut one = toml::Table::new();
+            apply_override(&mut one, o)?;
+            refuse_derived(&one, &format!("override `{o}`"))?;
             apply_override(&mut table, o)?;
         }
+        if overrides.is_empty() {
+            Self::from_table(table, origin)
+        } else {
+            Self::from_table(
+                table,
+                &format!("{origin} with --set {}", overrides.join(" ")),
+            )
+        }
+    }
+
+    /// Reads a resolved config (a run's or a checkpoint's `config.toml`, written by
+    /// [`DreamerConfig::to_toml`]). Derived keys are dropped instead of refused: configs
+    /// resolved before they became errors record `rssm.embed = 1080` and `rssm.action = 2`,
+    /// the [`RssmConfig`] defaults, which the model never read (it derives both when built).
+    ///
+    /// # Errors
+    /// [`AgentError::Config`] naming `origin` and the problem.
+    pub fn from_resolved_toml(text: &str, origin: &str) -> Result<Self, AgentError> {
+        let mut table = parse_table(text, origin)?;
+        for key in DERIVED_KEYS {
+            let (section, name) = key.split_once('.').expect("a dotted key");
+            if let Some(toml::Value::Table(t)) = table.get_mut(section) {
+                t.remove(name);
+            }
+        }
+        Self::from_table(table, origin)
+    }
+
+    fn from_table(table: toml::Table, origin: &str) -> Result<Self, AgentError> {
         let config: DreamerConfig = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| AgentError::Config(format!("{origin}: {e}")))?;
-        config.validate()?;
+        config
+            .validate()
+            .map_err(|e| AgentError::Config(format!("{origin}: {}", strip_prefix(&e))))?;
         Ok(config)
     }
 
-    /// The resolved config as TOML (saved as `config.toml` in the run directory).
+    /// The resolved config as TOML (saved as `config.toml` in the run directory), without the
+    /// derived keys.
     pub fn to_toml(&self) -> String {
-        toml::to_string(self).expect("a config always serialises")
+        let mut table = toml::Table::try_from(self).expect("a config always serialises");
+        for key in DERIVED_KEYS {
+            let (section, name) = key.split_once('.').expect("a dotted key");
+            if let Some(toml::Value::Table(t)) = table.get_mut(section) {
+                t.remove(name);
+            }
+        }
+        toml::to_string(&table).expect("a config always serialises")
     }
 
     /// Checks the values, naming the first bad one.
@@ -348,6 +395,10 @@ impl DreamerConfig {
     pub fn validate(&self) -> Result<(), AgentError> {
         let bad = |key: &str, why: &str| Err(AgentError::Config(format!("{key}: {why}")));
         let (m, t, s) = (&self.model, &self.train, &self.schedule);
+        let table = toml::Table::try_from(self).expect("a config always serialises");
+        if let Some(key) = non_finite_key(&table, "") {
+            return bad(&key, "must be a finite number");
+        }
         self.env
             .validate()
             .map_err(|e| AgentError::Config(format!("env: {e}")))?;
@@ -424,98 +475,5 @@ impl DreamerConfig {
     }
 }
 
-/// Sets `a.b.c = value` in `table`, creating tables on the way.
-fn apply_override(table: &mut toml::Table, text: &str) -> Result<(), AgentError> {
-    let (key, raw) = text.split_once('=').ok_or_else(|| {
-        AgentError::Config(format!("override `{text}` is not of the form key=value"))
-    })?;
-    let (key, raw) = (key.trim(), raw.trim());
-    let parts: Vec<&str> = key.split('.').collect();
-    if parts.iter().any(|p| p.is_empty()) {
-        return Err(AgentError::Config(format!("override `{text}`: empty key")));
-    }
-    // A TOML value (`3`, `true`, `"x"`, `[1, 2]`), or else a bare string (`polarbarchart`).
-    let value = format!("v = {raw}")
-        .parse::<toml::Table>()
-        .ok()
-        .and_then(|mut t| t.remove("v"))
-        .unwrap_or_else(|| toml::Value::String(raw.to_string()));
-    let mut here = table;
-    for part in &parts[..parts.len() - 1] {
-        let entry = here
-            .entry(part.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        here = entry.as_table_mut().ok_or_else(|| {
-            AgentError::Config(format!("override `{text}`: `{part}` is not a table"))
-        })?;
-    }
-    here.insert(parts[parts.len() - 1].to_string(), value);
-    Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn presets_parse_and_paper_is_the_default() {
-        for (name, _) in PRESETS {
-            DreamerConfig::load(name, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
-        }
-        assert_eq!(
-            DreamerConfig::load("paper", &[]).unwrap(),
-            DreamerConfig::default()
-        );
-    }
-
-    #[test]
-    fn overrides_set_nested_keys_and_bare_words() {
-        let c = DreamerConfig::load(
-            "cpu",
-            &[
-                "model.obs=polarbarchart".into(),
-                "rssm.cell=ls3c".into(),
-                "train.batch = 7".into(),
-            ],
-        )
-        .unwrap();
-        assert_eq!(c.model.obs, ObsKind::Polarbarchart);
-        assert_eq!(c.rssm.cell, ls3c::CellKind::Ls3c);
-        assert_eq!(c.train.batch, 7);
-    }
-
-    #[test]
-    fn unknown_keys_are_named() {
-        let e = DreamerConfig::from_toml("[train]\nbatchsize = 3\n", "x.toml", &[]).unwrap_err();
-        assert!(e.to_string().contains("batchsize"), "{e}");
-        let e = DreamerConfig::load("cpu", &["model.colour=1".into()]).unwrap_err();
-        assert!(e.to_string().contains("colour"), "{e}");
-        let e = DreamerConfig::from_toml("[nonsense]\n", "x.toml", &[]).unwrap_err();
-        assert!(e.to_string().contains("nonsense"), "{e}");
-    }
-
-    #[test]
-    fn bad_values_and_sources_fail_clearly() {
-        let e = DreamerConfig::load("cpu", &["model.obs=camera".into()]).unwrap_err();
-        assert!(e.to_string().contains("camera"), "{e}");
-        let e = DreamerConfig::load("cpu", &["train.gamma=1.5".into()]).unwrap_err();
-        assert!(e.to_string().contains("train.gamma"), "{e}");
-        let e = DreamerConfig::load("cpu", &["train.length=1".into()]).unwrap_err();
-        assert!(e.to_string().contains("train.length"), "{e}");
-        let e = DreamerConfig::load("nosuchpreset", &[]).unwrap_err();
-        assert!(e.to_string().contains("nosuchpreset"), "{e}");
-        let e = DreamerConfig::load("cpu", &["novalue".into()]).unwrap_err();
-        assert!(e.to_string().contains("key=value"), "{e}");
-        let e = DreamerConfig::load("cpu", &["train.compute=fp8".into()]).unwrap_err();
-        assert!(e.to_string().contains("fp8"), "{e}");
-        let c = DreamerConfig::load("cpu", &["train.compute=f32".into()]).unwrap();
-        assert_eq!(c.train.compute, ComputeChoice::F32);
-    }
-
-    #[test]
-    fn resolved_config_round_trips() {
-        let c = DreamerConfig::load("cpu", &["rssm.divergence=dcd".into()]).unwrap();
-        let back = DreamerConfig::from_toml(&c.to_toml(), "resolved", &[]).unwrap();
-        assert_eq!(back, c);
-    }
-}
+/// Keys whose value the model derives when it is built; setting one is an error.
+pub const DERIVED_KEYS: [&str; 2] = ["rssm.embed", "rssm.action"];

@@ -238,7 +238,8 @@ mod tests {
 
     #[test]
     fn lidar_decoder_and_heads_match_the_reference_counts() {
-        // algorithms.md §1.6, with a unit-variance decoder (1080 outputs instead of 2·1080).
+        // docs/reference/algorithms.md §1.6, with a unit-variance decoder (1080 outputs instead
+        // of 2·1080).
         let mut store = ParamStore::new();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
         Decoder::vector(230, &[256, 512], 1080, &mut store, &mut rng);

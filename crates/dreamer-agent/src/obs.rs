@@ -158,19 +158,9 @@ impl ObsCodec {
                 Ok(())
             }
             ObsKind::Lidaroccupancy => {
-                let d = &self.track.drivable;
-                let map = MapView::new(
-                    &d.data,
-                    d.width,
-                    d.height,
-                    d.resolution,
-                    (d.origin.x, d.origin.y),
-                )
-                .map_err(encode_err)?;
+                let map = MapView::from_grid_map(&self.track.drivable).map_err(encode_err)?;
                 // The drivable raster holds 0/1; MapView reads any value above 0 as drivable.
-                self.occupancy
-                    .encode(&map, lidar_encode::Pose::new(pose.x, pose.y, pose.yaw), out)
-                    .map_err(encode_err)
+                self.occupancy.encode(&map, pose, out).map_err(encode_err)
             }
         }
     }

@@ -14,16 +14,13 @@
 //!   `T` is drawn from its first step and padded past its end with absorbing steps (the crash
 //!   observation again, action 0, reward 0, discount 0; [`Episode::step_or_absorbing`]).
 
-use std::io::{Read, Write};
-use std::path::Path;
-
 use racing_sim::Pose;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::AgentError;
 
-const MAGIC: &[u8; 8] = b"LDRPLAY1";
+mod file;
 
 /// One stored episode (possibly still being collected).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -160,6 +157,11 @@ impl Replay {
         self.n_rays
     }
 
+    /// The most steps kept.
+    pub fn capacity(&self) -> u64 {
+        self.capacity
+    }
+
     /// Steps stored.
     pub fn steps(&self) -> u64 {
         self.steps
@@ -245,105 +247,6 @@ impl Replay {
                 unreachable!("k < total")
             })
             .collect())
-    }
-
-    /// Writes the replay to `out` (little-endian binary, `LDRPLAY1`).
-    pub fn write(&self, out: &mut impl Write) -> std::io::Result<()> {
-        out.write_all(MAGIC)?;
-        for v in [
-            self.n_rays as u64,
-            self.capacity,
-            self.episodes.len() as u64,
-        ] {
-            out.write_all(&v.to_le_bytes())?;
-        }
-        for e in &self.episodes {
-            out.write_all(&(e.len() as u64).to_le_bytes())?;
-            let mut buf = Vec::with_capacity(e.scans.len() * 2 + e.len() * 28);
-            buf.extend(e.scans.iter().flat_map(|v| v.to_le_bytes()));
-            let floats = e
-                .poses
-                .iter()
-                .flatten()
-                .chain(e.actions.iter().flatten())
-                .chain(&e.rewards)
-                .chain(&e.discounts);
-            buf.extend(floats.flat_map(|v| v.to_le_bytes()));
-            out.write_all(&buf)?;
-        }
-        Ok(())
-    }
-
-    /// Saves to `path` atomically.
-    ///
-    /// # Errors
-    /// [`AgentError::Io`].
-    pub fn save(&self, path: &Path) -> Result<(), AgentError> {
-        let mut bytes = Vec::new();
-        self.write(&mut bytes).expect("writing to memory");
-        nn::checkpoint::write_atomic(path, &bytes).map_err(|e| AgentError::io(path, e))
-    }
-
-    /// Reads a replay written by [`Replay::write`].
-    ///
-    /// # Errors
-    /// [`AgentError::Replay`] for a file that is not a replay or is truncated.
-    pub fn read(input: &mut impl Read) -> Result<Self, AgentError> {
-        let bad = |why: &str| AgentError::Replay(format!("malformed replay file: {why}"));
-        let mut magic = [0u8; 8];
-        input.read_exact(&mut magic).map_err(|_| bad("too short"))?;
-        if &magic != MAGIC {
-            return Err(bad("wrong magic (not an LDRPLAY1 file)"));
-        }
-        let mut u64_at = || -> Result<u64, AgentError> {
-            let mut b = [0u8; 8];
-            input.read_exact(&mut b).map_err(|_| bad("truncated"))?;
-            Ok(u64::from_le_bytes(b))
-        };
-        let (n_rays, capacity, n_eps) = (u64_at()? as usize, u64_at()?, u64_at()?);
-        let mut replay = Replay::new(n_rays, capacity);
-        for _ in 0..n_eps {
-            let mut b = [0u8; 8];
-            input.read_exact(&mut b).map_err(|_| bad("truncated"))?;
-            let len = u64::from_le_bytes(b) as usize;
-            if len > 1 << 24 {
-                return Err(bad("episode length out of range"));
-            }
-            let mut raw = vec![0u8; len * n_rays * 2 + len * 28];
-            input
-                .read_exact(&mut raw)
-                .map_err(|_| bad("truncated episode"))?;
-            let (scan_bytes, rest) = raw.split_at(len * n_rays * 2);
-            let scans = scan_bytes
-                .chunks_exact(2)
-                .map(|c| u16::from_le_bytes([c[0], c[1]]))
-                .collect();
-            let f: Vec<f32> = rest
-                .chunks_exact(4)
-                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                .collect();
-            let (poses, f) = f.split_at(3 * len);
-            let (actions, f) = f.split_at(2 * len);
-            let (rewards, discounts) = f.split_at(len);
-            replay.add(Episode {
-                scans,
-                poses: poses.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
-                actions: actions.chunks_exact(2).map(|c| [c[0], c[1]]).collect(),
-                rewards: rewards.to_vec(),
-                discounts: discounts.to_vec(),
-            });
-        }
-        Ok(replay)
-    }
-
-    /// Loads a replay saved by [`Replay::save`].
-    ///
-    /// # Errors
-    /// [`AgentError::Io`] or [`AgentError::Replay`].
-    pub fn load(path: &Path) -> Result<Self, AgentError> {
-        let bytes = std::fs::read(path).map_err(|e| AgentError::io(path, e))?;
-        Replay::read(&mut bytes.as_slice())
-            .map_err(|e| AgentError::Replay(format!("{}: {e}", path.display())))
     }
 }
 

@@ -115,9 +115,20 @@ impl Trainer {
     pub fn new(opts: &TrainOptions) -> Result<Self, AgentError> {
         let (config, run, restored) = if opts.resume {
             let run = RunDir::open(&opts.out)?;
-            let ckpt = checkpoint::resolve(&run.checkpoints_dir())?;
-            let config = checkpoint::config(&ckpt)?;
-            (config, run, Some(ckpt))
+            if checkpoint::list(&run.checkpoints_dir())?.is_empty() && !any_rejected(&run) {
+                // Stopped before its first checkpoint: nothing to continue from, so the run
+                // starts again from its saved config (the same seed gives the same numbers),
+                // and the log lines of the lost start are dropped.
+                let path = run.config_path();
+                let config =
+                    DreamerConfig::from_resolved_toml(&run.config()?, &path.display().to_string())?;
+                truncate_logs(&run, None)?;
+                (config, run, None)
+            } else {
+                let ckpt = checkpoint::resume_point(&run, opts.track.clone())?;
+                let config = checkpoint::config(&ckpt)?;
+                (config, run, Some(ckpt))
+            }
         } else {
             if opts.out.join("config.toml").exists() {
                 return Err(AgentError::Checkpoint(format!(
@@ -139,7 +150,7 @@ impl Trainer {
             counters = state.counters;
             rng = state.train_rng.restore()?;
             agent.set_acting_rng(state.acting_rng.restore()?);
-            truncate_logs(&run, counters.env_steps)?;
+            truncate_logs(&run, Some(counters.env_steps))?;
         }
         let env = RacingEnv::new(opts.track.clone(), config.env.clone(), EpisodeMode::Train)?;
         let protocol = eval_protocol(&config);
@@ -182,6 +193,19 @@ impl Trainer {
     ) -> Result<bool, AgentError> {
         let stop_at = stop_after.map(|n| self.counters.env_steps + n);
         self.last_round = (self.counters.env_steps, self.wall());
+        // The final checkpoint comes after the final evaluation (`next_eval` is then
+        // `u64::MAX`): resuming a finished run adds nothing, and extending one (`--steps`)
+        // evaluates on the schedule again.
+        let finished = self.counters.next_eval == u64::MAX;
+        if finished && self.counters.env_steps >= self.total {
+            return Ok(true);
+        }
+        if finished {
+            self.counters.next_eval = next_multiple(
+                self.counters.env_steps,
+                self.agent.config.schedule.eval_every,
+            );
+        }
         if !self.counters.prefilled {
             self.prefill(progress)?;
         }
@@ -222,7 +246,7 @@ impl Trainer {
     /// Fills the replay with the prefill driver, then pretrains.
     fn prefill(&mut self, progress: &mut dyn Progress) -> Result<(), AgentError> {
         let t = self.agent.config.train.clone();
-        let mut ftg = FollowTheGap::default();
+        let mut ftg = FollowTheGap::default().with_vehicle(&self.agent.config.env.vehicle);
         let started = Instant::now();
         while self.counters.env_steps < t.prefill.min(self.total) {
             let mut obs = self.env.reset(Some(self.episode_seed()));
@@ -333,7 +357,8 @@ impl Trainer {
                 self.counters.train_steps >= self.agent.config.train.behavior_warmup;
             let losses = self
                 .agent
-                .train_step(&batch, learn_behavior, &mut self.rng)?;
+                .train_step(&batch, learn_behavior, &mut self.rng)
+                .map_err(|e| self.locate_divergence(e))?;
             self.times.batch_s += (t1 - t0).as_secs_f64();
             self.times.train_s += t1.elapsed().as_secs_f64();
             for (k, v) in losses {
@@ -392,6 +417,29 @@ impl Trainer {
         Ok(())
     }
 
+    /// A divergence error with where it happened and what is kept: the update and agent step,
+    /// and the newest checkpoint (nothing is saved after a divergence, so it is the last good one).
+    fn locate_divergence(&self, e: AgentError) -> AgentError {
+        let AgentError::Diverged(what) = e else {
+            return e;
+        };
+        let last = checkpoint::list(&self.run.checkpoints_dir())
+            .ok()
+            .and_then(|l| l.last().cloned());
+        let kept = match last {
+            Some(c) => format!(
+                "the last good checkpoint, {}, is kept and `--resume` continues from it",
+                c.display()
+            ),
+            None => "no checkpoint was written yet".to_string(),
+        };
+        AgentError::Diverged(format!(
+            "at update {} (agent step {}): {what}; the run stops, {kept}",
+            self.counters.train_steps + 1,
+            self.counters.env_steps
+        ))
+    }
+
     fn checkpoint(&mut self) -> Result<(), AgentError> {
         let state = TrainState {
             counters: Counters {
@@ -431,13 +479,25 @@ fn next_multiple(step: u64, every: u64) -> u64 {
     (step / every + 1) * every
 }
 
-/// Drops log lines written after the checkpoint a run resumes from (they will be written again).
-fn truncate_logs(run: &RunDir, step: u64) -> Result<(), AgentError> {
+/// Whether resume has set aside a checkpoint of `run` as corrupt (`rejected-step-…`): such a
+/// run had checkpoints, and must not silently start over.
+fn any_rejected(run: &RunDir) -> bool {
+    std::fs::read_dir(run.checkpoints_dir()).is_ok_and(|entries| {
+        entries
+            .flatten()
+            .any(|e| e.file_name().to_string_lossy().starts_with("rejected-"))
+    })
+}
+
+/// Drops log lines written after the checkpoint a run resumes from, at agent step `step`
+/// (`None`: every line, for a run that starts over); they will be written again.
+fn truncate_logs(run: &RunDir, step: Option<u64>) -> Result<(), AgentError> {
+    let kept = |s: u64| step.is_some_and(|step| s <= step);
     let metrics = run.read_metrics::<MetricsRecord>()?;
     let keep_m: Vec<_> = metrics
         .records
         .into_iter()
-        .filter(|r| r.step <= step)
+        .filter(|r| kept(r.step))
         .collect();
     nn::checkpoint::write_atomic(&run.metrics_path(), jsonl(&keep_m).as_bytes())?;
     // `eval.jsonl` always, and the further modes' logs where the run wrote them.
@@ -447,7 +507,7 @@ fn truncate_logs(run: &RunDir, step: u64) -> Result<(), AgentError> {
         .filter(|p| p.exists());
     for path in std::iter::once(run.eval_path()).chain(extra) {
         let records = eval::read_jsonl::<EvalRecord>(&path)?.records;
-        let keep: Vec<_> = records.into_iter().filter(|r| r.step <= step).collect();
+        let keep: Vec<_> = records.into_iter().filter(|r| kept(r.step)).collect();
         nn::checkpoint::write_atomic(&path, jsonl(&keep).as_bytes())?;
     }
     Ok(())

@@ -2,7 +2,7 @@
 //!
 //! `L = β·max(F, mean D(q ‖ p)) − mean ln p(o | s) − mean ln p(r | s) − c·mean ln p(γ·(1−d) | s)`
 //!
-//! (DreamerV1, with the divergence `D` chosen in `[rssm]`; algorithms.md §2).
+//! (DreamerV1, with the divergence `D` chosen in `[rssm]`; docs/reference/algorithms.md §2).
 
 use nn::layers::Mlp;
 use nn::{ParamStore, Tape, Tensor, Var};

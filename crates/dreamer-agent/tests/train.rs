@@ -2,35 +2,23 @@
 //! world-model loss falls, imagination gradients reach the actor (and only the right losses
 //! reach each module), resume reproduces an uninterrupted run, bad runs fail clearly.
 
+mod common;
+
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use dreamer_agent::replay::{Episode, Replay};
 use dreamer_agent::train::{MetricsRecord, Silent, TrainOptions, Trainer};
 use dreamer_agent::{Agent, DreamerConfig};
 use eval::RunDir;
 use nn::Tape;
-use racing_sim::{EpisodeMode, RacingEnv, Track};
+use racing_sim::{EpisodeMode, RacingEnv};
 use rand::SeedableRng;
-
-fn scratch(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dreamer-test-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
-
-fn austria() -> Arc<Track> {
-    static TRACK: std::sync::OnceLock<Arc<Track>> = std::sync::OnceLock::new();
-    TRACK
-        .get_or_init(|| Arc::new(Track::load("austria").expect("austria")))
-        .clone()
-}
 
 fn options(out: PathBuf, sets: &[&str]) -> TrainOptions {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     TrainOptions {
         config: DreamerConfig::load("debug", &sets).expect("debug preset"),
-        track: austria(),
+        track: common::austria(),
         seed: 3,
         out,
         resume: false,
@@ -41,7 +29,7 @@ fn options(out: PathBuf, sets: &[&str]) -> TrainOptions {
 
 #[test]
 fn world_model_loss_falls_on_a_tiny_run() {
-    let out = scratch("loss");
+    let out = common::scratch("dreamer-test", "loss");
     let opts = options(
         out.clone(),
         &[
@@ -72,8 +60,9 @@ fn world_model_loss_falls_on_a_tiny_run() {
 fn agent_and_replay(sets: &[&str]) -> (Agent, Replay) {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let config = DreamerConfig::load("debug", &sets).unwrap();
-    let agent = Agent::new(&config, austria(), 1).unwrap();
-    let mut env = RacingEnv::new(austria(), config.env.clone(), EpisodeMode::Train).unwrap();
+    let agent = Agent::new(&config, common::austria(), 1).unwrap();
+    let mut env =
+        RacingEnv::new(common::austria(), config.env.clone(), EpisodeMode::Train).unwrap();
     let mut replay = Replay::new(config.env.lidar.n_rays, 10_000);
     for k in 0..2 {
         let mut obs = env.reset(Some(k));
@@ -144,12 +133,27 @@ fn imagination_gradients_reach_the_actor_and_only_the_right_losses_reach_each_mo
     }
 }
 
+/// `(step, progress)` of each evaluation in `eval.jsonl` of the run in `dir`.
+fn evals(dir: &std::path::Path) -> Vec<(u64, f32)> {
+    RunDir::open(dir)
+        .unwrap()
+        .read_eval()
+        .unwrap()
+        .records
+        .iter()
+        .map(|r| (r.step, r.progress))
+        .collect()
+}
+
 /// `(step, updates, losses, training-episode stats)` of one training round.
 type RoundLosses = (u64, u64, Vec<(String, f32)>, String);
 
 #[test]
 fn resume_after_a_stop_gives_the_same_metrics_as_an_uninterrupted_run() {
-    let (a, b) = (scratch("resume-a"), scratch("resume-b"));
+    let (a, b) = (
+        common::scratch("dreamer-test", "resume-a"),
+        common::scratch("dreamer-test", "resume-b"),
+    );
     let sets = ["train.steps=1700", "schedule.eval_every=300"];
     Trainer::new(&options(a.clone(), &sets))
         .unwrap()
@@ -188,14 +192,7 @@ fn resume_after_a_stop_gives_the_same_metrics_as_an_uninterrupted_run() {
     let (ma, mb) = (strip(&ra), strip(&rb));
     assert!(ma.len() > 5);
     assert_eq!(ma, mb);
-    let evals = |run: &RunDir| -> Vec<(u64, f32)> {
-        run.read_eval()
-            .unwrap()
-            .records
-            .iter()
-            .map(|r| (r.step, r.progress))
-            .collect()
-    };
+    let evals = |run: &RunDir| evals(run.path());
     assert!(evals(&ra).len() >= 3);
     assert_eq!(evals(&ra), evals(&rb));
     // The second evaluation mode's log is cut and rewritten on resume too.
@@ -239,7 +236,7 @@ fn behavior_warmup_updates_only_the_world_model() {
 fn an_exported_policy_evaluates_like_its_checkpoint() {
     use dreamer_agent::checkpoint;
     use eval::Stochastic;
-    let out = scratch("export");
+    let out = common::scratch("dreamer-test", "export");
     Trainer::new(&options(out.clone(), &["train.steps=450"]))
         .unwrap()
         .run(None, &mut Silent)
@@ -247,14 +244,14 @@ fn an_exported_policy_evaluates_like_its_checkpoint() {
     let ckpt = checkpoint::resolve(&out).unwrap();
     let load = |dir: &std::path::Path| {
         let config = checkpoint::config(dir).unwrap();
-        let mut agent = Agent::new(&config, austria(), 0).unwrap();
+        let mut agent = Agent::new(&config, common::austria(), 0).unwrap();
         checkpoint::load_weights(dir, &mut agent, false).unwrap();
         agent.set_eval_action(dreamer_agent::EvalAction::Mean);
         agent.set_act_mode(eval::ActMode::Mode);
         agent
     };
     // A run directory holding only the exported policy (as shipped) resolves to it.
-    let shipped = scratch("export-shipped");
+    let shipped = common::scratch("dreamer-test", "export-shipped");
     let bytes = checkpoint::export_policy(&load(&ckpt), &ckpt, &shipped.join("policy")).unwrap();
     assert!(bytes > 0);
     let policy = checkpoint::resolve(&shipped).unwrap();
@@ -263,7 +260,7 @@ fn an_exported_policy_evaluates_like_its_checkpoint() {
     let config = checkpoint::config(&ckpt).unwrap();
     let protocol = dreamer_agent::train::eval_protocol(&config);
     let progress = |mut agent: Agent| {
-        let mut env = protocol.env(austria(), &config.env).unwrap();
+        let mut env = protocol.env(common::austria(), &config.env).unwrap();
         protocol
             .run(&mut env, &mut agent)
             .unwrap()
@@ -279,7 +276,7 @@ fn an_exported_policy_evaluates_like_its_checkpoint() {
 
 #[test]
 fn bad_runs_fail_with_messages_that_name_the_problem() {
-    let out = scratch("bad");
+    let out = common::scratch("dreamer-test", "bad");
     // Resuming a run that does not exist.
     let mut opts = options(out.clone(), &[]);
     opts.resume = true;
@@ -299,8 +296,145 @@ fn bad_runs_fail_with_messages_that_name_the_problem() {
     let ckpt = dreamer_agent::checkpoint::resolve(&out).unwrap();
     std::fs::write(ckpt.join("weights.safetensors"), b"garbage").unwrap();
     let config = dreamer_agent::checkpoint::config(&ckpt).unwrap();
-    let mut agent = Agent::new(&config, austria(), 0).unwrap();
+    let mut agent = Agent::new(&config, common::austria(), 0).unwrap();
     let e = dreamer_agent::checkpoint::load_weights(&ckpt, &mut agent, true).unwrap_err();
     assert!(e.to_string().contains("weights.safetensors"), "{e}");
     let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn a_nan_in_training_stops_the_run_naming_it_and_resume_continues_from_the_last_good_checkpoint() {
+    let out = common::scratch("dreamer-test", "nan-guard");
+    let sets = ["train.steps=1400", "schedule.eval_every=400"];
+    let stopped = Trainer::new(&options(out.clone(), &sets))
+        .unwrap()
+        .run(Some(900), &mut Silent)
+        .unwrap();
+    assert!(!stopped);
+    let checkpoints = RunDir::open(&out).unwrap().checkpoints_dir();
+    let before = dreamer_agent::checkpoint::list(&checkpoints).unwrap();
+    assert!(!before.is_empty());
+    let state = |c: &PathBuf| std::fs::read(c.join("state.json")).unwrap();
+    let states: Vec<Vec<u8>> = before.iter().map(state).collect();
+
+    // Inject: every reward of the replay becomes NaN, so the next update's reward loss is NaN.
+    let mut resumed = options(out.clone(), &[]);
+    resumed.resume = true;
+    let mut trainer = Trainer::new(&resumed).unwrap();
+    let mut poisoned = Replay::new(trainer.replay.n_rays(), u64::MAX);
+    for ep in trainer.replay.episodes() {
+        let mut ep: Episode = ep.clone();
+        ep.rewards.fill(f32::NAN);
+        poisoned.add(ep);
+    }
+    trainer.replay = poisoned;
+    let err = trainer.run(None, &mut Silent).unwrap_err().to_string();
+    eprintln!("{err}");
+    for needle in [
+        "training diverged",
+        "at update",
+        "agent step",
+        "loss term `reward` of the world model is NaN",
+        "last good checkpoint",
+    ] {
+        assert!(err.contains(needle), "{needle:?} not in: {err}");
+    }
+    // Nothing was saved after the divergence: the same checkpoints, byte for byte.
+    let after = dreamer_agent::checkpoint::list(&checkpoints).unwrap();
+    assert_eq!(after, before);
+    assert_eq!(after.iter().map(state).collect::<Vec<_>>(), states);
+    // The run goes on from the last good checkpoint.
+    assert!(Trainer::new(&resumed)
+        .unwrap()
+        .run(None, &mut Silent)
+        .unwrap());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn resuming_a_finished_run_adds_no_duplicate_final_evaluation() {
+    let out = common::scratch("dreamer-test", "finished-resume");
+    let sets = ["train.steps=700", "schedule.eval_every=300"];
+    assert!(Trainer::new(&options(out.clone(), &sets))
+        .unwrap()
+        .run(None, &mut Silent)
+        .unwrap());
+    let eval = || std::fs::read_to_string(out.join("eval.jsonl")).unwrap();
+    let metrics = || std::fs::read_to_string(out.join("metrics.jsonl")).unwrap();
+    let (e0, m0) = (eval(), metrics());
+    let mut resumed = options(out.clone(), &[]);
+    resumed.resume = true;
+    for _ in 0..2 {
+        assert!(Trainer::new(&resumed)
+            .unwrap()
+            .run(None, &mut Silent)
+            .unwrap());
+        assert_eq!(eval(), e0);
+        assert_eq!(metrics(), m0);
+    }
+    // Extending the finished run evaluates on the schedule again, and at its new end.
+    resumed.steps = Some(1300);
+    assert!(Trainer::new(&resumed)
+        .unwrap()
+        .run(None, &mut Silent)
+        .unwrap());
+    let steps: Vec<u64> = RunDir::open(&out)
+        .unwrap()
+        .read_eval()
+        .unwrap()
+        .records
+        .iter()
+        .map(|r| r.step)
+        .collect();
+    assert!(steps.windows(2).all(|w| w[0] < w[1]), "{steps:?}");
+    assert!(*steps.last().unwrap() >= 1300, "{steps:?}");
+    assert!(steps.len() >= e0.lines().count() + 2, "{steps:?}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn resuming_a_run_stopped_before_its_first_checkpoint_starts_it_over() {
+    let (a, b) = (
+        common::scratch("dreamer-test", "early-a"),
+        common::scratch("dreamer-test", "early-b"),
+    );
+    let sets = ["train.steps=900", "schedule.eval_every=300"];
+    assert!(Trainer::new(&options(a.clone(), &sets))
+        .unwrap()
+        .run(None, &mut Silent)
+        .unwrap());
+    // Stopped right after the prefill: a config and log lines, but no checkpoint yet (a kill
+    // there left the run impossible to resume).
+    assert!(!Trainer::new(&options(b.clone(), &sets))
+        .unwrap()
+        .run(Some(1), &mut Silent)
+        .unwrap());
+    let checkpoints = RunDir::open(&b).unwrap().checkpoints_dir();
+    assert!(dreamer_agent::checkpoint::list(&checkpoints)
+        .unwrap()
+        .is_empty());
+    assert!(!std::fs::read_to_string(b.join("metrics.jsonl"))
+        .unwrap()
+        .is_empty());
+    let mut resumed = options(b.clone(), &[]);
+    resumed.resume = true;
+    assert!(Trainer::new(&resumed)
+        .unwrap()
+        .run(None, &mut Silent)
+        .unwrap());
+    let losses = |d: &std::path::Path| -> Vec<(u64, Vec<(String, f32)>)> {
+        RunDir::open(d)
+            .unwrap()
+            .read_metrics::<MetricsRecord>()
+            .unwrap()
+            .records
+            .into_iter()
+            .map(|r| (r.step, r.loss.into_iter().collect()))
+            .collect()
+    };
+    assert_eq!(evals(&a), evals(&b));
+    assert_eq!(losses(&a), losses(&b));
+    for d in [a, b] {
+        let _ = std::fs::remove_dir_all(d);
+    }
 }

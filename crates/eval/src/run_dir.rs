@@ -6,6 +6,8 @@
 //! <run>/eval.jsonl      one EvalRecord per evaluation
 //! <run>/checkpoints/    the method's checkpoints
 //! <run>/done            present once the run has finished (written atomically)
+//! <run>/SYNTHETIC       present when the records are made up (tests, layout demos), saying by
+//!                       what; tables and plots of such runs say so
 //! ```
 //!
 //! A line of a JSON-lines file counts once its newline is written. A run killed mid-write can
@@ -35,6 +37,8 @@ pub const EVAL: &str = "eval.jsonl";
 pub const CHECKPOINTS: &str = "checkpoints";
 /// File name of the completion marker.
 pub const DONE: &str = "done";
+/// File name of the marker of a run whose records are made up, not measured.
+pub const SYNTHETIC: &str = "SYNTHETIC";
 
 /// One line of `eval.jsonl`: an evaluation after `step` environment steps of training.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -287,5 +291,26 @@ impl RunDir {
     /// Whether the run has finished.
     pub fn is_done(&self) -> bool {
         self.done_path().is_file()
+    }
+
+    /// `SYNTHETIC`.
+    pub fn synthetic_path(&self) -> PathBuf {
+        self.root.join(SYNTHETIC)
+    }
+
+    /// Marks the run's records as made up, atomically; `origin` says what made them.
+    pub fn mark_synthetic(&self, origin: &str) -> Result<(), EvalError> {
+        write_atomic(&self.synthetic_path(), origin)
+    }
+
+    /// What made the run's records, when they are made up (the `SYNTHETIC` marker's text);
+    /// `None` for a real run.
+    pub fn synthetic(&self) -> Result<Option<String>, EvalError> {
+        let path = self.synthetic_path();
+        match fs::read_to_string(&path) {
+            Ok(origin) => Ok(Some(origin.trim().to_string())),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(EvalError::io(path)(e)),
+        }
     }
 }

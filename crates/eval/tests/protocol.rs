@@ -2,13 +2,13 @@
 
 mod common;
 
-use common::{circle_track, Follower};
+use common::{ring_track, Follower};
 use eval::{ActMode, EvalError, EvalProtocol, Policy, Stochastic};
 use racing_sim::{EnvParams, EpisodeMode, Obs, RacingEnv};
 
 #[test]
 fn episodes_follow_the_protocol() {
-    let track = circle_track(6.0, 3.0);
+    let track = ring_track(6.0, 3.0);
     let protocol = EvalProtocol {
         episodes: 3,
         time_limit: 10.0,
@@ -65,7 +65,7 @@ impl Policy for Crash {
 
 #[test]
 fn collisions_are_counted() {
-    let track = circle_track(6.0, 3.0);
+    let track = ring_track(6.0, 3.0);
     let protocol = EvalProtocol {
         episodes: 2,
         ..EvalProtocol::default()
@@ -80,7 +80,7 @@ fn collisions_are_counted() {
 
 #[test]
 fn mismatched_environments_and_bad_parameters_are_rejected() {
-    let track = circle_track(6.0, 3.0);
+    let track = ring_track(6.0, 3.0);
     let protocol = EvalProtocol {
         time_limit: 10.0,
         ..EvalProtocol::default()
@@ -137,7 +137,7 @@ impl Stochastic for Moody {
 
 #[test]
 fn stochastic_policies_are_evaluated_in_mode_and_restored() {
-    let track = circle_track(6.0, 3.0);
+    let track = ring_track(6.0, 3.0);
     let protocol = EvalProtocol {
         episodes: 1,
         time_limit: 2.0,

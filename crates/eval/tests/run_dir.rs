@@ -182,3 +182,24 @@ fn malformed_line_elsewhere_is_an_error_naming_file_and_line() {
 fn append_raw_create(path: &std::path::Path, text: &str) {
     std::fs::write(path, text).unwrap();
 }
+
+#[test]
+fn a_run_of_made_up_records_is_marked_synthetic_and_a_real_one_is_not() {
+    let root = scratch_dir("synthetic");
+    let real = RunDir::create(root.join("real"), "seed = 0\n").unwrap();
+    assert_eq!(real.synthetic().unwrap(), None);
+    let made_up = RunDir::create(root.join("made-up"), "seed = 0\n").unwrap();
+    made_up
+        .mark_synthetic("cargo xtask ablate --demo\n")
+        .unwrap();
+    let reopened = RunDir::open(made_up.path()).unwrap();
+    assert_eq!(
+        reopened.synthetic().unwrap().as_deref(),
+        Some("cargo xtask ablate --demo")
+    );
+    // A marker that cannot be read is an error naming it, not a real run.
+    std::fs::remove_file(real.synthetic_path()).ok();
+    std::fs::create_dir(real.synthetic_path()).unwrap();
+    let err = real.synthetic().unwrap_err().to_string();
+    assert!(err.contains("SYNTHETIC"), "{err}");
+}

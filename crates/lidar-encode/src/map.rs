@@ -2,23 +2,9 @@
 
 use crate::error::{check_nonzero, check_positive, EncodeError};
 
-/// The pose of the car (its sensor) in the map frame.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Pose {
-    /// Position along the map's x axis, metres.
-    pub x: f32,
-    /// Position along the map's y axis, metres.
-    pub y: f32,
-    /// Heading, radians counter-clockwise from the map's +x axis.
-    pub yaw: f32,
-}
-
-impl Pose {
-    /// A pose at `(x, y)` metres heading `yaw` radians.
-    pub fn new(x: f32, y: f32, yaw: f32) -> Self {
-        Self { x, y, yaw }
-    }
-}
+/// The pose of the car (its sensor) in the map frame: `racing_track`'s, the one pose type of the
+/// workspace (x, y in metres, yaw in radians counter-clockwise from the map's +x axis).
+pub use racing_track::Pose;
 
 /// A borrowed, row-major grid map of the drivable area, laid out like a PNG or ROS map.
 ///
@@ -74,6 +60,21 @@ impl<'a> MapView<'a> {
         })
     }
 
+    /// A view of a `racing_track` raster (a track's `drivable` map, 1 = drivable), which has
+    /// the same layout.
+    ///
+    /// # Errors
+    /// As [`MapView::new`].
+    pub fn from_grid_map(map: &'a racing_track::GridMap) -> Result<Self, EncodeError> {
+        Self::new(
+            &map.data,
+            map.width,
+            map.height,
+            map.resolution,
+            (map.origin.x, map.origin.y),
+        )
+    }
+
     /// The pixels, row-major, row 0 = top.
     pub fn data(&self) -> &'a [u8] {
         self.data
@@ -119,5 +120,34 @@ impl<'a> MapView<'a> {
         } else {
             0.0
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_grid_map_is_viewed_with_its_layout() {
+        let mut grid = racing_track::GridMap {
+            width: 5,
+            height: 4,
+            resolution: 0.5,
+            origin: Default::default(),
+            data: vec![0; 20],
+        };
+        grid.origin.x = -2.0;
+        grid.origin.y = -1.0;
+        // Top row, last column: x in [0, 0.5), y in [0.5, 1).
+        grid.data[4] = 1;
+        let view = MapView::from_grid_map(&grid).unwrap();
+        assert_eq!((view.width(), view.height()), (5, 4));
+        assert_eq!(view.resolution(), 0.5);
+        assert_eq!(view.origin(), (-2.0, -1.0));
+        assert_eq!(view.data(), &grid.data[..]);
+        assert_eq!(view.pixel_at(0.25, 0.75), Some((0, 4)));
+        assert_eq!(view.drivable(0, 4), 1.0);
+        grid.width = 0;
+        assert!(MapView::from_grid_map(&grid).is_err());
     }
 }

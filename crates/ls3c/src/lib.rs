@@ -17,7 +17,8 @@
 //! let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
 //! let mut store = ParamStore::new();
 //! let cell = Ls3cConfig::new(200, 200).init(&mut store, "cell", &mut rng);
-//! // Four 200x200 matrices, the diagonal of A and the gate bias: 160,400 (algorithms.md §1.3).
+//! // Four 200x200 matrices, the diagonal of A and the gate bias: 160,400
+//! // (docs/reference/algorithms.md §1.3).
 //! assert_eq!(cell.n_params(&store), 160_400);
 //! let tape = Tape::new(&store);
 //! let x = tape.constant(Tensor::zeros([4, 200]));

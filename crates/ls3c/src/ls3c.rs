@@ -8,9 +8,9 @@
 //!
 //! **Parameter count.** The default (diagonal `A`, gate bias only) holds
 //! `2·D·H + 2·D·D + D + D` = 160,400 for `D = H = 200`: the number that makes the paper's LS3C
-//! RSSM total 487,520 (algorithms.md §1.3, where the 400 extras can only be a trainable diagonal
-//! plus one bias vector, or two biases with a fixed `A`: [`Transition::Identity`] with
-//! [`Ls3cBias::Both`] is that second reading, also 160,400).
+//! RSSM total 487,520 (`docs/reference/algorithms.md` §1.3, where the 400 extras can only be a
+//! trainable diagonal plus one bias vector, or two biases with a fixed `A`:
+//! [`Transition::Identity`] with [`Ls3cBias::Both`] is that second reading, also 160,400).
 //!
 //! **Stability.** The diagonal is parametrised as `a_i = tanh(θ_i)`, so `|a_i| < 1` for every
 //! value of the raw parameter `θ`. Since `z ∈ (0, 1)` and `|s̃| < 1`, eq. (3) then gives

@@ -24,7 +24,7 @@ fn parameter_counts() {
         assert_eq!(store.numel(), c.n_params(&store));
         c.n_params(&store)
     };
-    // 4·200·200 + diag(A) + b_z: the paper's LS3C (algorithms.md §1.3).
+    // 4·200·200 + diag(A) + b_z: the paper's LS3C (docs/reference/algorithms.md §1.3).
     assert_eq!(count(Transition::Diagonal, Ls3cBias::Gate), 160_400);
     // The other reading of §1.3: fixed A, two biases.
     assert_eq!(count(Transition::Identity, Ls3cBias::Both), 160_400);

@@ -1,4 +1,4 @@
-//! The DreamerV1 world-model training step of `shared/bench/torch_world_model_step.py`, built on
+//! The DreamerV1 world-model training step of `crates/nn/tools/torch_world_model_step.py`, built on
 //! `nn`: B=16 sequences × T=32 steps of 64×64×1 images, a 4-layer conv encoder, a GRU RSSM
 //! (200 deterministic, 30 stochastic), a transposed-conv decoder, a reward MLP and the KL term,
 //! then backward, global-norm clipping at 100 and Adam (lr 6e-4).

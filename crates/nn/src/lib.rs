@@ -42,6 +42,7 @@ mod memory;
 pub mod ops;
 pub mod optim;
 mod params;
+pub mod stats;
 mod tape;
 mod tensor;
 pub mod threads;

@@ -1,5 +1,6 @@
 //! Matches the crate against PyTorch on fixtures written by `tools/make_fixtures.py`: an MLP with
-//! gradient clipping and two Adam steps, a conv + transposed-conv net, and a GRU cell.
+//! gradient clipping and two Adam steps, a conv + transposed-conv net, a GRU cell, and DreamerV3's
+//! elementwise transforms and two-hot head.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -152,6 +153,7 @@ fn gru_cell_matches_torch_grucell() {
         w_hh: store.id("gru/weight_hh").unwrap(),
         b_ih: store.id("gru/bias_ih").unwrap(),
         b_hh: store.id("gru/bias_hh").unwrap(),
+        d_input: f["x"].dims()[1],
         d_hidden: 3,
     };
     let t = Tape::new(&store);
@@ -170,4 +172,66 @@ fn gru_cell_matches_torch_grucell() {
             &f[&format!("grad/{n}")],
         );
     }
+}
+
+#[test]
+fn dreamerv3_ops_symlog_symexp_silu_two_hot_rms_norm_quantile_match_torch() {
+    let f = fixture("dreamerv3_heads.safetensors");
+    let n = f["x"].dims()[0];
+    let row = |t: &Tensor, k: usize, len: usize| -> Tensor {
+        Tensor::from_vec(t.data()[k * len..(k + 1) * len].to_vec(), [len])
+    };
+    let t = nn::tape();
+    let x = t.leaf(f["x"].clone());
+    let ys = [x.symlog(), x.symexp(), x.silu()];
+    for (y, name) in ys.iter().zip(["symlog", "symexp", "silu"]) {
+        assert_close(name, &y.value(), &f[name]);
+    }
+    let loss = ys
+        .iter()
+        .enumerate()
+        .map(|(k, y)| (*y * t.constant(row(&f["probe"], k, n))).sum())
+        .reduce(|a, b| a + b)
+        .unwrap();
+    let g = t.backward(loss).unwrap();
+    assert_close("grad_x", g.wrt(x).unwrap(), &f["grad_x"]);
+
+    let bins = f["bins"].data().to_vec();
+    let values = f["values"].data().to_vec();
+    assert_close("two_hot", &nn::dist::two_hot(&values, &bins), &f["two_hot"]);
+    let t = nn::tape();
+    let logits = t.leaf(f["logits"].clone());
+    let head = nn::dist::TwoHot::new(logits, &bins);
+    let (log_prob, mean) = (head.log_prob(&values), head.mean());
+    assert_close("log_prob", &log_prob.value(), &f["log_prob"]);
+    let rows = values.len();
+    let mean_flat = Tensor::from_vec(mean.value().data().to_vec(), [rows]);
+    assert_close("mean", &mean_flat, &f["mean"]);
+    let probe = f["head_probe"].clone();
+    let probe_col = Tensor::from_vec(probe.data().to_vec(), [rows, 1]);
+    let loss = (log_prob * t.constant(probe)).sum() + (mean * t.constant(probe_col)).sum();
+    let g = t.backward(loss).unwrap();
+    assert_close("grad_logits", g.wrt(logits).unwrap(), &f["grad_logits"]);
+
+    let t = nn::tape();
+    let (x, gamma) = (t.leaf(f["rms_x"].clone()), t.leaf(f["rms_gamma"].clone()));
+    let y = x.rms_norm(Some(gamma), 1e-5);
+    assert_close("rms_y", &y.value(), &f["rms_y"]);
+    let g = t
+        .backward((y * t.constant(f["rms_probe"].clone())).sum())
+        .unwrap();
+    assert_close("rms_grad_x", g.wrt(x).unwrap(), &f["rms_grad_x"]);
+    assert_close(
+        "rms_grad_gamma",
+        g.wrt(gamma).unwrap(),
+        &f["rms_grad_gamma"],
+    );
+
+    let returns = f["returns"].data();
+    let q = [0.05, 0.95].map(|q| nn::stats::quantile(returns, q).unwrap());
+    assert_close(
+        "returns_q",
+        &Tensor::from_vec(q.to_vec(), [2]),
+        &f["returns_q"],
+    );
 }

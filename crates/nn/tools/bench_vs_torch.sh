@@ -7,7 +7,7 @@ cd "$(dirname "$0")/../../.."
 PY=${1:-python3}
 ROUNDS=${2:-3}
 STEPS=${3:-8}
-BENCH=../shared/bench/torch_world_model_step.py
+BENCH=crates/nn/tools/torch_world_model_step.py
 cargo build --release -q -p nn --example world_model_step
 EX=target/release/examples/world_model_step
 ms() { grep '^RESULT' | awk '{print $5}'; }

@@ -96,9 +96,67 @@ def gru_cell():
     save(os.path.join(OUT, "gru_cell.safetensors"), out)
 
 
+def symlog(x):
+    return torch.sign(x) * torch.log1p(x.abs())
+
+
+def symexp(x):
+    return torch.sign(x) * torch.expm1(x.abs())
+
+
+def two_hot(values, bins):
+    """DreamerV3's two-hot targets: weight on the two bins around each value, ends clamped."""
+    k = len(bins)
+    below = (bins <= values[:, None]).sum(-1).clamp(1, k - 1) - 1
+    above = below + 1
+    lo, hi = bins[below], bins[above]
+    w_above = ((values - lo) / (hi - lo)).clamp(0, 1)
+    out = torch.zeros(len(values), k)
+    out[torch.arange(len(values)), below] = 1 - w_above
+    out[torch.arange(len(values)), above] += w_above
+    return out
+
+
+def dreamerv3_heads():
+    """symlog, symexp and SiLU elementwise, a two-hot head's log-likelihood and mean, RMS norm,
+    and return percentiles."""
+    torch.manual_seed(4)
+    x = (torch.randn(12) * 3).requires_grad_()
+    probe = torch.randn(3, 12)
+    ys = [symlog(x), symexp(x), F.silu(x)]
+    (torch.stack(ys) * probe).sum().backward()
+    out = {"x": x, "probe": probe, "symlog": ys[0], "symexp": ys[1], "silu": ys[2], "grad_x": x.grad}
+    bins = torch.linspace(-4.0, 4.0, 17)
+    logits = torch.randn(5, 17, requires_grad=True)
+    values = torch.tensor([0.3, -1.26, 3.99, -7.5, 9.0])
+    target = two_hot(values, bins)
+    log_prob = (target * F.log_softmax(logits, -1)).sum(-1)
+    mean = F.softmax(logits, -1) @ bins
+    head_probe = torch.randn(5)
+    ((log_prob + mean) * head_probe).sum().backward()
+    out.update({"bins": bins, "logits": logits, "values": values, "two_hot": target,
+                "log_prob": log_prob, "mean": mean, "head_probe": head_probe,
+                "grad_logits": logits.grad})
+    # RMS norm with a scale, and the 5th/95th percentiles of DreamerV3's return normalisation.
+    xr = torch.randn(3, 8, requires_grad=True)
+    gamma = (1 + 0.3 * torch.randn(8)).requires_grad_()
+    yr = F.rms_norm(xr, (8,), gamma, eps=1e-5)
+    rms_probe = torch.randn(3, 8)
+    (yr * rms_probe).sum().backward()
+    returns = torch.randn(37) * 4
+    out.update({"rms_x": xr, "rms_gamma": gamma, "rms_y": yr, "rms_probe": rms_probe,
+                "rms_grad_x": xr.grad, "rms_grad_gamma": gamma.grad, "returns": returns,
+                "returns_q": torch.quantile(returns, torch.tensor([0.05, 0.95]))})
+    save(os.path.join(OUT, "dreamerv3_heads.safetensors"), out)
+
+
+CASES = {"mlp_and_adam": mlp_and_adam, "conv_net": conv_net, "gru_cell": gru_cell,
+         "dreamerv3_heads": dreamerv3_heads}
+
 if __name__ == "__main__":
+    import sys
     os.makedirs(OUT, exist_ok=True)
-    mlp_and_adam()
-    conv_net()
-    gru_cell()
+    # All cases, or only those named: python3 crates/nn/tools/make_fixtures.py dreamerv3_heads
+    for name in sys.argv[1:] or CASES:
+        CASES[name]()
     print("torch", torch.__version__, "fixtures written to", os.path.abspath(OUT))

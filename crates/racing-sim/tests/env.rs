@@ -8,7 +8,7 @@ use racing_sim::{
     run_episode, EnvParams, EpisodeMode, Obs, Policy, Pose, RacingEnv, SimError, Track, VecEnv,
 };
 
-use common::{circle_track, CentrelineFollower};
+use common::{ring_track, CentrelineFollower};
 
 fn trajectory(env: &mut RacingEnv, seed: u64, steps: usize) -> Vec<(Pose, Vec<f32>, f32)> {
     env.reset(Some(seed));
@@ -26,7 +26,7 @@ fn trajectory(env: &mut RacingEnv, seed: u64, steps: usize) -> Vec<(Pose, Vec<f3
 
 #[test]
 fn same_seed_gives_identical_trajectories() {
-    let track = circle_track("determinism", 8.0, 3.0);
+    let track = ring_track(8.0, 3.0);
     let mut a = RacingEnv::new(track.clone(), EnvParams::default(), EpisodeMode::Train).unwrap();
     let mut b = RacingEnv::new(track.clone(), EnvParams::default(), EpisodeMode::Train).unwrap();
     let ta = trajectory(&mut a, 7, 300);
@@ -39,7 +39,7 @@ fn same_seed_gives_identical_trajectories() {
 
 #[test]
 fn vec_env_is_reproducible_across_thread_counts() {
-    let track = circle_track("vecenv", 8.0, 3.0);
+    let track = ring_track(8.0, 3.0);
     let run = |threads| {
         let mut venv = VecEnv::new(
             track.clone(),
@@ -86,7 +86,7 @@ impl Policy for Weave {
 // error.
 #[test]
 fn step_with_policies_matches_step_with_their_actions() {
-    let track = circle_track("stepwith", 8.0, 3.0);
+    let track = ring_track(8.0, 3.0);
     let make = |threads| {
         VecEnv::new(
             track.clone(),
@@ -149,7 +149,7 @@ fn step_with_policies_matches_step_with_their_actions() {
 
 #[test]
 fn vec_env_resets_finished_episodes_automatically() {
-    let track = circle_track("autoreset", 8.0, 3.0);
+    let track = ring_track(8.0, 3.0);
     let mut venv = VecEnv::new(track, EnvParams::default(), EpisodeMode::Train, 2, 1).unwrap();
     venv.reset(0);
     // Full throttle, full lock: the car hits the outer wall quickly.
@@ -177,7 +177,7 @@ fn vec_env_resets_finished_episodes_automatically() {
 
 #[test]
 fn non_finite_actions_are_errors_and_out_of_range_ones_are_clamped() {
-    let track = circle_track("actions", 8.0, 3.0);
+    let track = ring_track(8.0, 3.0);
     let mut env = RacingEnv::new(track, EnvParams::default(), EpisodeMode::Eval).unwrap();
     assert!(matches!(env.step([0.0, 0.0]), Err(SimError::NeedsReset)));
     env.reset(Some(0));
@@ -196,7 +196,7 @@ fn non_finite_actions_are_errors_and_out_of_range_ones_are_clamped() {
 
 #[test]
 fn driving_into_a_wall_terminates_with_the_collision_penalty() {
-    let track = circle_track("crash", 8.0, 3.0);
+    let track = ring_track(8.0, 3.0);
     let mut env = RacingEnv::new(track, EnvParams::default(), EpisodeMode::Eval).unwrap();
     env.reset(Some(0));
     let mut last = None;
@@ -217,7 +217,7 @@ fn driving_into_a_wall_terminates_with_the_collision_penalty() {
 
 #[test]
 fn laps_are_counted_and_timed_on_a_circle() {
-    let track = circle_track("laps", 6.0, 3.0);
+    let track = ring_track(6.0, 3.0);
     let mut env = RacingEnv::new(track.clone(), EnvParams::default(), EpisodeMode::Eval).unwrap();
     let mut driver = CentrelineFollower {
         track: track.clone(),
@@ -258,7 +258,7 @@ fn laps_are_counted_and_timed_on_a_circle() {
 
 #[test]
 fn driving_backwards_loses_progress_and_is_flagged_wrong_way() {
-    let track = circle_track("wrongway", 6.0, 3.0);
+    let track = ring_track(6.0, 3.0);
     let mut params = EnvParams::default();
     params.reward.terminate_on_wrong_way = true;
     let mut env = RacingEnv::new(track.clone(), params, EpisodeMode::Eval).unwrap();
@@ -303,7 +303,7 @@ fn driving_backwards_loses_progress_and_is_flagged_wrong_way() {
 
 #[test]
 fn evaluation_episodes_are_truncated_at_forty_seconds() {
-    let track = circle_track("timelimit", 6.0, 3.0);
+    let track = ring_track(6.0, 3.0);
     let params = EnvParams::default();
     let mut env = RacingEnv::new(track, params.clone(), EpisodeMode::Eval).unwrap();
     env.reset(Some(0));
@@ -326,7 +326,7 @@ fn evaluation_episodes_are_truncated_at_forty_seconds() {
 
 #[test]
 fn invalid_parameters_are_named() {
-    let track = circle_track("params", 6.0, 3.0);
+    let track = ring_track(6.0, 3.0);
     let params = EnvParams {
         action_repeat: 0,
         ..EnvParams::default()

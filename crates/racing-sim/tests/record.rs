@@ -7,11 +7,11 @@ use std::collections::BTreeMap;
 use racing_sim::record::{render_top_view, write_mcap, EpisodeLog, McapChannels, TopViewParams};
 use racing_sim::{EnvParams, EpisodeMode, RacingEnv};
 
-use common::{circle_track, scratch_dir};
+use common::{ring_track, scratch_dir};
 
 #[test]
 fn mcap_log_reads_back_with_every_channel_and_value() {
-    let track = circle_track("mcap", 6.0, 3.0);
+    let track = ring_track(6.0, 3.0);
     let params = EnvParams::default();
     let mut env = RacingEnv::new(track.clone(), params.clone(), EpisodeMode::Eval).unwrap();
     env.reset(Some(0));
@@ -67,7 +67,7 @@ fn mcap_log_reads_back_with_every_channel_and_value() {
 
 #[test]
 fn top_view_png_decodes_at_the_expected_size() {
-    let track = circle_track("png", 6.0, 3.0);
+    let track = ring_track(6.0, 3.0);
     let mut env = RacingEnv::new(track.clone(), EnvParams::default(), EpisodeMode::Eval).unwrap();
     env.reset(Some(0));
     let mut log = EpisodeLog::default();
@@ -81,7 +81,7 @@ fn top_view_png_decodes_at_the_expected_size() {
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap()));
     let reader = decoder.read_info().unwrap();
     let info = reader.info();
-    // The circle's outer wall has radius 7.5 m, plus 1 m margin each side, at 20 px/m.
+    // The ring's outer wall has radius 7.5 m, plus 1 m margin each side, at 20 px/m.
     let expected = ((2.0 * 7.5 + 2.0) * params.pixels_per_metre) as u32;
     assert!(
         (info.width as i64 - expected as i64).abs() <= 4,

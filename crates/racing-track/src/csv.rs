@@ -13,6 +13,7 @@ use glam::Vec2;
 
 use super::boundary::orient;
 use super::centreline::tangents;
+use super::grid_map::MAX_PIXELS;
 use super::load::read_number_rows;
 use super::{Centreline, GridMap, Pose, Track, TrackError, WallIndex};
 
@@ -80,7 +81,10 @@ impl Track {
         let right: Vec<Vec2> = (0..n).map(|k| pts[k] - normals[k] * w_right[k]).collect();
         let mut walls = vec![left, right];
         orient(&mut walls);
-        let drivable = rasterise(&walls, resolution);
+        let drivable = rasterise(&walls, resolution).map_err(|message| TrackError::Invalid {
+            path: path.into(),
+            message,
+        })?;
         let yaw = (pts[1] - pts[0]).to_angle();
         let start = Pose {
             x: pts[0].x,
@@ -113,8 +117,8 @@ impl Track {
 }
 
 /// Fills the area enclosed by the loops (even-odd rule, so the ring between two nested walls) on
-/// a raster covering them plus [`MARGIN_M`].
-fn rasterise(loops: &[Vec<Vec2>], resolution: f32) -> GridMap {
+/// a raster covering them plus [`MARGIN_M`]; refuses one of more than [`MAX_PIXELS`] pixels.
+fn rasterise(loops: &[Vec<Vec2>], resolution: f32) -> Result<GridMap, String> {
     let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
     for p in loops.iter().flatten() {
         lo = lo.min(*p);
@@ -122,8 +126,20 @@ fn rasterise(loops: &[Vec<Vec2>], resolution: f32) -> GridMap {
     }
     lo -= Vec2::splat(MARGIN_M);
     hi += Vec2::splat(MARGIN_M);
-    let width = ((hi.x - lo.x) / resolution).ceil() as usize;
-    let height = ((hi.y - lo.y) / resolution).ceil() as usize;
+    let (w, h) = (
+        ((hi.x - lo.x) / resolution).ceil(),
+        ((hi.y - lo.y) / resolution).ceil(),
+    );
+    // In f64: the product of two f32 sizes may overflow f32.
+    if !(w.is_finite() && h.is_finite() && w as f64 * h as f64 <= MAX_PIXELS as f64) {
+        return Err(format!(
+            "the walls span {:.1} m x {:.1} m, more than {MAX_PIXELS} pixels at {resolution} m/px \
+             (check the coordinates, or use a coarser resolution)",
+            hi.x - lo.x,
+            hi.y - lo.y
+        ));
+    }
+    let (width, height) = (w as usize, h as usize);
     let mut map = GridMap::new(width, height, resolution, lo);
     let mut xs = Vec::new();
     for row in 0..height {
@@ -150,5 +166,5 @@ fn rasterise(loops: &[Vec<Vec2>], resolution: f32) -> GridMap {
             }
         }
     }
-    map
+    Ok(map)
 }

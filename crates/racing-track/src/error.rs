@@ -106,6 +106,50 @@ pub enum TrackError {
         /// What went wrong.
         message: String,
     },
+    /// A ROS map was given without a start pose.
+    #[error(
+        "{}: a ROS map has no start line; pass --start X,Y,YAW (m, m, rad) or add \
+         `start_pose: [x, y, yaw]` to the YAML",
+        path.display()
+    )]
+    NoStartPose {
+        /// The map's YAML file.
+        path: PathBuf,
+    },
+    /// `--start` was given for a track source that defines its own start line.
+    #[error(
+        "--start applies only to ROS maps; {spec:?} is {kind}, which defines its own start line"
+    )]
+    StartNotApplicable {
+        /// The `--track` value.
+        spec: String,
+        /// What kind of source it is.
+        kind: &'static str,
+    },
+    /// A file that is not a known kind of track source.
+    #[error(
+        "{}: not a track source; expected a shipped track name, a racecar_gym track folder, \
+         a ROS map .yaml or a centreline .csv",
+        path.display()
+    )]
+    UnknownSource {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A `--start` pose that does not parse.
+    #[error("bad pose {text:?}: {message}")]
+    BadPose {
+        /// The text given.
+        text: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A ring track ([`crate::Track::ring`]) with invalid dimensions.
+    #[error("ring track: {message}")]
+    BadRing {
+        /// Which dimension, and why it is invalid.
+        message: String,
+    },
 }
 
 impl TrackError {

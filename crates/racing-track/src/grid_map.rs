@@ -7,6 +7,11 @@ use glam::Vec2;
 
 use super::TrackError;
 
+/// The most pixels a map may have (8192 x 8192; racecar_gym's maps have 2000 x 2000). Larger
+/// image headers and centreline extents are refused before anything is allocated: a corrupt
+/// file must not ask for gigabytes.
+pub(crate) const MAX_PIXELS: usize = 1 << 26;
+
 /// An occupancy-style raster of the drivable area.
 ///
 /// Row-major, `row 0` is the **top** of the image (largest y), as in PNG files and ROS maps.
@@ -213,6 +218,17 @@ impl GrayImage {
     }
 }
 
+/// Refuses an image of more than [`MAX_PIXELS`] pixels.
+fn check_pixels(path: &Path, width: usize, height: usize) -> Result<(), TrackError> {
+    if width.checked_mul(height).is_none_or(|n| n > MAX_PIXELS) {
+        return Err(image_err(
+            path,
+            format!("{width}x{height} pixels is more than the {MAX_PIXELS} a map may have"),
+        ));
+    }
+    Ok(())
+}
+
 fn image_err(path: &Path, message: impl Into<String>) -> TrackError {
     TrackError::Image {
         path: path.to_path_buf(),
@@ -228,6 +244,8 @@ fn read_png(path: &Path, bytes: &[u8]) -> Result<GrayImage, TrackError> {
     let mut reader = decoder
         .read_info()
         .map_err(|e| image_err(path, e.to_string()))?;
+    let (w, h) = reader.info().size();
+    check_pixels(path, w as usize, h as usize)?;
     let size = reader
         .output_buffer_size()
         .ok_or_else(|| image_err(path, "image too large"))?;
@@ -307,6 +325,7 @@ fn read_pgm(path: &Path, bytes: &[u8]) -> Result<GrayImage, TrackError> {
             format!("PGM header: bad size {width}x{height} or maxval {max}"),
         ));
     }
+    check_pixels(path, width, height)?;
     // Exactly one whitespace byte separates the header from the raster.
     pos += 1;
     let sample_bytes = if max < 256 { 1 } else { 2 };

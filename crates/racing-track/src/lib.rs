@@ -6,6 +6,11 @@
 //! - a user's F1TENTH/ROS map plus a start pose, [`Track::from_ros_map`];
 //! - a user's centreline CSV in the f1tenth_racetracks format, [`Track::from_centreline_csv`].
 //!
+//! Command lines take any of them through one `--track` value: [`resolve_track`] (a name or a
+//! path, see [`TrackSource`]).
+//!
+//! Tests and examples that need exact geometry build a [`Track::ring`] in memory.
+//!
 //! Raster tracks are turned into geometry in three steps: the walls are the marching-squares
 //! contour of the drivable area simplified within [`boundary::WALL_TOLERANCE_M`]; the centreline
 //! comes from a wavefront run from the start line, refined to the mid-line between the walls
@@ -26,7 +31,9 @@ mod edt;
 mod error;
 mod grid_map;
 mod load;
+mod ring;
 mod ros_map;
+mod source;
 mod stats;
 mod wall_index;
 mod wavefront;
@@ -39,6 +46,8 @@ pub use centreline::{Centreline, Projection, CURVATURE_WINDOW_M, SPACING_M};
 pub use error::TrackError;
 pub use grid_map::GridMap;
 pub use load::tracks_dir;
+pub use ring::RING_WALL_TOLERANCE_M;
+pub use source::{parse_pose, resolve_track, TrackSource, CSV_RESOLUTION_M};
 pub use stats::{PaperTrackRow, TrackStats, PAPER_TABLE4};
 pub use wall_index::WallIndex;
 

@@ -6,13 +6,8 @@ use std::path::{Path, PathBuf};
 use glam::Vec2;
 use racing_track::{Pose, Track, TrackError};
 
-/// A fresh, empty directory under the system temp dir, unique to this process and `tag`.
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("racing-sim-track-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+mod common;
+use common::{gray_png, scratch, scratch_file};
 
 /// An ellipse centreline with semi-axes 6 m x 4 m, counter-clockwise, in the CSV format.
 fn oval_csv(n: usize) -> String {
@@ -26,9 +21,7 @@ fn oval_csv(n: usize) -> String {
 
 #[test]
 fn csv_oval_builds_a_track() {
-    let dir = temp_dir("oval");
-    let path = dir.join("oval.csv");
-    std::fs::write(&path, oval_csv(200)).unwrap();
+    let path = scratch_file("oval", "oval.csv", oval_csv(200));
     let track = Track::from_centreline_csv(&path, 0.05).unwrap();
     assert_eq!(track.name, "oval");
     let c = &track.centreline;
@@ -90,16 +83,13 @@ fn write_pgm(path: &Path, n: usize, px: &[u8]) {
 }
 
 fn write_png(path: &Path, n: usize, px: &[u8]) {
-    let file = std::fs::File::create(path).unwrap();
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), n as u32, n as u32);
-    enc.set_color(png::ColorType::Grayscale);
-    enc.write_header().unwrap().write_image_data(px).unwrap();
+    std::fs::write(path, gray_png(n, n, px)).unwrap();
 }
 
 const RING_YAML: &str = "image: ring.IMG\nresolution: 0.05\norigin: [-6.0, -6.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
 
 fn ring_dir(tag: &str, ext: &str) -> PathBuf {
-    let dir = temp_dir(tag);
+    let dir = scratch(tag);
     let (n, px) = ring_pixels(0.05);
     match ext {
         "pgm" => write_pgm(&dir.join("ring.pgm"), n, &px),
@@ -254,7 +244,7 @@ fn ros_map_errors_name_the_file_and_problem() {
 }
 
 fn csv_err(tag: &str, text: &str) -> TrackError {
-    let dir = temp_dir(tag);
+    let dir = scratch(tag);
     let path = dir.join(format!("{tag}.csv"));
     std::fs::write(&path, text).unwrap();
     let err = Track::from_centreline_csv(&path, 0.05).unwrap_err();
@@ -302,7 +292,7 @@ fn csv_errors_name_the_file_and_problem() {
         "{err}"
     );
 
-    let dir = temp_dir("res");
+    let dir = scratch("res");
     std::fs::write(dir.join("res.csv"), oval_csv(50)).unwrap();
     let err = Track::from_centreline_csv(dir.join("res.csv"), 0.0).unwrap_err();
     assert!(
@@ -314,7 +304,7 @@ fn csv_errors_name_the_file_and_problem() {
 #[test]
 fn track_dir_errors() {
     let src = racing_track::tracks_dir().join("treitlstrasse");
-    let dir = temp_dir("dir").join("treitlstrasse");
+    let dir = scratch("dir").join("treitlstrasse");
     std::fs::create_dir_all(&dir).unwrap();
     for f in ["treitlstrasse.yml", "drivable_area.png", "starts.csv"] {
         std::fs::copy(src.join(f), dir.join(f)).unwrap();
@@ -369,4 +359,117 @@ fn track_dir_errors() {
         matches!(err, TrackError::Yaml { .. }) && err.to_string().contains("resolution"),
         "{err}"
     );
+}
+
+// ---- One resolver for every `--track` value ----
+
+use racing_track::{parse_pose, resolve_track, TrackSource};
+
+fn spec(path: &Path) -> String {
+    path.to_string_lossy().into_owned()
+}
+
+#[test]
+fn resolver_takes_names_folders_ros_maps_and_csvs() {
+    assert_eq!(
+        TrackSource::identify("austria", None).unwrap(),
+        TrackSource::Shipped("austria".into())
+    );
+    let shipped = racing_track::tracks_dir().join("columbia");
+    assert_eq!(
+        TrackSource::identify(&spec(&shipped), None).unwrap(),
+        TrackSource::Folder(shipped.clone())
+    );
+    // A racecar_gym track YAML stands for its folder.
+    assert_eq!(
+        TrackSource::identify(&spec(&shipped.join("columbia.yml")), None).unwrap(),
+        TrackSource::Folder(shipped)
+    );
+
+    let dir = ring_dir("resolve-ros", "png");
+    let start = parse_pose("3.75, 0, 1.5707964").unwrap();
+    let track = resolve_track(&spec(&dir.join("ring.yaml")), Some(start)).unwrap();
+    assert!((track.centreline.length - TAU * 3.75).abs() < 0.3);
+    assert_eq!(track.start, start);
+
+    let csv = dir.join("oval.csv");
+    std::fs::write(&csv, oval_csv(200)).unwrap();
+    let track = resolve_track(&spec(&csv), None).unwrap();
+    assert_eq!(track.name, "oval");
+}
+
+#[test]
+fn ros_map_start_comes_from_the_yaml_key_or_an_error_asks_for_it() {
+    let dir = ring_dir("resolve-start", "pgm");
+    let yaml = dir.join("ring.yaml");
+    let err = resolve_track(&spec(&yaml), None).unwrap_err();
+    assert!(
+        matches!(err, TrackError::NoStartPose { .. })
+            && err.to_string().contains("ring.yaml")
+            && err.to_string().contains("--start X,Y,YAW"),
+        "{err}"
+    );
+    let text = std::fs::read_to_string(&yaml).unwrap();
+    std::fs::write(
+        &yaml,
+        format!("{text}start_pose: [3.75, 0.0, -1.5707964]\n"),
+    )
+    .unwrap();
+    let track = resolve_track(&spec(&yaml), None).unwrap();
+    assert_eq!(track.start, Pose::new(3.75, 0.0, -FRAC_PI_2));
+    // --start wins over the key.
+    let given = Pose::new(3.75, 0.0, FRAC_PI_2);
+    assert_eq!(
+        resolve_track(&spec(&yaml), Some(given)).unwrap().start,
+        given
+    );
+
+    std::fs::write(&yaml, format!("{text}start_pose: [3.75, oops]\n")).unwrap();
+    let err = resolve_track(&spec(&yaml), None).unwrap_err();
+    assert!(err.to_string().contains("start_pose"), "{err}");
+}
+
+#[test]
+fn resolver_errors_name_the_file_or_the_names() {
+    let err = resolve_track("austira", None).unwrap_err();
+    assert!(
+        matches!(err, TrackError::UnknownTrack { .. }) && err.to_string().contains("austria"),
+        "{err}"
+    );
+    let err = resolve_track("maps/nowhere.yaml", None).unwrap_err();
+    assert!(
+        matches!(err, TrackError::NotFound { .. }) && err.to_string().contains("nowhere.yaml"),
+        "{err}"
+    );
+    let dir = scratch("resolve-errors");
+    let odd = dir.join("track.txt");
+    std::fs::write(&odd, "hello").unwrap();
+    let err = resolve_track(&spec(&odd), None).unwrap_err();
+    assert!(
+        matches!(err, TrackError::UnknownSource { .. }) && err.to_string().contains("track.txt"),
+        "{err}"
+    );
+    let other = dir.join("other.yaml");
+    std::fs::write(&other, "name: x\n").unwrap();
+    let err = resolve_track(&spec(&other), None).unwrap_err();
+    assert!(err.to_string().contains("other.yaml"), "{err}");
+    let broken = dir.join("broken.yaml");
+    std::fs::write(&broken, "image: [unclosed\n").unwrap();
+    let err = resolve_track(&spec(&broken), None).unwrap_err();
+    assert!(err.to_string().contains("broken.yaml"), "{err}");
+    // --start beside a source with its own start line is refused, not ignored.
+    let err = resolve_track("austria", Some(Pose::default())).unwrap_err();
+    assert!(
+        matches!(err, TrackError::StartNotApplicable { .. }),
+        "{err}"
+    );
+}
+
+#[test]
+fn start_poses_parse_or_say_why_not() {
+    assert_eq!(parse_pose("1,-2.5,0.5").unwrap(), Pose::new(1.0, -2.5, 0.5));
+    for bad in ["", "1,2", "1,2,3,4", "1,x,3", "1,2,NaN", "1,inf,0"] {
+        let err = parse_pose(bad).unwrap_err();
+        assert!(matches!(err, TrackError::BadPose { .. }), "{bad}: {err}");
+    }
 }

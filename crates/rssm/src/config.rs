@@ -15,8 +15,8 @@ pub enum LatentKind {
     Gaussian,
 }
 
-/// Settings of an [`crate::Rssm`]. Every field has DreamerV1's value as default (algorithms.md
-/// §1–2), with the racing embed of the raw 1080-beam LiDAR scan.
+/// Settings of an [`crate::Rssm`]. Every field has DreamerV1's value as default
+/// (`docs/reference/algorithms.md` §1–2), with the racing embed of the raw 1080-beam LiDAR scan.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RssmConfig {

@@ -43,7 +43,7 @@ fn parameter_counts_reproduce_the_paper() {
     assert_eq!(ls3c[1], ("cell", 160_400));
     assert_eq!(ls3c.iter().map(|(_, n)| n).sum::<usize>(), 487_520);
     // 568,320 − 487,520 = 80,800, the paper's "about 14.2%".
-    // Image embeddings (E = 1024) give algorithms.md's 557,120.
+    // Image embeddings (E = 1024) give docs/reference/algorithms.md's 557,120.
     let img = param_table(&RssmConfig {
         embed: 1024,
         ..RssmConfig::default()

@@ -65,12 +65,15 @@ pub fn args(job: &Job, s: &Settings) -> Vec<String> {
         "--config".to_string(),
         s.config.display().to_string(),
         "--track".to_string(),
-        job.run.track.to_string(),
+        job.run.track_arg.clone(),
         "--seed".to_string(),
         job.run.seed.to_string(),
         "--out".to_string(),
         job.dir.display().to_string(),
     ];
+    if let Some(start) = &job.run.track_start {
+        a.extend(["--start".to_string(), start.clone()]);
+    }
     if let Some(steps) = s.budget {
         a.extend(["--steps".to_string(), steps.to_string()]);
     }
@@ -106,7 +109,8 @@ pub fn keep_log(live: &Path, dir: &Path) -> std::io::Result<PathBuf> {
 }
 
 /// The `dreamer` binary: `$DREAMER_BIN`, else `<target>/release/dreamer` beside this xtask's
-/// target directory, built with cargo when missing and `build` is set.
+/// target directory, brought up to date with `cargo build` when `build` is set (a no-op when it
+/// is current; a stale binary would run old code).
 pub fn dreamer_bin(build: bool) -> anyhow::Result<PathBuf> {
     if let Some(bin) = std::env::var_os("DREAMER_BIN") {
         let bin = PathBuf::from(bin);
@@ -122,10 +126,9 @@ pub fn dreamer_bin(build: bool) -> anyhow::Result<PathBuf> {
         .and_then(Path::parent)
         .context("the xtask executable has no target directory")?;
     let bin = target.join("release").join("dreamer");
-    if bin.is_file() || !build {
+    if !build {
         return Ok(bin);
     }
-    eprintln!("building {} ...", bin.display());
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let status = Command::new(cargo)
         .args([

@@ -8,8 +8,36 @@ pub const INPUTS: [&str; 3] = ["lidar", "lidaroccupancy", "polarbarchart"];
 pub const CELLS: [&str; 2] = ["gru", "ls3c"];
 /// The three prior-posterior divergences (`rssm.divergence`).
 pub const DIVERGENCES: [&str; 3] = ["kl", "hellinger", "dcd"];
-/// The paper's three tracks.
+/// The paper's three tracks, the grid's tracks unless `--tracks` names others.
 pub const TRACKS: [&str; 3] = ["austria", "columbia", "treitlstrasse"];
+
+/// A track of the grid: its name, used in run directory names and by `--only track=`, and the
+/// `--track` value `dreamer` gets (the name itself for a shipped track, else the map's path).
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct GridTrack {
+    /// Name: a shipped track's, or a user map's file stem.
+    pub name: String,
+    /// The `--track` value for `dreamer train`.
+    pub arg: String,
+    /// Its `--start` value (a ROS map's start pose), if any.
+    pub start: Option<String>,
+}
+
+impl GridTrack {
+    /// A shipped track by name.
+    pub fn shipped(name: &str) -> Self {
+        GridTrack {
+            name: name.into(),
+            arg: name.into(),
+            start: None,
+        }
+    }
+}
+
+/// The paper's three tracks as grid tracks.
+pub fn paper_tracks() -> Vec<GridTrack> {
+    TRACKS.iter().map(|t| GridTrack::shipped(t)).collect()
+}
 
 /// One training run of the sweep.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -20,8 +48,12 @@ pub struct Run {
     pub cell: &'static str,
     /// Divergence.
     pub divergence: &'static str,
-    /// Track.
-    pub track: &'static str,
+    /// Track name ([`GridTrack::name`]).
+    pub track: String,
+    /// The `--track` value for `dreamer` ([`GridTrack::arg`]).
+    pub track_arg: String,
+    /// The `--start` value for `dreamer` ([`GridTrack::start`]).
+    pub track_start: Option<String>,
     /// Seed.
     pub seed: u64,
 }
@@ -58,10 +90,16 @@ impl Run {
     }
 }
 
-/// The full grid, 54 x `seeds` runs, in a stable order (track outermost, seed innermost).
+/// The full grid on the paper's tracks, 54 x `seeds` runs, in a stable order (track outermost,
+/// seed innermost).
 pub fn grid(seeds: u64) -> Vec<Run> {
+    grid_on(&paper_tracks(), seeds)
+}
+
+/// The grid on `tracks`: 18 x tracks x `seeds` runs, ordered as [`grid`]'s.
+pub fn grid_on(tracks: &[GridTrack], seeds: u64) -> Vec<Run> {
     let mut runs = Vec::new();
-    for track in TRACKS {
+    for track in tracks {
         for input in INPUTS {
             for cell in CELLS {
                 for divergence in DIVERGENCES {
@@ -70,7 +108,9 @@ pub fn grid(seeds: u64) -> Vec<Run> {
                             input,
                             cell,
                             divergence,
-                            track,
+                            track: track.name.clone(),
+                            track_arg: track.arg.clone(),
+                            track_start: track.start.clone(),
                             seed,
                         });
                     }
@@ -125,8 +165,15 @@ enum Clause {
 }
 
 impl Filter {
-    /// Parses a comma list, e.g. `figure5,track=austria` or `cell=ls3c,divergence=kl|dcd`.
+    /// Parses a comma list, e.g. `figure5,track=austria` or `cell=ls3c,divergence=kl|dcd`, over
+    /// the paper's tracks.
+    #[cfg(test)]
     pub fn parse(spec: &str) -> anyhow::Result<Self> {
+        Self::parse_on(spec, &paper_tracks())
+    }
+
+    /// [`Filter::parse`] over a grid on `tracks`.
+    pub fn parse_on(spec: &str, tracks: &[GridTrack]) -> anyhow::Result<Self> {
         let mut clauses = Vec::new();
         for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             if let Some((key, values)) = part.split_once('=') {
@@ -136,7 +183,7 @@ impl Filter {
                     "input" | "obs" => INPUTS.iter().map(|s| s.to_string()).collect(),
                     "cell" => CELLS.iter().map(|s| s.to_string()).collect(),
                     "divergence" | "div" => DIVERGENCES.iter().map(|s| s.to_string()).collect(),
-                    "track" => TRACKS.iter().map(|s| s.to_string()).collect(),
+                    "track" => tracks.iter().map(|t| t.name.clone()).collect(),
                     "seed" => {
                         for v in &values {
                             v.parse::<u64>()
@@ -197,7 +244,7 @@ mod tests {
             assert_eq!(names.len(), runs.len(), "run dirs collide");
             let points: HashSet<_> = runs
                 .iter()
-                .map(|r| (r.input, r.cell, r.divergence, r.track))
+                .map(|r| (r.input, r.cell, r.divergence, r.track.clone()))
                 .collect();
             assert_eq!(points.len(), 54);
         }

@@ -2,16 +2,20 @@
 //! track x seed, each run a `dreamer train` process, and a report of the figures as tables and
 //! plots.
 //!
-//! Flags: `--only FILTER` (`figure4|figure5|figure6` and/or `key=value[|value]` over input, cell,
+//! Flags: `--tracks NAME|PATH,...` (default the paper's three; user maps as in
+//! `racing_track::TrackSource`, `--start X,Y,YAW` for a ROS map), `--only FILTER` (`figure4|figure5|figure6` and/or `key=value[|value]` over input, cell,
 //! divergence, track, seed, comma-separated), `--budget STEPS`, `--seeds N` (default 1),
 //! `--config cpu|paper|PATH` (default cpu: `experiments/configs/<name>.toml`), `--jobs N`
 //! (default 1), `--out DIR` (default `experiments/results/ablate`), `--dry-run`, `--report` (only
 //! rewrite the report), `--executor local|slurm`, and for Slurm `--slurm-cpus N`, `--slurm-mem M`,
 //! `--slurm-time T`, `--slurm-partition P`, `--slurm-poll SECONDS`, `--no-wait`.
+//! `--demo` trains nothing: it writes made-up run directories (marked `SYNTHETIC`) and their
+//! report, to show the report's layout (see `demo`).
 //!
 //! Resumable: a run whose directory has `done` is skipped, one whose directory exists without it
 //! is continued with `--resume`, the others start fresh.
 
+mod demo;
 pub(crate) mod exec;
 mod grid;
 mod report;
@@ -48,8 +52,10 @@ struct SweepMeta {
     budget: Option<u64>,
 }
 
-const USAGE_FLAGS: [&str; 13] = [
+const USAGE_FLAGS: [&str; 15] = [
     "only",
+    "tracks",
+    "start",
     "budget",
     "seeds",
     "config",
@@ -64,6 +70,31 @@ const USAGE_FLAGS: [&str; 13] = [
     "threads",
 ];
 
+/// A `--tracks` entry as a grid track: a shipped name stays a name; a user map is loaded once
+/// here (so a broken map fails before any run starts), named after its file, and passed to the
+/// runs as an absolute path (they may run in other directories, on other nodes).
+fn grid_track(spec: &str, start: Option<&str>, cwd: &Path) -> anyhow::Result<grid::GridTrack> {
+    use racing_sim::track::{parse_pose, TrackSource};
+    let pose = start.map(parse_pose).transpose()?;
+    // A bare word may be a shipped name; anything else is a path relative to `cwd`.
+    let bare = !spec.contains(['/', '\\']) && Path::new(spec).extension().is_none();
+    let spec = if bare {
+        spec.to_string()
+    } else {
+        cwd.join(spec).display().to_string()
+    };
+    let source = TrackSource::identify(&spec, pose)?;
+    if let TrackSource::Shipped(name) = &source {
+        return Ok(grid::GridTrack::shipped(name));
+    }
+    let track = source.load()?;
+    Ok(grid::GridTrack {
+        name: track.name,
+        arg: spec,
+        start: start.map(str::to_string),
+    })
+}
+
 /// Runs the task with the arguments after `ablate`.
 pub fn run(args: &[String]) -> anyhow::Result<()> {
     run_with(args, &std::env::current_dir()?, None)
@@ -76,14 +107,30 @@ fn run_with(args: &[String], cwd: &Path, bin: Option<&Path>) -> anyhow::Result<(
         Some(b) => Ok(b.to_path_buf()),
         None => exec::dreamer_bin(build),
     };
-    let flags = Flags::parse(args, &USAGE_FLAGS, &["dry-run", "no-wait", "report"])?;
+    let flags = Flags::parse(
+        args,
+        &USAGE_FLAGS,
+        &["dry-run", "no-wait", "report", "demo"],
+    )?;
     let seeds: u64 = flags.parsed("seeds", 1)?;
     let jobs_n: usize = flags.parsed::<usize>("jobs", 1)?.max(1);
     let budget = flags
         .value("budget")
         .map(|v| v.parse::<u64>().with_context(|| format!("--budget {v}")))
         .transpose()?;
-    let filter = Filter::parse(flags.value("only").unwrap_or(""))?;
+    let tracks = match flags.value("tracks") {
+        None if flags.value("start").is_some() => {
+            bail!(
+                "--start needs --tracks (a ROS map); the paper's tracks have their own start lines"
+            )
+        }
+        None => grid::paper_tracks(),
+        Some(list) => list
+            .split(',')
+            .map(|spec| grid_track(spec.trim(), flags.value("start"), cwd))
+            .collect::<anyhow::Result<_>>()?,
+    };
+    let filter = Filter::parse_on(flags.value("only").unwrap_or(""), &tracks)?;
     let dry_run = flags.switch("dry-run");
     let out = cwd.join(flags.value("out").unwrap_or("experiments/results/ablate"));
     let config_name = flags.value("config").unwrap_or("cpu");
@@ -96,7 +143,7 @@ fn run_with(args: &[String], cwd: &Path, bin: Option<&Path>) -> anyhow::Result<(
         bail!("--executor {executor}: expected local or slurm");
     }
 
-    let runs: Vec<Run> = grid(seeds)
+    let runs: Vec<Run> = grid::grid_on(&tracks, seeds)
         .into_iter()
         .filter(|r| filter.accepts(r))
         .collect();
@@ -105,6 +152,11 @@ fn run_with(args: &[String], cwd: &Path, bin: Option<&Path>) -> anyhow::Result<(
     }
     if flags.switch("report") {
         return write_report(&out, &runs, config_name, budget);
+    }
+    if flags.switch("demo") {
+        let budget = budget.unwrap_or(demo::DEFAULT_BUDGET);
+        demo::write_runs(&out, &runs, budget)?;
+        return write_report(&out, &runs, "none (--demo: made-up runs)", Some(budget));
     }
     let config_text = match std::fs::read_to_string(&config) {
         Ok(t) => Some(t),

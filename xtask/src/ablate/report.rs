@@ -8,7 +8,7 @@ use eval::{CurvePoint, PeakAggregate, RunDir, Stats};
 use serde::Deserialize;
 
 use super::exec::{state, State};
-use super::grid::{Figure, Run, CELLS, DIVERGENCES, FIGURES, INPUTS, TRACKS};
+use super::grid::{Figure, Run, CELLS, DIVERGENCES, FIGURES, INPUTS};
 
 /// Rounds of reward loss before a round that form its reference window; earlier rounds (the
 /// window not full yet) are never spikes.
@@ -73,6 +73,8 @@ pub struct Summary {
     pub reward_loss: Vec<(u64, f64)>,
     /// The last metrics line's `(step, wall_s)`, for speed estimates.
     pub last: Option<(u64, f64)>,
+    /// What made the records, when they are made up (the run's `SYNTHETIC` marker).
+    pub synthetic: Option<String>,
     /// Why the directory could not be read, if it could not.
     pub error: Option<String>,
 }
@@ -87,6 +89,7 @@ impl Summary {
             curve: Vec::new(),
             reward_loss: Vec::new(),
             last: None,
+            synthetic: None,
             error: None,
         };
         if s.state == State::New {
@@ -94,11 +97,16 @@ impl Summary {
         }
         let read = || -> Result<_, eval::EvalError> {
             let rd = RunDir::open(dir)?;
-            Ok((rd.eval_curve()?, rd.read_metrics::<MetricsLine>()?))
+            Ok((
+                rd.eval_curve()?,
+                rd.read_metrics::<MetricsLine>()?,
+                rd.synthetic()?,
+            ))
         };
         match read() {
-            Ok((curve, metrics)) => {
+            Ok((curve, metrics, synthetic)) => {
                 s.curve = curve;
+                s.synthetic = synthetic;
                 s.reward_loss = metrics
                     .records
                     .iter()
@@ -207,6 +215,24 @@ pub fn write(out: &Path, summaries: &[Summary], notes: &str) -> anyhow::Result<P
     );
     let done = summaries.iter().filter(|s| s.state == State::Done).count();
     md += &format!("\nRuns: {} selected, {done} done.\n", summaries.len());
+    md += &format!("\n{}\n", eval::Provenance::capture());
+    let synthetic: Vec<&Summary> = summaries.iter().filter(|s| s.synthetic.is_some()).collect();
+    if !synthetic.is_empty() {
+        md += &format!(
+            "\n**SYNTHETIC DATA:** {} of these runs hold made-up records, not training results \
+             (their `SYNTHETIC` marker says what made them); every table and plot they enter is \
+             marked so.\n",
+            synthetic.len()
+        );
+        for s in synthetic {
+            md += &format!(
+                "\n- {}: {}",
+                s.run.name(),
+                s.synthetic.as_deref().unwrap_or("")
+            );
+        }
+        md += "\n";
+    }
     for s in summaries.iter().filter(|s| s.error.is_some()) {
         md += &format!(
             "\n- {}: unreadable: {}",
@@ -223,7 +249,14 @@ pub fn write(out: &Path, summaries: &[Summary], notes: &str) -> anyhow::Result<P
             continue;
         }
         md += &format!("\n## Figure {}: {}\n", figure.number, figure.title);
-        for track in TRACKS {
+        // The sweep's tracks in grid order (the paper's three unless `--tracks` named others).
+        let mut tracks: Vec<&str> = Vec::new();
+        for s in &members {
+            if !tracks.contains(&s.run.track.as_str()) {
+                tracks.push(&s.run.track);
+            }
+        }
+        for track in tracks {
             let on_track: Vec<&Summary> = members
                 .iter()
                 .copied()
@@ -264,8 +297,10 @@ fn figure_track(
             }
         }
     }
+    let synthetic = runs.iter().any(|s| s.synthetic.is_some());
+    let marker = if synthetic { " (SYNTHETIC DATA)" } else { "" };
     let mut md = format!(
-        "\n### {track}\n\n| variant | seeds done | final progress | progress at peak | step at peak | reward-loss spikes |\n|---|---:|---:|---:|---:|---:|\n"
+        "\n### {track}{marker}\n\n| variant | seeds done | final progress | progress at peak | step at peak | reward-loss spikes |\n|---|---:|---:|---:|---:|---:|\n"
     );
     let (mut loss_series, mut progress_series) = (Vec::new(), Vec::new());
     for (label, style) in &variants {
@@ -328,13 +363,14 @@ fn figure_track(
             panel("evaluation progress", "progress (laps)", progress_series),
         ],
     };
+    let chart = if synthetic { chart.synthetic() } else { chart };
     let stem = out
         .join("plots")
         .join(format!("figure{}-{track}", figure.number));
     let files = plot::write(&chart, &stem, &[Format::Svg, Format::Png])?;
     let rel = |p: &Path| p.strip_prefix(out).unwrap_or(p).display().to_string();
     md += &format!(
-        "\n![Figure {} on {track}]({})\n",
+        "\n![Figure {} on {track}{marker}]({})\n",
         figure.number,
         rel(&files[0])
     );

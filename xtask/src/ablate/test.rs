@@ -17,7 +17,8 @@ fn temp_dir(name: &str) -> PathBuf {
 /// The fake binary. It keeps the real contract's rules (an existing run directory without
 /// `--resume` is an error; `--resume` needs one), records each call's `--resume` and `--threads`
 /// in `<run>/invocations`, logs 12 rounds with a reward-loss spike at round 11 and an
-/// evaluation curve peaking at round 8, and fails for seed 13.
+/// evaluation curve peaking at round 8, marks its made-up records `SYNTHETIC`, and fails for
+/// seed 13.
 const FAKE_DREAMER: &str = r#"#!/bin/sh
 out= resume=0 seed= steps=1200 threads=
 while [ $# -gt 0 ]; do
@@ -36,6 +37,7 @@ if [ -e "$out" ] && [ "$resume" = 0 ]; then echo "$out exists; use --resume" >&2
 if [ "$resume" = 1 ] && [ ! -d "$out" ]; then echo "nothing to resume" >&2; exit 4; fi
 mkdir -p "$out/checkpoints"
 echo "resume=$resume threads=$threads" >> "$out/invocations"
+echo "the fake dreamer of xtask's ablate tests" > "$out/SYNTHETIC"
 [ -f "$out/config.toml" ] || echo "seed = $seed" > "$out/config.toml"
 : > "$out/metrics.jsonl"
 : > "$out/eval.jsonl"
@@ -130,6 +132,14 @@ fn rerun_skips_done_runs_and_resumes_interrupted_ones() {
     );
     assert!(out.join("plots/figure4-austria.svg").exists());
     assert!(out.join("plots/figure4-austria.png").exists());
+    // The fake's runs are made up: the report and the plot say so.
+    assert!(
+        report.contains("**SYNTHETIC DATA:** 2 of these runs"),
+        "{report}"
+    );
+    assert!(report.contains("### austria (SYNTHETIC DATA)"), "{report}");
+    let svg = std::fs::read_to_string(out.join("plots/figure4-austria.svg")).unwrap();
+    assert!(svg.contains("SYNTHETIC DATA — Figure 4"));
 
     // A second run has nothing to do and starts nothing.
     run_with(&args, &dir, Some(&bin)).unwrap();
@@ -237,7 +247,7 @@ fn slurm_up() -> bool {
 fn slurm_smoke_two_runs_through_sbatch() {
     if !slurm_up() {
         eprintln!(
-            "slurm_smoke: skipped: no sbatch on PATH or no Slurm node up (.ci/slurm-setup.sh)"
+            "SKIPPED: slurm_smoke: no sbatch on PATH or no Slurm node up (.ci/slurm-setup.sh)"
         );
         return;
     }
@@ -279,5 +289,108 @@ fn slurm_smoke_two_runs_through_sbatch() {
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("| polarbarchart | 1/1 |"), "{report}");
     eprintln!("slurm_smoke: both runs arrived through sbatch");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn user_tracks_run_under_their_file_name_with_an_absolute_path() {
+    let dir = temp_dir("user-track");
+    std::fs::create_dir_all(dir.join("maps")).unwrap();
+    // A 6 m x 4 m ellipse centreline, 1.7 m wide, in the f1tenth_racetracks CSV format.
+    let mut csv = String::from("# x_m,y_m,w_tr_right_m,w_tr_left_m\n");
+    for k in 0..200 {
+        let a = k as f32 / 200.0 * std::f32::consts::TAU;
+        csv += &format!("{:.4},{:.4},0.8,0.9\n", 6.0 * a.cos(), 4.0 * a.sin());
+    }
+    std::fs::write(dir.join("maps/oval.csv"), csv).unwrap();
+
+    let track = grid_track("maps/oval.csv", None, &dir).unwrap();
+    let path = dir.join("maps/oval.csv").display().to_string();
+    assert_eq!(
+        (track.name.as_str(), track.arg.as_str()),
+        ("oval", path.as_str())
+    );
+    let runs = grid::grid_on(std::slice::from_ref(&track), 1);
+    assert_eq!(runs.len(), 18);
+    assert_eq!(runs[0].name(), "lidar-gru-kl-oval-s0");
+    let job = Job {
+        dir: dir.join("sweep").join(runs[0].name()),
+        run: runs[0].clone(),
+        resume: false,
+    };
+    let settings = Settings {
+        bin: "dreamer".into(),
+        config: "tiny.toml".into(),
+        budget: None,
+        threads: 1,
+    };
+    let a = exec::args(&job, &settings);
+    let k = a.iter().position(|x| x == "--track").unwrap();
+    assert_eq!(a[k + 1], path);
+    assert!(!a.contains(&"--start".to_string()));
+
+    assert!(Filter::parse_on("track=oval", std::slice::from_ref(&track)).is_ok());
+    let err = Filter::parse_on("track=austria", std::slice::from_ref(&track)).unwrap_err();
+    assert!(err.to_string().contains("known: oval"), "{err}");
+    // Shipped names stay names; --start beside them is refused; a missing file is named.
+    assert_eq!(grid_track("columbia", None, &dir).unwrap().arg, "columbia");
+    assert!(grid_track("columbia", Some("0,0,0"), &dir).is_err());
+    let err = grid_track("maps/missing.csv", None, &dir).unwrap_err();
+    assert!(err.to_string().contains("missing.csv"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn demo_runs_are_made_up_marked_synthetic_and_never_written_over_a_run() {
+    let dir = temp_dir("demo");
+    let args = strings(&["--demo", "--only", "figure4,track=austria", "--out", "demo"]);
+    run_with(&args, &dir, None).unwrap();
+    let out = dir.join("demo");
+    for input in ["lidar", "lidaroccupancy", "polarbarchart"] {
+        let run = out.join(format!("{input}-gru-kl-austria-s0"));
+        let rd = eval::RunDir::open(&run).unwrap();
+        assert_eq!(rd.synthetic().unwrap().as_deref(), Some(demo::ORIGIN));
+        assert!(rd.is_done());
+        let curve = rd.eval_curve().unwrap();
+        assert_eq!(curve.len(), 20);
+        assert_eq!(curve.last().unwrap().step, demo::DEFAULT_BUDGET);
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        report.contains("**SYNTHETIC DATA:** 3 of these runs"),
+        "{report}"
+    );
+    let svg = std::fs::read_to_string(out.join("plots/figure4-austria.svg")).unwrap();
+    assert!(svg.contains("SYNTHETIC DATA — Figure 4: input representations"));
+    // The same command draws the same curves.
+    let first = std::fs::read(out.join("lidar-gru-kl-austria-s0/eval.jsonl")).unwrap();
+    let mut elsewhere = args.clone();
+    *elsewhere.last_mut().unwrap() = "again".to_string();
+    run_with(&elsewhere, &dir, None).unwrap();
+    let again = std::fs::read(dir.join("again/lidar-gru-kl-austria-s0/eval.jsonl")).unwrap();
+    assert_eq!(first, again);
+    // A second demo into the same directory is refused and changes nothing.
+    let err = run_with(&args, &dir, None).unwrap_err().to_string();
+    assert!(err.contains("lidar-gru-kl-austria-s0 exists"), "{err}");
+    assert_eq!(
+        std::fs::read(out.join("lidar-gru-kl-austria-s0/eval.jsonl")).unwrap(),
+        first
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_report_of_real_runs_is_not_marked_synthetic() {
+    let dir = temp_dir("real");
+    let out = dir.join("sweep");
+    premade(&out.join("lidar-gru-kl-austria-s0"), true);
+    let only = "figure4,track=austria,input=lidar";
+    let args = strings(&["--report", "--only", only, "--out", "sweep"]);
+    run_with(&args, &dir, None).unwrap();
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("### austria\n"), "{report}");
+    assert!(!report.contains("SYNTHETIC"), "{report}");
+    let svg = std::fs::read_to_string(out.join("plots/figure4-austria.svg")).unwrap();
+    assert!(svg.contains("Figure 4: input representations") && !svg.contains("SYNTHETIC"));
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -11,18 +11,17 @@
 //!
 //! LiDAR-only: it reads [`Obs::scan`] and the speed, never the pose.
 
+use racing_sim::vehicle::VehicleParams;
 use racing_sim::{Action, Obs, Policy};
 
 use super::SpeedController;
 
-/// Parameters (F1TENTH-typical defaults, tuned on the shipped tracks).
+/// Parameters (F1TENTH-typical defaults, tuned on the shipped tracks). The car's width and
+/// steering limit are not parameters: they are read from its [`VehicleParams`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DisparityExtenderParams {
-    /// Width of the car (m) that every disparity is widened by (half on each use). Default 0.31,
-    /// the body width of the simulated car.
-    pub car_width: f32,
-    /// Extra clearance added to the half-width when extending (m). Default 0.12.
+    /// Extra clearance added to half the car's width when extending (m). Default 0.12.
     pub tolerance: f32,
     /// Range jump between neighbouring beams that counts as a disparity (m). Default 0.2.
     pub disparity_threshold: f32,
@@ -52,8 +51,6 @@ pub struct DisparityExtenderParams {
     pub no_obstacles_distance: f32,
     /// Fraction of the target speed given up at full steering lock. Default 0.4.
     pub turn_slowdown: f32,
-    /// Maximum steering angle of the car (rad). Default 0.4189.
-    pub max_steer: f32,
     /// The speed loop.
     pub speed: SpeedController,
 }
@@ -61,7 +58,6 @@ pub struct DisparityExtenderParams {
 impl Default for DisparityExtenderParams {
     fn default() -> Self {
         Self {
-            car_width: 0.31,
             tolerance: 0.12,
             disparity_threshold: 0.2,
             front_arc: 90f32.to_radians(),
@@ -76,7 +72,6 @@ impl Default for DisparityExtenderParams {
             max_distance: 6.0,
             no_obstacles_distance: 9.0,
             turn_slowdown: 0.4,
-            max_steer: 0.4189,
             speed: SpeedController::default(),
         }
     }
@@ -125,6 +120,7 @@ pub fn extend_disparities(
 #[derive(Clone, Debug, Default)]
 pub struct DisparityExtender {
     params: DisparityExtenderParams,
+    vehicle: VehicleParams,
     extended: Vec<f32>,
 }
 
@@ -142,17 +138,30 @@ pub struct DisparityTarget {
 }
 
 impl DisparityExtender {
-    /// A driver with the given parameters.
+    /// A driver of the default car with the given parameters.
     pub fn new(params: DisparityExtenderParams) -> Self {
         Self {
             params,
+            vehicle: VehicleParams::default(),
             extended: Vec::new(),
         }
+    }
+
+    /// The same driver for the car `vehicle` (its body width, by which disparities are
+    /// widened, and its steering limit).
+    pub fn with_vehicle(mut self, vehicle: &VehicleParams) -> Self {
+        self.vehicle = vehicle.clone();
+        self
     }
 
     /// The parameters.
     pub fn params(&self) -> &DisparityExtenderParams {
         &self.params
+    }
+
+    /// The car driven.
+    pub fn vehicle(&self) -> &VehicleParams {
+        &self.vehicle
     }
 
     /// The extended ranges of the last scan passed to [`DisparityExtender::target`].
@@ -178,7 +187,7 @@ impl DisparityExtender {
         extend_disparities(
             scan,
             increment,
-            0.5 * p.car_width + p.tolerance,
+            0.5 * self.vehicle.width + p.tolerance,
             p.disparity_threshold,
             &mut self.extended,
         );
@@ -237,7 +246,7 @@ impl Policy for DisparityExtender {
     fn act(&mut self, obs: &Obs) -> Action {
         let t = self.target(&obs.scan);
         let p = &self.params;
-        let steering = (p.steering_gain * t.angle / p.max_steer).clamp(-1.0, 1.0);
+        let steering = (p.steering_gain * t.angle / self.vehicle.max_steer).clamp(-1.0, 1.0);
         let target_speed = self.target_speed(t.ahead, steering);
         [
             self.params.speed.motor(target_speed, obs.velocity.speed()),
@@ -327,6 +336,43 @@ mod tests {
         let (l, r) = (left.angle.to_degrees(), right.angle.to_degrees());
         assert!(l > 35.0 && l < 55.0, "{left:?}");
         assert!(r < -35.0 && r > -55.0, "{right:?}");
+    }
+
+    #[test]
+    fn a_wider_car_is_kept_further_from_an_edge() {
+        // 1 m walls everywhere except an opening between 20° and 70° on the left: the target is
+        // the first beam past the extension of the 20° edge, by half the car's width plus the
+        // tolerance at 1 m.
+        let scan: Vec<f32> = (0..1080)
+            .map(|i| {
+                if (20.0..70.0).contains(&angle_of(i).to_degrees()) {
+                    10.0
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let default_car = VehicleParams::default();
+        let wide_car = VehicleParams {
+            width: 0.5,
+            ..default_car.clone()
+        };
+        let narrow = DisparityExtender::default()
+            .target(&scan)
+            .angle
+            .to_degrees();
+        let wide = DisparityExtender::default()
+            .with_vehicle(&wide_car)
+            .target(&scan)
+            .angle
+            .to_degrees();
+        // 2·asin(h/2) at 1 m: h = 0.275 m gives 15.8°, h = 0.37 m gives 21.3°.
+        let extension = |h: f32| 2.0 * (h / 2.0).asin().to_degrees();
+        let tol = DisparityExtenderParams::default().tolerance;
+        for (got, width) in [(narrow, default_car.width), (wide, wide_car.width)] {
+            let expected = 20.0 + extension(0.5 * width + tol);
+            assert!((got - expected).abs() < 0.6, "{got} vs {expected}");
+        }
     }
 
     #[test]

@@ -7,12 +7,14 @@
 //! deepest beam of that gap, pulled towards the gap centre; (5) steer proportionally to the target
 //! angle and choose the speed from the free distance straight ahead and the steering angle.
 
+use racing_sim::vehicle::VehicleParams;
 use racing_sim::{Action, Obs, Policy};
 
 use super::SpeedController;
 
 /// Parameters (F1TENTH-typical defaults, tuned on the shipped tracks: with them the driver
-/// completes more than one lap in 40 s on Austria, Columbia and Treitlstrasse).
+/// completes more than one lap in 40 s on Austria, Columbia and Treitlstrasse). The car's
+/// steering limit is not a parameter: it is read from its [`VehicleParams`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FollowTheGapParams {
@@ -49,8 +51,6 @@ pub struct FollowTheGapParams {
     /// Half-width of the cone straight ahead whose nearest return is the free distance (rad).
     /// Default 10°.
     pub ahead_cone: f32,
-    /// Maximum steering angle of the car (rad), for the steering-based slow-down. Default 0.4189.
-    pub max_steer: f32,
     /// The speed loop.
     pub speed: SpeedController,
 }
@@ -71,7 +71,6 @@ impl Default for FollowTheGapParams {
             braking: 3.0,
             stop_margin: 0.6,
             ahead_cone: 10f32.to_radians(),
-            max_steer: 0.4189,
             speed: SpeedController::default(),
         }
     }
@@ -81,23 +80,37 @@ impl Default for FollowTheGapParams {
 #[derive(Clone, Debug)]
 pub struct FollowTheGap {
     params: FollowTheGapParams,
+    vehicle: VehicleParams,
     work: Vec<f32>,
     smoothed: Vec<f32>,
 }
 
 impl FollowTheGap {
-    /// A driver with the given parameters.
+    /// A driver of the default car with the given parameters.
     pub fn new(params: FollowTheGapParams) -> Self {
         Self {
             params,
+            vehicle: VehicleParams::default(),
             work: Vec::new(),
             smoothed: Vec::new(),
         }
     }
 
+    /// The same driver for the car `vehicle` (its steering limit, which scales the steering
+    /// command).
+    pub fn with_vehicle(mut self, vehicle: &VehicleParams) -> Self {
+        self.vehicle = vehicle.clone();
+        self
+    }
+
     /// The parameters.
     pub fn params(&self) -> &FollowTheGapParams {
         &self.params
+    }
+
+    /// The car driven.
+    pub fn vehicle(&self) -> &VehicleParams {
+        &self.vehicle
     }
 
     /// The steering target for a scan: `(target angle (rad), free distance ahead (m))`.
@@ -205,7 +218,7 @@ impl Policy for FollowTheGap {
     fn act(&mut self, obs: &Obs) -> Action {
         let (target, ahead) = self.target(&obs.scan);
         let p = &self.params;
-        let steering = (p.steering_gain * target / p.max_steer).clamp(-1.0, 1.0);
+        let steering = (p.steering_gain * target / self.vehicle.max_steer).clamp(-1.0, 1.0);
         // (5) No faster than the car can stop in the free distance ahead, slower in tight turns.
         let stoppable = (2.0 * p.braking * (ahead - p.stop_margin).max(0.0)).sqrt();
         let turn = 1.0 - 0.5 * steering.abs();

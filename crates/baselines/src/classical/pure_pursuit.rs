@@ -4,23 +4,29 @@
 //! **State-based, not LiDAR-only**: it reads the pose and speed from [`Obs`] and the track's
 //! centreline, which a LiDAR agent does not have.
 //!
-//! Per step: the rear-axle centre is the pose (centre of gravity) moved `lr` back; the look-ahead
-//! distance grows with speed, `L_d = clamp(lookahead_time · v + min_lookahead, ., max_lookahead)`;
-//! the look-ahead point is where the centreline beyond the car's projection crosses the circle of
-//! radius `L_d` (interpolated, not the nearest waypoint); in the rear-axle frame, at `(x_L, y_L)`,
-//! the circle has curvature `κ = 2 y_L / L_d²` and the wheel angle is `δ = atan(L κ)`. The speed
-//! follows the centreline's [`SpeedProfile`](super::SpeedProfile), read `speed_lead` seconds ahead
-//! so that the speed loop brakes before corners, not in them.
+//! Per step: the rear-axle centre is the pose (centre of gravity) moved the car's `l_r` back; the
+//! look-ahead distance grows with speed,
+//! `L_d = clamp(lookahead_time · v + min_lookahead, ., max_lookahead)`; the look-ahead point is
+//! where the centreline beyond the car's projection crosses the circle of radius `L_d`
+//! (interpolated, not the nearest waypoint); in the rear-axle frame, at `(x_L, y_L)`, the circle
+//! has curvature `κ = 2 y_L / L_d²` and the wheel angle is `δ = atan(L κ)`, `L` the car's
+//! wheelbase. The speed follows the centreline's [`SpeedProfile`](super::SpeedProfile), read
+//! `speed_lead` seconds ahead so that the speed loop brakes before corners, not in them.
+//!
+//! The car's wheelbase, `l_r` and steering limit come from its [`VehicleParams`]: the default car,
+//! or the environment's with [`PurePursuit::with_vehicle`].
 
 use std::sync::Arc;
 
 use racing_sim::glam::Vec2;
+use racing_sim::vehicle::VehicleParams;
 use racing_sim::{Action, Obs, Policy, Track};
 
 use super::path::{rear_axle, to_vehicle_frame, ReferencePath};
 use super::{SpeedController, SpeedProfileParams};
 
-/// Parameters (defaults tuned on the shipped tracks for the 0.33 m wheelbase car).
+/// Parameters (defaults tuned on the shipped tracks for the default car). The car's wheelbase,
+/// `l_r` and steering limit are not parameters: they are read from its [`VehicleParams`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PurePursuitParams {
@@ -31,12 +37,6 @@ pub struct PurePursuitParams {
     pub min_lookahead: f32,
     /// Longest look-ahead (m). Default 2.0.
     pub max_lookahead: f32,
-    /// Wheelbase L (m). Default 0.3302 (l_f + l_r of the simulated car).
-    pub wheelbase: f32,
-    /// Distance from the centre of gravity back to the rear axle l_r (m). Default 0.17145.
-    pub lr: f32,
-    /// Maximum steering angle (rad). Default 0.4189.
-    pub max_steer: f32,
     /// How far ahead (s, at the current speed) the speed profile is read. Default 0.3.
     pub speed_lead: f32,
     /// The speed profile along the centreline.
@@ -51,9 +51,6 @@ impl Default for PurePursuitParams {
             lookahead_time: 0.2,
             min_lookahead: 0.4,
             max_lookahead: 2.0,
-            wheelbase: 0.3302,
-            lr: 0.17145,
-            max_steer: 0.4189,
             speed_lead: 0.3,
             profile: SpeedProfileParams::default(),
             speed: SpeedController::default(),
@@ -84,6 +81,7 @@ pub fn pursuit_curvature(origin: Vec2, yaw: f32, target: Vec2) -> f32 {
 #[derive(Clone, Debug)]
 pub struct PurePursuit {
     params: PurePursuitParams,
+    vehicle: VehicleParams,
     path: ReferencePath,
 }
 
@@ -103,15 +101,30 @@ pub struct PursuitTarget {
 }
 
 impl PurePursuit {
-    /// A driver following `track`'s centreline.
+    /// A driver of the default car following `track`'s centreline.
     pub fn new(params: PurePursuitParams, track: Arc<Track>) -> Self {
         let path = ReferencePath::new(track, &params.profile);
-        Self { params, path }
+        Self {
+            params,
+            vehicle: VehicleParams::default(),
+            path,
+        }
+    }
+
+    /// The same driver for the car `vehicle` (its wheelbase, `l_r` and steering limit).
+    pub fn with_vehicle(mut self, vehicle: &VehicleParams) -> Self {
+        self.vehicle = vehicle.clone();
+        self
     }
 
     /// The parameters.
     pub fn params(&self) -> &PurePursuitParams {
         &self.params
+    }
+
+    /// The car driven.
+    pub fn vehicle(&self) -> &VehicleParams {
+        &self.vehicle
     }
 
     /// The reference path.
@@ -121,13 +134,12 @@ impl PurePursuit {
 
     /// The pursuit geometry for a car at `obs.pose` driving at `obs`'s speed.
     pub fn target(&mut self, obs: &Obs) -> PursuitTarget {
-        let p = &self.params;
-        let rear = rear_axle(obs.pose, p.lr);
+        let rear = rear_axle(obs.pose, self.vehicle.lr);
         let s = self.path.project(rear).s;
-        let ld = p.lookahead(obs.velocity.speed());
+        let ld = self.params.lookahead(obs.velocity.speed());
         let (s_lookahead, point) = self.path.lookahead(rear, s, ld);
         let curvature = pursuit_curvature(rear, obs.pose.yaw, point);
-        let steer = (p.wheelbase * curvature).atan();
+        let steer = (self.vehicle.wheelbase() * curvature).atan();
         PursuitTarget {
             s,
             s_lookahead,
@@ -135,6 +147,17 @@ impl PurePursuit {
             curvature,
             steer,
         }
+    }
+
+    /// The action for a car at `obs` whose rear axle is at arc length `s` (m), with the wheel
+    /// angle `steer` (rad, clipped to the car's limit): the speed profile read `speed_lead`
+    /// seconds ahead, through the speed loop. Vector pursuit drives with it too.
+    pub(super) fn command(&self, obs: &Obs, s: f32, steer: f32) -> Action {
+        let p = &self.params;
+        let v = obs.velocity.speed();
+        let target_speed = self.path.speed_at(s + p.speed_lead * v);
+        let steering = (steer / self.vehicle.max_steer).clamp(-1.0, 1.0);
+        [p.speed.motor(target_speed, v), steering]
     }
 }
 
@@ -149,11 +172,7 @@ impl Policy for PurePursuit {
 
     fn act(&mut self, obs: &Obs) -> Action {
         let t = self.target(obs);
-        let p = &self.params;
-        let v = obs.velocity.speed();
-        let target_speed = self.path.speed_at(t.s + p.speed_lead * v);
-        let steering = (t.steer / p.max_steer).clamp(-1.0, 1.0);
-        [p.speed.motor(target_speed, v), steering]
+        self.command(obs, t.s, t.steer)
     }
 }
 

@@ -28,10 +28,11 @@
 use std::sync::Arc;
 
 use racing_sim::glam::Vec2;
+use racing_sim::vehicle::VehicleParams;
 use racing_sim::{Action, Obs, Policy, Track};
 
-use super::path::{rear_axle, to_vehicle_frame, wrap_angle, ReferencePath};
-use super::PurePursuitParams;
+use super::path::{rear_axle, to_vehicle_frame, wrap_angle};
+use super::{PurePursuit, PurePursuitParams};
 
 /// Parameters: the pure-pursuit ones plus the orientation weight `k`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -40,7 +41,7 @@ pub struct VectorPursuitParams {
     /// How lazily the heading error at the look-ahead point is corrected (`k ≥ 1`, larger =
     /// closer to pure pursuit). Default 3.0.
     pub k: f32,
-    /// Look-ahead, geometry, speed profile and speed loop, as for pure pursuit.
+    /// Look-ahead, speed profile and speed loop, as for pure pursuit.
     pub pursuit: PurePursuitParams,
 }
 
@@ -78,18 +79,26 @@ pub fn vector_pursuit_curvature(
     (2.0 * alpha + heading_error / k.max(1e-3)) / arc
 }
 
-/// The vector-pursuit driver.
+/// The vector-pursuit driver: a pure-pursuit driver (look-ahead point, speed loop, car) whose
+/// steering also turns towards the path heading at the look-ahead point.
 #[derive(Clone, Debug)]
 pub struct VectorPursuit {
     params: VectorPursuitParams,
-    path: ReferencePath,
+    /// Drives with `params.pursuit`.
+    pursuit: PurePursuit,
 }
 
 impl VectorPursuit {
-    /// A driver following `track`'s centreline.
+    /// A driver of the default car following `track`'s centreline.
     pub fn new(params: VectorPursuitParams, track: Arc<Track>) -> Self {
-        let path = ReferencePath::new(track, &params.pursuit.profile);
-        Self { params, path }
+        let pursuit = PurePursuit::new(params.pursuit.clone(), track);
+        Self { params, pursuit }
+    }
+
+    /// The same driver for the car `vehicle` (as [`PurePursuit::with_vehicle`]).
+    pub fn with_vehicle(mut self, vehicle: &VehicleParams) -> Self {
+        self.pursuit = self.pursuit.with_vehicle(vehicle);
+        self
     }
 
     /// The parameters.
@@ -97,17 +106,19 @@ impl VectorPursuit {
         &self.params
     }
 
+    /// The car driven.
+    pub fn vehicle(&self) -> &VehicleParams {
+        self.pursuit.vehicle()
+    }
+
     /// Wheel angle `atan(L κ)` (rad, before clipping) and the rear axle's arc length (m).
     pub fn steer(&mut self, obs: &Obs) -> (f32, f32) {
-        let p = &self.params.pursuit;
-        let rear = rear_axle(obs.pose, p.lr);
-        let s = self.path.project(rear).s;
-        let (s_l, point) = self
-            .path
-            .lookahead(rear, s, p.lookahead(obs.velocity.speed()));
-        let heading = self.path.centreline().heading_at(s_l);
-        let kappa = vector_pursuit_curvature(rear, obs.pose.yaw, point, heading, self.params.k);
-        ((p.wheelbase * kappa).atan(), s)
+        let t = self.pursuit.target(obs);
+        let vehicle = self.pursuit.vehicle();
+        let rear = rear_axle(obs.pose, vehicle.lr);
+        let heading = self.pursuit.path().centreline().heading_at(t.s_lookahead);
+        let kappa = vector_pursuit_curvature(rear, obs.pose.yaw, t.point, heading, self.params.k);
+        ((vehicle.wheelbase() * kappa).atan(), t.s)
     }
 }
 
@@ -117,18 +128,12 @@ impl Policy for VectorPursuit {
     }
 
     fn reset(&mut self) {
-        self.path.reset();
+        self.pursuit.reset();
     }
 
     fn act(&mut self, obs: &Obs) -> Action {
         let (steer, s) = self.steer(obs);
-        let p = &self.params.pursuit;
-        let v = obs.velocity.speed();
-        let target_speed = self.path.speed_at(s + p.speed_lead * v);
-        [
-            p.speed.motor(target_speed, v),
-            (steer / p.max_steer).clamp(-1.0, 1.0),
-        ]
+        self.pursuit.command(obs, s, steer)
     }
 }
 

@@ -3,9 +3,14 @@
 //! ```text
 //! dreamer train  --config cpu --track austria --seed 0 --out runs/NAME [--set k=v]... [--resume]
 //! dreamer eval   --checkpoint runs/NAME --track columbia [--episodes 5] [--action mean]
+//! dreamer eval   --checkpoint runs/NAME --track my_maps/lab.yaml --start 0.5,0,0
 //! dreamer record --checkpoint runs/NAME --track austria --out runs/NAME/record
 //! dreamer export --checkpoint runs/NAME/checkpoints/step-N --out runs/NAME/policy
+//! dreamer soak   --out runs/soak [--kills 20] [--steps 3000] [--config debug]
 //! ```
+
+#[path = "dreamer/soak.rs"]
+mod soak;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -43,6 +48,9 @@ enum Command {
     Record(RecordArgs),
     /// Write a checkpoint's policy (weights and config, no replay or optimiser state).
     Export(ExportArgs),
+    /// Crash safety: kill a small training run with SIGKILL again and again, resume it each
+    /// time, and compare it with an uninterrupted run of the same seed.
+    Soak(soak::SoakArgs),
 }
 
 #[derive(Args)]
@@ -83,9 +91,13 @@ struct TrainArgs {
     /// A preset (paper, cpu, debug) or a TOML file.
     #[arg(long, default_value = "cpu")]
     config: String,
-    /// Track name (tracks/<name>) or folder.
+    /// A shipped track's name, or a path: a racecar_gym track folder, a ROS map .yaml, or a
+    /// centreline .csv.
     #[arg(long, default_value = "austria")]
     track: String,
+    /// Start pose `X,Y,YAW` (m, m, rad) for a ROS map without a `start_pose` key.
+    #[arg(long, value_name = "X,Y,YAW")]
+    start: Option<String>,
     /// Run seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -111,9 +123,13 @@ struct EvalArgs {
     /// A run directory or a checkpoint folder.
     #[arg(long)]
     checkpoint: PathBuf,
-    /// Track to evaluate on (any track, not only the one trained on).
+    /// Track to evaluate on (any track, not only the one trained on): a shipped name or a path
+    /// (racecar_gym folder, ROS map .yaml, centreline .csv).
     #[arg(long, default_value = "austria")]
     track: String,
+    /// Start pose `X,Y,YAW` (m, m, rad) for a ROS map without a `start_pose` key.
+    #[arg(long, value_name = "X,Y,YAW")]
+    start: Option<String>,
     /// Episodes (default: the run's schedule.eval_episodes).
     #[arg(long)]
     episodes: Option<usize>,
@@ -130,9 +146,12 @@ struct RecordArgs {
     /// A run directory or a checkpoint folder.
     #[arg(long)]
     checkpoint: PathBuf,
-    /// Track.
+    /// Track: a shipped name or a path (racecar_gym folder, ROS map .yaml, centreline .csv).
     #[arg(long, default_value = "austria")]
     track: String,
+    /// Start pose `X,Y,YAW` (m, m, rad) for a ROS map without a `start_pose` key.
+    #[arg(long, value_name = "X,Y,YAW")]
+    start: Option<String>,
     /// Output folder for episode.mcap and trajectory.png.
     #[arg(long)]
     out: PathBuf,
@@ -152,13 +171,14 @@ fn main() -> Result<()> {
         Command::Eval(a) => evaluate(a),
         Command::Record(a) => record(a),
         Command::Export(a) => export(a),
+        Command::Soak(a) => soak::soak(a),
     }
 }
 
-fn load_track(name: &str) -> Result<Arc<Track>> {
-    Ok(Arc::new(
-        Track::load(name).with_context(|| format!("loading track `{name}`"))?,
-    ))
+/// The track a `--track` value names (see `racing_track::TrackSource`), with `--start`.
+fn load_track(spec: &str, start: Option<&str>) -> Result<Arc<Track>> {
+    let start = start.map(racing_sim::track::parse_pose).transpose()?;
+    Ok(Arc::new(racing_sim::track::resolve_track(spec, start)?))
 }
 
 /// The indicatif bar: agent steps, updates, last evaluation, steps/s, and the latest round's
@@ -216,7 +236,7 @@ fn train(a: TrainArgs) -> Result<()> {
     check_resume(&a)?;
     let opts = TrainOptions {
         config,
-        track: load_track(&a.track)?,
+        track: load_track(&a.track, a.start.as_deref())?,
         seed: a.seed,
         out: a.out.clone(),
         resume: a.resume,
@@ -278,7 +298,7 @@ fn load_agent(path: &Path, track: Arc<Track>) -> Result<Agent> {
 }
 
 fn evaluate(a: EvalArgs) -> Result<()> {
-    let track = load_track(&a.track)?;
+    let track = load_track(&a.track, a.start.as_deref())?;
     let mut agent = load_agent(&a.checkpoint, track.clone())?;
     let mut protocol = eval_protocol(&agent.config);
     if let Some(n) = a.episodes {
@@ -328,7 +348,7 @@ fn export(a: ExportArgs) -> Result<()> {
     let ckpt = checkpoint::resolve(&a.checkpoint)?;
     let config = checkpoint::config(&ckpt)?;
     // The track only sizes the observation codec; the weights do not depend on it.
-    let mut agent = Agent::new(&config, load_track("austria")?, 0)?;
+    let mut agent = Agent::new(&config, load_track("austria", None)?, 0)?;
     checkpoint::load_weights(&ckpt, &mut agent, false)
         .with_context(|| format!("loading {}", ckpt.display()))?;
     let bytes = checkpoint::export_policy(&agent, &ckpt, &a.out)?;
@@ -349,19 +369,15 @@ struct Invocation {
     git_commit: String,
     git_dirty: bool,
     track: String,
+    /// `--start`, for a ROS map track.
+    #[serde(default)]
+    start: Option<String>,
     seed: u64,
     resume: bool,
     unix_time: u64,
     /// The arithmetic the products ran in (`train.compute` resolved on this machine).
     #[serde(default)]
     compute: String,
-}
-
-fn git(args: &[&str]) -> Option<String> {
-    let out = std::process::Command::new("git").args(args).output().ok()?;
-    out.status
-        .success()
-        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
 /// On resume, refuses a track or seed other than the run's first invocation's.
@@ -373,13 +389,19 @@ fn check_resume(a: &TrainArgs) -> Result<()> {
             .into_iter()
             .next()
             .context("invocations.jsonl is empty")?;
-        if first.track != a.track || first.seed != a.seed {
+        if first.track != a.track || first.seed != a.seed || first.start != a.start {
+            let start = |s: &Option<String>| {
+                s.as_ref()
+                    .map_or(String::new(), |s| format!(" --start {s}"))
+            };
             bail!(
-                "{} was started with --track {} --seed {}; resume it with the same (got --track {} --seed {})",
+                "{} was started with --track {}{} --seed {}; resume it with the same (got --track {}{} --seed {})",
                 a.out.display(),
                 first.track,
+                start(&first.start),
                 first.seed,
                 a.track,
+                start(&a.start),
                 a.seed
             );
         }
@@ -391,18 +413,17 @@ fn check_resume(a: &TrainArgs) -> Result<()> {
 /// `<out>/invocations.jsonl`; called once the agent exists (it sets the compute mode).
 fn record_invocation(a: &TrainArgs) -> Result<()> {
     let path = a.out.join("invocations.jsonl");
+    let origin = eval::Provenance::capture();
     let line = Invocation {
-        argv: std::env::args().collect(),
-        cwd: std::env::current_dir()?.display().to_string(),
-        git_commit: git(&["rev-parse", "HEAD"]).unwrap_or_else(|| "unknown".into()),
-        git_dirty: git(&["status", "--porcelain", "--untracked-files=no"])
-            .is_some_and(|s| !s.is_empty()),
+        argv: origin.argv,
+        cwd: origin.cwd,
+        git_commit: origin.git_commit,
+        git_dirty: origin.git_dirty,
         track: a.track.clone(),
+        start: a.start.clone(),
         seed: a.seed,
         resume: a.resume,
-        unix_time: std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs()),
+        unix_time: origin.unix_time,
         compute: nn::compute::active().name().to_string(),
     };
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
@@ -411,7 +432,7 @@ fn record_invocation(a: &TrainArgs) -> Result<()> {
 }
 
 fn record(a: RecordArgs) -> Result<()> {
-    let track = load_track(&a.track)?;
+    let track = load_track(&a.track, a.start.as_deref())?;
     let mut agent = load_agent(&a.checkpoint, track.clone())?;
     agent.set_eval_action(a.action.modes()[0]);
     let protocol = eval_protocol(&agent.config);

@@ -117,6 +117,20 @@ pub struct Chart {
     pub panels: Vec<Panel>,
 }
 
+/// What [`Chart::synthetic`] puts before the title of a chart of made-up data.
+pub const SYNTHETIC_TITLE: &str = "SYNTHETIC DATA — ";
+
+impl Chart {
+    /// The same chart marked as drawn from made-up data: its title starts with
+    /// [`SYNTHETIC_TITLE`], so the image itself says so wherever it is shown.
+    pub fn synthetic(mut self) -> Self {
+        if !self.title.starts_with(SYNTHETIC_TITLE) {
+            self.title.insert_str(0, SYNTHETIC_TITLE);
+        }
+        self
+    }
+}
+
 /// An output format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {

@@ -91,6 +91,20 @@ fn writes_svg_and_png_with_labels() {
 }
 
 #[test]
+fn a_chart_of_made_up_data_says_so_in_its_title() {
+    let dir = temp_dir("synthetic");
+    let marked = synthetic_chart().synthetic().synthetic();
+    assert_eq!(marked.title, format!("{SYNTHETIC_TITLE}Figure 4: Austria"));
+    let files = write(&marked, &dir.join("fig4"), &[Format::Svg]).unwrap();
+    let svg = std::fs::read_to_string(&files[0]).unwrap();
+    assert!(svg.contains("SYNTHETIC DATA — Figure 4: Austria"), "{svg}");
+    let files = write(&synthetic_chart(), &dir.join("real"), &[Format::Svg]).unwrap();
+    let svg = std::fs::read_to_string(&files[0]).unwrap();
+    assert!(!svg.contains("SYNTHETIC"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn a_chart_without_panels_is_an_error() {
     let chart = Chart {
         title: "empty".into(),

@@ -8,11 +8,13 @@ mod bernoulli;
 mod categorical;
 mod normal;
 mod tanh_normal;
+mod two_hot;
 
 pub use bernoulli::Bernoulli;
 pub use categorical::Categorical;
 pub use normal::Normal;
 pub use tanh_normal::TanhNormal;
+pub use two_hot::{two_hot, uniform_bins, TwoHot};
 
 /// `ln √(2π)`.
 pub(crate) const HALF_LN_2PI: f32 = 0.918_938_5;

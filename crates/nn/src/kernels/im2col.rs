@@ -82,6 +82,15 @@ fn im2col_body(img: &[f32], g: &ConvGeom, cols: &mut [f32]) {
     }
 }
 
+/// Unfolds consecutive images (`h·w·c` values each) into their columns, image after image, as
+/// many images as `cols` holds columns for.
+pub fn im2col_images(images: &[f32], g: &ConvGeom, cols: &mut [f32]) {
+    let hwc = g.h * g.w * g.c;
+    for (i, c) in cols.chunks_exact_mut(g.cols_per_image()).enumerate() {
+        im2col(&images[i * hwc..][..hwc], g, c);
+    }
+}
+
 /// Rows `first..` of the columns of consecutive images (`h·w·c` values each), as many rows as
 /// `out` holds: the rows of the product that the bf16 convolutions generate on demand.
 pub fn im2col_rows(images: &[f32], g: &ConvGeom, first: usize, out: &mut [f32]) {
@@ -147,6 +156,22 @@ pub fn col2im(cols: &[f32], g: &ConvGeom, img: &mut [f32]) {
         #[inline(always)]
         || col2im_body(cols, g, img),
     );
+}
+
+/// Folds the columns of consecutive images back into them (`h·w·c` values each, as many as
+/// `images` holds), calling `then` on each image as soon as it is complete, while it is in
+/// cache.
+pub fn col2im_images(
+    cols: &[f32],
+    g: &ConvGeom,
+    images: &mut [f32],
+    mut then: impl FnMut(&mut [f32]),
+) {
+    let cpi = g.cols_per_image();
+    for (i, img) in images.chunks_exact_mut(g.h * g.w * g.c).enumerate() {
+        col2im(&cols[i * cpi..][..cpi], g, img);
+        then(img);
+    }
 }
 
 #[inline(always)]

@@ -60,21 +60,15 @@ impl Conv2dConfig {
     #[track_caller]
     pub fn init(&self, store: &mut ParamStore, name: &str, rng: &mut impl Rng) -> Conv2d {
         let k2 = self.kernel * self.kernel;
-        let (fi, fo) = (self.c_in * k2, self.c_out * k2);
-        let w = self.init.tensor(
-            &[self.c_out, self.kernel, self.kernel, self.c_in],
-            fi,
-            fo,
+        let (weight, bias) = register(
+            store,
+            name,
+            self.init,
+            [self.c_out, self.kernel, self.kernel, self.c_in],
+            (self.c_in * k2, self.c_out * k2),
+            self.bias.then_some(self.c_out),
             rng,
         );
-        let weight = store.add(format!("{name}/weight"), w);
-        let bias = self.bias.then(|| {
-            let b = match self.init {
-                Init::TorchDefault => Init::TorchDefault.tensor(&[self.c_out], fi, fo, rng),
-                _ => Tensor::zeros([self.c_out]),
-            };
-            store.add(format!("{name}/bias"), b)
-        });
         Conv2d {
             weight,
             bias,
@@ -85,6 +79,36 @@ impl Conv2dConfig {
             relu: self.relu,
         }
     }
+}
+
+/// Registers a convolution's `{name}/weight` (`dims`, drawn from `init` with fans
+/// `(fan_in, fan_out)`) and, when `bias` gives the output channels `c_out`, `{name}/bias`
+/// `[c_out]`: zeros, or PyTorch's default drawn after the weight for [`Init::TorchDefault`].
+///
+/// # Panics
+/// If a name is already in the store.
+#[track_caller]
+pub(super) fn register(
+    store: &mut ParamStore,
+    name: &str,
+    init: Init,
+    dims: [usize; 4],
+    (fan_in, fan_out): (usize, usize),
+    bias: Option<usize>,
+    rng: &mut impl Rng,
+) -> (ParamId, Option<ParamId>) {
+    let weight = store.add(
+        format!("{name}/weight"),
+        init.tensor(&dims, fan_in, fan_out, rng),
+    );
+    let bias = bias.map(|c_out| {
+        let b = match init {
+            Init::TorchDefault => Init::TorchDefault.tensor(&[c_out], fan_in, fan_out, rng),
+            _ => Tensor::zeros([c_out]),
+        };
+        store.add(format!("{name}/bias"), b)
+    });
+    (weight, bias)
 }
 
 /// A 2-D convolution.

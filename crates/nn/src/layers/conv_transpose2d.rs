@@ -3,7 +3,7 @@
 use rand::Rng;
 
 use super::Init;
-use crate::{ConvParams, ParamId, ParamStore, Tensor, Var};
+use crate::{ConvParams, ParamId, ParamStore, Var};
 
 /// Configuration of a [`ConvTranspose2d`] layer (square kernel).
 #[derive(Clone, Copy, Debug)]
@@ -68,20 +68,15 @@ impl ConvTranspose2dConfig {
             Init::TorchDefault => (self.c_out * k2, self.c_in * k2),
             _ => (self.c_in * k2, self.c_out * k2),
         };
-        let w = self.init.tensor(
-            &[self.c_in, self.kernel, self.kernel, self.c_out],
-            fi,
-            fo,
+        let (weight, bias) = super::conv2d::register(
+            store,
+            name,
+            self.init,
+            [self.c_in, self.kernel, self.kernel, self.c_out],
+            (fi, fo),
+            self.bias.then_some(self.c_out),
             rng,
         );
-        let weight = store.add(format!("{name}/weight"), w);
-        let bias = self.bias.then(|| {
-            let b = match self.init {
-                Init::TorchDefault => Init::TorchDefault.tensor(&[self.c_out], fi, fo, rng),
-                _ => Tensor::zeros([self.c_out]),
-            };
-            store.add(format!("{name}/bias"), b)
-        });
         ConvTranspose2d {
             weight,
             bias,

@@ -7,18 +7,15 @@
 //! operand is `cols` unfold the patches straight into the AMX tiles ([`super::conv_bf16`]).
 
 use super::conv_bf16::{unfolded_times_weight_t, weight_grad};
+use super::conv_plumbing::{
+    gradients, images_per_chunk, mask_by_output, output_with_bias, per_image, relu_in_place,
+    scratch, worker_par,
+};
 use crate::compute::uses_tiles;
-use crate::kernels::column_sums::column_sums;
 use crate::kernels::gemm::{gemm, Trans};
-use crate::kernels::im2col::{col2im, im2col, ConvGeom};
+use crate::kernels::im2col::{col2im_images, im2col_images, ConvGeom};
 use crate::kernels::par_loop::split_items;
-use crate::kernels::simd::widest;
-use crate::threads::par_for;
 use crate::{Op, Tensor, Var};
-use faer::Par;
-
-/// Target size (values) of one chunk of unfolded columns.
-pub(crate) const CHUNK_VALUES: usize = 1 << 20;
 
 /// Stride and zero padding of a convolution.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -39,31 +36,6 @@ pub struct Conv2dOp {
     pub relu: bool,
 }
 
-/// `max(v, 0)` in place.
-pub(crate) fn relu_in_place(v: &mut [f32]) {
-    widest(
-        #[inline(always)]
-        || v.iter_mut().for_each(|x| *x = x.max(0.0)),
-    );
-}
-
-/// `g ⊙ [y > 0]` into `dst`.
-pub(crate) fn mask_by_output(dst: &mut [f32], g: &[f32], y: &[f32]) {
-    widest(
-        #[inline(always)]
-        || {
-            for ((d, &g), &y) in dst.iter_mut().zip(g).zip(y) {
-                *d = if y > 0.0 { g } else { 0.0 };
-            }
-        },
-    );
-}
-
-/// Column sums of `g ⊙ [y > 0]` (or of `g` without the mask).
-pub(crate) fn bias_grad(g: &[f32], y: &[f32], width: usize, relu: bool) -> Vec<f32> {
-    column_sums(g, relu.then_some(y), width)
-}
-
 fn geometry(x: &Tensor, w: &Tensor, p: ConvParams) -> (usize, ConvGeom, usize) {
     let (xd, wd) = (x.dims(), w.dims());
     assert!(
@@ -75,26 +47,6 @@ fn geometry(x: &Tensor, w: &Tensor, p: ConvParams) -> (usize, ConvGeom, usize) {
         ConvGeom::new(xd[1], xd[2], xd[3], wd[1], p.stride, p.pad),
         wd[0],
     )
-}
-
-/// How many of `n` images to unfold at a time: at most [`CHUNK_VALUES`] values of columns, and
-/// a number of chunks that the threads share evenly (512 images of 3,200 values would otherwise
-/// be chunks of 327 and 185 images, one thread idle for a third of the time).
-pub(crate) fn images_per_chunk(n: usize, values_per_image: usize) -> usize {
-    let most = (CHUNK_VALUES / values_per_image.max(1)).max(1);
-    let workers = crate::threads::threads().max(1);
-    let chunks = n.div_ceil(most).next_multiple_of(workers);
-    n.div_ceil(chunks.max(1)).clamp(1, most)
-}
-
-/// Adds per-worker partial sums in order.
-pub(crate) fn reduce_partials(parts: Vec<Option<Vec<f32>>>) -> Option<Vec<f32>> {
-    let mut it = parts.into_iter().flatten();
-    let mut acc = it.next()?;
-    for p in it {
-        acc.iter_mut().zip(&p).for_each(|(a, b)| *a += b);
-    }
-    Some(acc)
 }
 
 impl Op for Conv2dOp {
@@ -109,27 +61,13 @@ impl Op for Conv2dOp {
             g.h * g.w * g.c,
             g.cols_per_image(),
         );
-        let mut y = vec![0.0; n * pix * c_out];
-        if let Some(b) = x.get(2) {
-            assert_eq!(
-                b.numel(),
-                c_out,
-                "op `conv2d`: bias {:?} for {c_out} output channels",
-                b.shape()
-            );
-            y.chunks_exact_mut(c_out)
-                .for_each(|r| r.copy_from_slice(b.data()));
-        }
+        let mut y = output_with_bias("conv2d", n * pix * c_out, x.get(2).copied(), c_out);
         let per = images_per_chunk(n, cpi);
         let (xd, wd, has_bias) = (x[0].data(), x[1].data(), x.len() > 2);
         split_items(n, per, &mut y, pix * c_out, |range, y| {
-            let par = if range.len() == n {
-                par_for(2 * n * pix * k * c_out)
-            } else {
-                Par::Seq
-            };
+            let par = worker_par(range.len(), n, 2 * n * pix * k * c_out);
             let bf16 = uses_tiles(per.min(range.len()) * pix, k, c_out);
-            let mut cols = vec![0.0; if bf16 { 0 } else { per.min(range.len()) * cpi }];
+            let mut cols = scratch(!bf16, per.min(range.len()) * cpi);
             for i0 in range.clone().step_by(per) {
                 let m = per.min(range.end - i0);
                 let rows = m * pix;
@@ -139,9 +77,7 @@ impl Op for Conv2dOp {
                     unfolded_times_weight_t(out, has_bias, images, &g, wd, c_out, par.degree());
                 } else {
                     let cols = &mut cols[..m * cpi];
-                    for (i, c) in cols.chunks_exact_mut(cpi).enumerate() {
-                        im2col(&xd[(i0 + i) * hwc..][..hwc], &g, c);
-                    }
+                    im2col_images(&xd[i0 * hwc..][..m * hwc], &g, cols);
                     gemm(
                         out,
                         cols,
@@ -181,39 +117,18 @@ impl Op for Conv2dOp {
         let mut gx = needs[0].then(|| vec![0.0; xd.len()]);
         let need_w = needs[1];
         let per = images_per_chunk(n, cpi);
-        let (gx_buf, gx_per): (&mut [f32], usize) = match gx.as_mut() {
-            Some(v) => (v.as_mut_slice(), hwc),
-            None => (&mut [], 0),
-        };
+        let (gx_buf, gx_per) = per_image(&mut gx, hwc);
         // Each worker sums its own weight gradient; the sums are added in worker order.
         let partial_gw = split_items(n, per, gx_buf, gx_per, |range, gx| {
-            let par = if range.len() == n {
-                par_for(2 * n * pix * k * c_out)
-            } else {
-                Par::Seq
-            };
+            let par = worker_par(range.len(), n, 2 * n * pix * k * c_out);
             let mut gw = need_w.then(|| vec![0.0; wd.len()]);
             // In bf16 the weight gradient unfolds patches straight into the tiles; the input
             // gradient goes through the columns in both modes (folding the product's blocks
             // straight into the images measured slower).
             let bf16 = uses_tiles(per.min(range.len()) * pix, k, c_out);
             let needs_cols = !bf16 || !gx.is_empty();
-            let mut cols = vec![
-                0.0;
-                if needs_cols {
-                    per.min(range.len()) * cpi
-                } else {
-                    0
-                }
-            ];
-            let mut masked = vec![
-                0.0;
-                if self.relu {
-                    per.min(range.len()) * pix * c_out
-                } else {
-                    0
-                }
-            ];
+            let mut cols = scratch(needs_cols, per.min(range.len()) * cpi);
+            let mut masked = scratch(self.relu, per.min(range.len()) * pix * c_out);
             for i0 in range.clone().step_by(per) {
                 let m = per.min(range.end - i0);
                 let rows = m * pix;
@@ -232,9 +147,7 @@ impl Op for Conv2dOp {
                         let images = &xd[i0 * hwc..][..m * hwc];
                         weight_grad(gw, accumulate, g_chunk, c_out, images, &g, par.degree());
                     } else {
-                        for (i, c) in cols.chunks_exact_mut(cpi).enumerate() {
-                            im2col(&xd[(i0 + i) * hwc..][..hwc], &g, c);
-                        }
+                        im2col_images(&xd[i0 * hwc..][..m * hwc], &g, cols);
                         gemm(
                             gw,
                             g_chunk,
@@ -263,25 +176,12 @@ impl Op for Conv2dOp {
                         par,
                     );
                     let dst = &mut gx[(i0 - range.start) * hwc..][..m * hwc];
-                    for (i, img) in dst.chunks_exact_mut(hwc).enumerate() {
-                        col2im(&cols[i * cpi..][..cpi], &g, img);
-                    }
+                    col2im_images(cols, &g, dst, |_| {});
                 }
             }
             gw
         });
-        let gw = reduce_partials(partial_gw);
-        let mut out = vec![
-            gx.map(|v| Tensor::from_vec(v, x[0].shape())),
-            gw.map(|v| Tensor::from_vec(v, x[1].shape())),
-        ];
-        if x.len() > 2 {
-            out.push(
-                needs[2]
-                    .then(|| Tensor::from_vec(bias_grad(gd, yd, c_out, self.relu), x[2].shape())),
-            );
-        }
-        out
+        gradients(x, needs, gx, partial_gw, gd, yd, c_out, self.relu)
     }
 }
 
@@ -292,14 +192,11 @@ impl<'t> Var<'t> {
     /// If the shapes do not fit (rank, channels, square kernel, kernel larger than the input).
     #[track_caller]
     pub fn conv2d(self, weight: Var<'t>, bias: Option<Var<'t>>, params: ConvParams) -> Var<'t> {
-        self.conv2d_op(
-            weight,
-            bias,
-            Conv2dOp {
-                params,
-                relu: false,
-            },
-        )
+        let op = Conv2dOp {
+            params,
+            relu: false,
+        };
+        self.apply_conv(op, weight, bias)
     }
 
     /// `relu(conv2d(..))` as one op.
@@ -313,15 +210,7 @@ impl<'t> Var<'t> {
         bias: Option<Var<'t>>,
         params: ConvParams,
     ) -> Var<'t> {
-        self.conv2d_op(weight, bias, Conv2dOp { params, relu: true })
-    }
-
-    #[track_caller]
-    fn conv2d_op(self, weight: Var<'t>, bias: Option<Var<'t>>, op: Conv2dOp) -> Var<'t> {
-        match bias {
-            Some(b) => self.apply(op, &[weight, b]),
-            None => self.apply(op, &[weight]),
-        }
+        self.apply_conv(Conv2dOp { params, relu: true }, weight, bias)
     }
 }
 

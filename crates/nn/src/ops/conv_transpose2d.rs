@@ -5,17 +5,17 @@
 //! `∂L/∂x = D·Wᵀ`, `∂L/∂W = xᵀ·D`, `∂L/∂b = Σ_pixels G`. In bf16 mode the backward products
 //! unfold `D` straight into the AMX tiles instead of storing it ([`super::conv_bf16`]).
 
-use super::conv2d::{
-    bias_grad, images_per_chunk, mask_by_output, reduce_partials, relu_in_place, ConvParams,
-};
+use super::conv2d::ConvParams;
 use super::conv_bf16::{unfolded_times_weight_t, weight_grad};
+use super::conv_plumbing::{
+    gradients, images_per_chunk, mask_by_output, output_with_bias, per_image, relu_in_place,
+    scratch, worker_par,
+};
 use crate::compute::uses_tiles;
 use crate::kernels::gemm::{gemm, Trans};
-use crate::kernels::im2col::{col2im, im2col, ConvGeom};
+use crate::kernels::im2col::{col2im_images, im2col, ConvGeom};
 use crate::kernels::par_loop::split_items;
-use crate::threads::par_for;
 use crate::{Op, Tensor, Var};
-use faer::Par;
 
 /// ConvTranspose2d op: inputs `x [N, H, W, C_in]`, `w [C_in, k, k, C_out]`, optional `b [C_out]`;
 /// output `[N, OH, OW, C_out]` with `OH = (H − 1)·stride − 2·pad + k + output_pad`.
@@ -59,25 +59,11 @@ impl Op for ConvTranspose2dOp {
             g.h * g.w * c_out,
             g.cols_per_image(),
         );
-        let mut y = vec![0.0; n * out_img];
-        if let Some(b) = x.get(2) {
-            assert_eq!(
-                b.numel(),
-                c_out,
-                "op `conv_transpose2d`: bias {:?} for {c_out} output channels",
-                b.shape()
-            );
-            y.chunks_exact_mut(c_out)
-                .for_each(|r| r.copy_from_slice(b.data()));
-        }
+        let mut y = output_with_bias("conv_transpose2d", n * out_img, x.get(2).copied(), c_out);
         let per = images_per_chunk(n, cpi);
         let (xd, wd) = (x[0].data(), x[1].data());
         split_items(n, per, &mut y, out_img, |range, y| {
-            let par = if range.len() == n {
-                par_for(2 * n * pix_in * k * c_in)
-            } else {
-                Par::Seq
-            };
+            let par = worker_par(range.len(), n, 2 * n * pix_in * k * c_in);
             let mut cols = vec![0.0; per.min(range.len()) * cpi];
             for i0 in range.clone().step_by(per) {
                 let m = per.min(range.end - i0);
@@ -97,12 +83,11 @@ impl Op for ConvTranspose2dOp {
                     par,
                 );
                 let dst = &mut y[(i0 - range.start) * out_img..][..m * out_img];
-                for (i, img) in dst.chunks_exact_mut(out_img).enumerate() {
-                    col2im(&cols[i * cpi..][..cpi], &g, img);
+                col2im_images(cols, &g, dst, |img| {
                     if self.relu {
                         relu_in_place(img);
                     }
-                }
+                });
             }
         });
         Tensor::from_vec(y, [n, g.h, g.w, c_out])
@@ -126,30 +111,16 @@ impl Op for ConvTranspose2dOp {
         let mut gx = needs[0].then(|| vec![0.0; xd.len()]);
         let need_w = needs[1];
         let per = images_per_chunk(n, cpi);
-        let (gx_buf, gx_per): (&mut [f32], usize) = match gx.as_mut() {
-            Some(v) => (v.as_mut_slice(), pix_in * c_in),
-            None => (&mut [], 0),
-        };
+        let (gx_buf, gx_per) = per_image(&mut gx, pix_in * c_in);
         // Each worker sums its own weight gradient; the sums are added in worker order.
         let partial_gw = split_items(n, per, gx_buf, gx_per, |range, gx| {
-            let par = if range.len() == n {
-                par_for(2 * n * pix_in * k * c_in)
-            } else {
-                Par::Seq
-            };
+            let par = worker_par(range.len(), n, 2 * n * pix_in * k * c_in);
             let mut gw = need_w.then(|| vec![0.0; wd.len()]);
             let bf16 = uses_tiles(per.min(range.len()) * pix_in, k, c_in);
             if bf16 {
                 // The unfolded gradient is generated twice (once per product) from the masked
                 // output gradient of the chunk, instead of being stored.
-                let mut masked = vec![
-                    0.0;
-                    if self.relu {
-                        per.min(range.len()) * out_img
-                    } else {
-                        0
-                    }
-                ];
+                let mut masked = scratch(self.relu, per.min(range.len()) * out_img);
                 for i0 in range.clone().step_by(per) {
                     let m = per.min(range.end - i0);
                     let rows = m * pix_in;
@@ -173,7 +144,7 @@ impl Op for ConvTranspose2dOp {
                 return gw;
             }
             let mut cols = vec![0.0; per.min(range.len()) * cpi];
-            let mut masked = vec![0.0; if self.relu { out_img } else { 0 }];
+            let mut masked = scratch(self.relu, out_img);
             for i0 in range.clone().step_by(per) {
                 let m = per.min(range.end - i0);
                 let rows = m * pix_in;
@@ -220,18 +191,7 @@ impl Op for ConvTranspose2dOp {
             }
             gw
         });
-        let gw = reduce_partials(partial_gw);
-        let mut out = vec![
-            gx.map(|v| Tensor::from_vec(v, x[0].shape())),
-            gw.map(|v| Tensor::from_vec(v, x[1].shape())),
-        ];
-        if x.len() > 2 {
-            out.push(
-                needs[2]
-                    .then(|| Tensor::from_vec(bias_grad(gd, yd, c_out, self.relu), x[2].shape())),
-            );
-        }
-        out
+        gradients(x, needs, gx, partial_gw, gd, yd, c_out, self.relu)
     }
 }
 
@@ -249,15 +209,12 @@ impl<'t> Var<'t> {
         params: ConvParams,
         output_pad: usize,
     ) -> Var<'t> {
-        self.conv_transpose2d_op(
-            weight,
-            bias,
-            ConvTranspose2dOp {
-                params,
-                output_pad,
-                relu: false,
-            },
-        )
+        let op = ConvTranspose2dOp {
+            params,
+            output_pad,
+            relu: false,
+        };
+        self.apply_conv(op, weight, bias)
     }
 
     /// `relu(conv_transpose2d(..))` as one op.
@@ -272,28 +229,12 @@ impl<'t> Var<'t> {
         params: ConvParams,
         output_pad: usize,
     ) -> Var<'t> {
-        self.conv_transpose2d_op(
-            weight,
-            bias,
-            ConvTranspose2dOp {
-                params,
-                output_pad,
-                relu: true,
-            },
-        )
-    }
-
-    #[track_caller]
-    fn conv_transpose2d_op(
-        self,
-        weight: Var<'t>,
-        bias: Option<Var<'t>>,
-        op: ConvTranspose2dOp,
-    ) -> Var<'t> {
-        match bias {
-            Some(b) => self.apply(op, &[weight, b]),
-            None => self.apply(op, &[weight]),
-        }
+        let op = ConvTranspose2dOp {
+            params,
+            output_pad,
+            relu: true,
+        };
+        self.apply_conv(op, weight, bias)
     }
 }
 

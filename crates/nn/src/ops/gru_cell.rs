@@ -258,21 +258,38 @@ pub fn gru_cell<'t>(
     tape.apply(op, &[x, h, w_ih, w_hh, b_ih, b_hh])
 }
 
+/// The same step as [`gru_cell`] composed from elementary ops (about fifteen of them, each with
+/// its own pass over the data): the reference the fused op is tested against.
+///
+/// # Panics
+/// As [`gru_cell`].
+#[track_caller]
+pub fn gru_cell_composed<'t>(
+    x: Var<'t>,
+    h: Var<'t>,
+    w_ih: Var<'t>,
+    w_hh: Var<'t>,
+    b_ih: Var<'t>,
+    b_hh: Var<'t>,
+) -> Var<'t> {
+    let hd = h.shape().last();
+    let gi = x.linear(w_ih, Some(b_ih)).split_last(&[hd, hd, hd]);
+    let gh = h.linear(w_hh, Some(b_hh)).split_last(&[hd, hd, hd]);
+    let r = (gi[0] + gh[0]).sigmoid();
+    let z = (gi[1] + gh[1]).sigmoid();
+    let n = (gi[2] + r * gh[2]).tanh();
+    // (1 − z) ⊙ n + z ⊙ h = n + z ⊙ (h − n)
+    n + z * (h - n)
+}
+
 #[cfg(test)]
 mod tests {
-    use super::gru_cell;
+    use super::{gru_cell, gru_cell_composed};
     use crate::gradcheck::*;
     use crate::{concat, Var};
 
-    // The same step from elementary ops, as a reference.
     fn composite<'t>(v: &[Var<'t>]) -> Var<'t> {
-        let hd = v[1].shape().last();
-        let gi = v[0].linear(v[2], Some(v[4])).split_last(&[hd, hd, hd]);
-        let gh = v[1].linear(v[3], Some(v[5])).split_last(&[hd, hd, hd]);
-        let r = (gi[0] + gh[0]).sigmoid();
-        let z = (gi[1] + gh[1]).sigmoid();
-        let n = (gi[2] + r * gh[2]).tanh();
-        n + z * (v[1] - n)
+        gru_cell_composed(v[0], v[1], v[2], v[3], v[4], v[5])
     }
 
     fn inputs() -> Vec<crate::Tensor> {

@@ -49,12 +49,13 @@ pub struct VehicleParams {
 
 impl Default for VehicleParams {
     fn default() -> Self {
+        let lr = 0.17145;
         Self {
             mu: 1.0489,
             cs_front: 4.718,
             cs_rear: 5.4562,
             lf: 0.15875,
-            lr: 0.17145,
+            lr,
             cg_height: 0.074,
             mass: 3.74,
             inertia: 0.04712,
@@ -66,7 +67,7 @@ impl Default for VehicleParams {
             kinematic_below: 0.5,
             length: 0.58,
             width: 0.31,
-            lidar_offset: 0.265 - 0.17145,
+            lidar_offset: 0.265 - lr,
         }
     }
 }

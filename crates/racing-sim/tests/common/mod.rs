@@ -1,4 +1,4 @@
-//! Shared test fixtures: a synthetic circular track and a simple centreline follower.
+//! Shared test fixtures: scratch directories, a ring track and a simple centreline follower.
 
 #![allow(dead_code)]
 
@@ -19,24 +19,9 @@ pub fn scratch_dir(tag: &str) -> PathBuf {
     dir
 }
 
-/// A counter-clockwise circular track of centreline radius `radius` and width `width`.
-pub fn circle_track(tag: &str, radius: f32, width: f32) -> Arc<Track> {
-    let dir = scratch_dir(tag);
-    let path = dir.join("circle.csv");
-    let mut csv = String::from("# x_m,y_m,w_tr_right_m,w_tr_left_m\n");
-    let n = 400;
-    for k in 0..n {
-        let a = k as f32 / n as f32 * std::f32::consts::TAU - std::f32::consts::FRAC_PI_2;
-        csv += &format!(
-            "{},{},{},{}\n",
-            radius * a.cos(),
-            radius * a.sin(),
-            0.5 * width,
-            0.5 * width
-        );
-    }
-    std::fs::write(&path, csv).unwrap();
-    Arc::new(Track::from_centreline_csv(&path, 0.05).unwrap())
+/// The ring track of centreline radius `radius` and width `width`, driven counter-clockwise.
+pub fn ring_track(radius: f32, width: f32) -> Arc<Track> {
+    Arc::new(Track::ring(radius - 0.5 * width, radius + 0.5 * width, 0.05).unwrap())
 }
 
 /// Follows the centreline with a look-ahead point (uses the pose; for tests only).

@@ -13,7 +13,10 @@
 //! lateral, longitudinal, heading and speed errors, on inputs and input changes; hard bounds on
 //! steering angle and rate, acceleration and speed; soft track half-planes with a slack penalty;
 //! (4) the first input `(a, δ)` becomes the action, `steering = δ / max_steer`,
-//! `motor = a / car_accel` (the motor command is an acceleration request).
+//! `motor = a / max_accel` (the motor command is an acceleration request).
+//!
+//! The car's wheelbase, `l_r`, steering angle and rate limits and full-command acceleration come
+//! from its [`VehicleParams`]: the default car, or the environment's with [`Mpc::with_vehicle`].
 //!
 //! A solve that Clarabel does not report as solved (infeasible, iteration or time limit,
 //! numerical error) falls back to the previous plan while it lasts, else to braking with the
@@ -29,6 +32,7 @@ use std::time::Instant;
 
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus};
 use racing_sim::glam::Vec2;
+use racing_sim::vehicle::VehicleParams;
 use racing_sim::{Action, Obs, Policy, Track};
 
 use super::path::{rear_axle, wrap_angle, ReferencePath};
@@ -84,30 +88,24 @@ impl Default for MpcWeights {
     }
 }
 
-/// Hard bounds of the QP.
+/// Hard bounds of the QP that the controller chooses. The steering angle and rate bounds are the
+/// car's own limits, from its [`VehicleParams`] (see [`qp::MpcProblem`]).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MpcBounds {
-    /// `|δ| ≤ max_steer` (rad). Default 0.4189, the car's limit.
-    pub max_steer: f64,
-    /// `|δ_{k+1} − δ_k| ≤ max_steer_rate · dt` (rad/s), also from the measured angle.
-    /// Default 3.2, the car's servo rate.
-    pub max_steer_rate: f64,
     /// `a ≤ max_accel` (m/s²). Default 5.
     pub max_accel: f64,
     /// `a ≥ −max_brake` (m/s²). Default 6.
     pub max_brake: f64,
     /// `v ≥ min_speed` (m/s) for the predicted states. Default 0.
     pub min_speed: f64,
-    /// `v ≤ max_speed` (m/s) for the predicted states. Default 5, the car's top speed.
+    /// `v ≤ max_speed` (m/s) for the predicted states. Default 5.
     pub max_speed: f64,
 }
 
 impl Default for MpcBounds {
     fn default() -> Self {
         Self {
-            max_steer: 0.4189,
-            max_steer_rate: 3.2,
             max_accel: 5.0,
             max_brake: 6.0,
             min_speed: 0.0,
@@ -126,16 +124,8 @@ pub struct MpcParams {
     pub dt: f64,
     /// Control period of the environment (s), to shift the previous plan. Default 0.03.
     pub control_period: f64,
-    /// Wheelbase L (m). Default 0.3302.
-    pub wheelbase: f64,
-    /// Centre of gravity to rear axle l_r (m). Default 0.17145.
-    pub lr: f32,
-    /// Acceleration of a full motor command (m/s²), to map `a` to the motor. Default 9.51.
-    pub car_accel: f64,
-    /// Wheel angle of a full steering command (rad), to map `δ` to the steering. Default 0.4189.
-    pub car_max_steer: f64,
-    /// Distance kept between the rear-axle path and the walls (m): half the car width (0.155)
-    /// plus room for the body ahead of the axle and for tracking error. Default 0.3.
+    /// Distance kept between the rear-axle path and the walls (m): half the default car's width
+    /// (0.155) plus room for the body ahead of the axle and for tracking error. Default 0.3.
     pub margin: f64,
     /// QP solves per step; more than one re-linearises about the new solution. Default 1.
     pub iterations: usize,
@@ -160,10 +150,6 @@ impl Default for MpcParams {
             horizon: 15,
             dt: 0.06,
             control_period: 0.03,
-            wheelbase: 0.3302,
-            lr: 0.17145,
-            car_accel: 9.51,
-            car_max_steer: 0.4189,
             margin: 0.3,
             iterations: 1,
             time_limit: 0.025,
@@ -225,6 +211,7 @@ impl SolveTimeStats {
 #[derive(Clone, Debug)]
 pub struct Mpc {
     params: MpcParams,
+    vehicle: VehicleParams,
     path: ReferencePath,
     plan: Option<Plan>,
     fallbacks: u32,
@@ -233,11 +220,12 @@ pub struct Mpc {
 }
 
 impl Mpc {
-    /// A driver following `track`'s centreline.
+    /// A driver of the default car following `track`'s centreline.
     pub fn new(params: MpcParams, track: Arc<Track>) -> Self {
         let path = ReferencePath::new(track, &params.profile);
         Self {
             params,
+            vehicle: VehicleParams::default(),
             path,
             plan: None,
             fallbacks: 0,
@@ -246,9 +234,31 @@ impl Mpc {
         }
     }
 
+    /// The same driver for the car `vehicle` (its wheelbase, `l_r`, steering limits and
+    /// full-command acceleration).
+    pub fn with_vehicle(mut self, vehicle: &VehicleParams) -> Self {
+        self.vehicle = vehicle.clone();
+        self
+    }
+
     /// The parameters.
     pub fn params(&self) -> &MpcParams {
         &self.params
+    }
+
+    /// The car driven.
+    pub fn vehicle(&self) -> &VehicleParams {
+        &self.vehicle
+    }
+
+    /// Wheelbase `L` (m) of the model.
+    fn wheelbase(&self) -> f64 {
+        self.vehicle.wheelbase() as f64
+    }
+
+    /// The car's steering limit `|δ| ≤ max_steer` (rad).
+    fn max_steer(&self) -> f64 {
+        self.vehicle.max_steer as f64
     }
 
     /// Steps whose QP failed and fell back, this episode.
@@ -283,7 +293,7 @@ impl Mpc {
         let foot = c.point_at(proj.s);
         let (wl, wr) = c.widths_at(proj.s);
         let heading = psi + wrap_angle(proj.heading - psi as f32) as f64;
-        let steer = (self.params.wheelbase * c.curvature_at(proj.s) as f64).atan();
+        let steer = (self.wheelbase() * c.curvature_at(proj.s) as f64).atan();
         let m = self.params.margin;
         let r = StageReference {
             point: [foot.x as f64, foot.y as f64],
@@ -305,7 +315,8 @@ impl Mpc {
         guess: Option<&[Input]>,
     ) -> (Vec<StageReference>, Vec<Linearisation>) {
         let p = &self.params;
-        let (n, dt, l) = (p.horizon, p.dt, p.wheelbase);
+        let (n, dt, l) = (p.horizon, p.dt, self.wheelbase());
+        let max_steer = self.max_steer();
         let mut z = z0;
         let mut hint = hint;
         let (mut refs, mut lin) = (Vec::with_capacity(n + 1), Vec::with_capacity(n));
@@ -320,7 +331,7 @@ impl Mpc {
                 Some(g) => g[k],
                 None => {
                     let a = ((r.speed - z[2]) / dt).clamp(-p.bounds.max_brake, p.bounds.max_accel);
-                    [a, r.steer.clamp(-p.bounds.max_steer, p.bounds.max_steer)]
+                    [a, r.steer.clamp(-max_steer, max_steer)]
                 }
             };
             lin.push(model::linearise(&z, &u, dt, l));
@@ -350,7 +361,7 @@ impl Mpc {
     /// Solves the MPC for `obs`: the input `(a, δ)` to apply, or `None` if the QP failed.
     fn solve(&mut self, obs: &Obs) -> Option<Input> {
         let p = self.params.clone();
-        let rear = rear_axle(obs.pose, p.lr);
+        let rear = rear_axle(obs.pose, self.vehicle.lr);
         let hint = self.path.project(rear).index;
         let z0 = [
             rear.x as f64,
@@ -376,6 +387,8 @@ impl Mpc {
                 refs: &refs,
                 weights: &p.weights,
                 bounds: &p.bounds,
+                max_steer: self.max_steer(),
+                max_steer_rate: self.vehicle.max_steer_rate as f64,
                 dt: p.dt,
             };
             let data = qp::build(&problem);
@@ -416,10 +429,12 @@ impl Mpc {
         if let Some(u) = self.shifted_plan() {
             return u[0];
         }
-        let b = &self.params.bounds;
-        let step = b.max_steer_rate * self.params.control_period;
+        let step = self.vehicle.max_steer_rate as f64 * self.params.control_period;
         let steer = obs.steer as f64;
-        [-b.max_brake, steer - steer.clamp(-step, step)]
+        [
+            -self.params.bounds.max_brake,
+            steer - steer.clamp(-step, step),
+        ]
     }
 }
 
@@ -449,9 +464,8 @@ impl Policy for Mpc {
             }
         };
         self.solve_times.push(start.elapsed().as_secs_f64());
-        let p = &self.params;
-        let motor = (u[0] / p.car_accel).clamp(-1.0, 1.0) as f32;
-        let steering = (u[1] / p.car_max_steer).clamp(-1.0, 1.0) as f32;
+        let motor = (u[0] / self.vehicle.max_accel as f64).clamp(-1.0, 1.0) as f32;
+        let steering = (u[1] / self.max_steer()).clamp(-1.0, 1.0) as f32;
         [motor, steering]
     }
 }

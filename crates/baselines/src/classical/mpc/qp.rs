@@ -45,8 +45,13 @@ pub struct MpcProblem<'a> {
     pub refs: &'a [StageReference],
     /// Cost weights.
     pub weights: &'a MpcWeights,
-    /// Bounds.
+    /// The controller's bounds.
     pub bounds: &'a MpcBounds,
+    /// The car's steering limit, `|δ| ≤ max_steer` (rad).
+    pub max_steer: f64,
+    /// The car's steering rate limit, `|δ_{k+1} − δ_k| ≤ max_steer_rate · dt` (rad/s), also from
+    /// the measured angle.
+    pub max_steer_rate: f64,
     /// Step length (s).
     pub dt: f64,
 }
@@ -251,11 +256,11 @@ pub fn build(pb: &MpcProblem) -> QpData {
         b: Vec::new(),
         first_row: n_eq,
     };
-    let rate = bd.max_steer_rate * pb.dt;
+    let rate = pb.max_steer_rate * pb.dt;
     for k in 0..n_h {
         let (acc, steer) = (lay.u(k, 0), lay.u(k, 1));
-        g.row(&[(steer, 1.0)], bd.max_steer);
-        g.row(&[(steer, -1.0)], bd.max_steer);
+        g.row(&[(steer, 1.0)], pb.max_steer);
+        g.row(&[(steer, -1.0)], pb.max_steer);
         g.row(&[(acc, 1.0)], bd.max_accel);
         g.row(&[(acc, -1.0)], bd.max_brake);
         if k == 0 {
@@ -318,6 +323,8 @@ mod tests {
             refs: &refs,
             weights: &w,
             bounds: &b,
+            max_steer: 0.4,
+            max_steer_rate: 3.0,
             dt: 0.06,
         };
         let data = build(&pb);

@@ -1,0 +1,213 @@
+//! The learned rows of Table 5 from committed training records: the run directories under
+//! `experiments/results/dreamer/` that `dreamer train` wrote (config.toml, invocations.jsonl,
+//! eval.jsonl), matched to a method by their encoder, cell and divergence.
+//!
+//! Steps are converted to the paper's unit, simulator steps of 0.01 s (racing_dreamer counts 4
+//! per agent step at its action repeat 4; this simulator's default agent step is 3 of them), with
+//! each run's own `env.action_repeat` and `env.physics_dt`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use eval::{CurvePoint, RunDir};
+use serde::Deserialize;
+
+use crate::figure7::FROM_ABLATE;
+
+/// The paper's simulator step (s).
+const PAPER_SIM_STEP_S: f64 = 0.01;
+
+/// One run's evaluation curve, for one method and track.
+pub struct RecordCurve {
+    /// The Table 5 method.
+    pub method: &'static str,
+    /// The track's name.
+    pub track: String,
+    /// The run directory.
+    pub dir: PathBuf,
+    /// Evaluations, steps in simulator steps of 0.01 s.
+    pub curve: Vec<CurvePoint>,
+    /// When the run was started (its first invocation), seconds since the Unix epoch.
+    pub started: u64,
+}
+
+#[derive(Deserialize)]
+struct Invocation {
+    track: String,
+    seed: u64,
+    #[serde(default)]
+    unix_time: u64,
+}
+
+/// Simulator steps of 0.01 s per agent step of the run whose resolved `config.toml` is `text`:
+/// `env.action_repeat · env.physics_dt / 0.01`, with the simulator's defaults for keys it lacks.
+pub fn sim_steps_per_agent_step(text: &str) -> f64 {
+    let defaults = racing_sim::EnvParams::default();
+    let table: toml::Table = text.parse().unwrap_or_default();
+    let env = table.get("env").and_then(|e| e.as_table());
+    let get = |key: &str| env.and_then(|e| e.get(key));
+    let repeat = get("action_repeat")
+        .and_then(|v| v.as_integer())
+        .map_or(f64::from(defaults.action_repeat), |v| v as f64);
+    let dt = get("physics_dt")
+        .and_then(|v| v.as_float())
+        .unwrap_or(f64::from(defaults.physics_dt));
+    repeat * dt / PAPER_SIM_STEP_S
+}
+
+/// `curve` with agent steps turned into simulator steps of 0.01 s.
+pub fn to_sim_steps(curve: Vec<CurvePoint>, sim_per_agent: f64) -> Vec<CurvePoint> {
+    curve
+        .into_iter()
+        .map(|p| CurvePoint {
+            step: (p.step as f64 * sim_per_agent).round() as u64,
+            ..p
+        })
+        .collect()
+}
+
+/// The method of [`FROM_ABLATE`] a resolved config trains, if any.
+fn method_of(config: &toml::Table) -> Option<&'static str> {
+    let key =
+        |section: &str, key: &str| config.get(section)?.get(key)?.as_str().map(str::to_string);
+    let prefix = format!(
+        "{}-{}-{}",
+        key("model", "obs")?,
+        key("rssm", "cell")?,
+        key("rssm", "divergence")?
+    );
+    FROM_ABLATE
+        .iter()
+        .find(|(_, p)| *p == prefix)
+        .map(|(m, _)| *m)
+}
+
+/// For each method and track of `tracks`, the newest seed-0 run directly under `root` (none
+/// where there is none). Directories that are not runs of a [`FROM_ABLATE`] method are skipped;
+/// a run directory that cannot be read is an error naming it.
+pub fn newest_seed0(root: &Path, tracks: &[String]) -> anyhow::Result<Vec<RecordCurve>> {
+    let mut found: Vec<RecordCurve> = Vec::new();
+    let Ok(entries) = std::fs::read_dir(root) else {
+        return Ok(found);
+    };
+    let mut dirs: Vec<PathBuf> = entries.flatten().map(|e| e.path()).collect();
+    dirs.sort();
+    for dir in dirs {
+        let (config_path, invocations) = (dir.join("config.toml"), dir.join("invocations.jsonl"));
+        if !config_path.is_file() || !invocations.is_file() || !dir.join("eval.jsonl").is_file() {
+            continue;
+        }
+        let reading = || format!("reading {}", dir.display());
+        let text = std::fs::read_to_string(&config_path).with_context(reading)?;
+        let config: toml::Table = text
+            .parse()
+            .with_context(|| format!("{}: not TOML", config_path.display()))?;
+        let Some(method) = method_of(&config) else {
+            continue;
+        };
+        let first: Invocation = eval::read_jsonl(&invocations)
+            .with_context(reading)?
+            .records
+            .into_iter()
+            .next()
+            .with_context(|| format!("{} is empty", invocations.display()))?;
+        if first.seed != 0 || !tracks.contains(&first.track) {
+            continue;
+        }
+        let sim_per_agent = sim_steps_per_agent_step(&text);
+        let curve = RunDir::open(&dir)
+            .and_then(|rd| rd.eval_curve())
+            .with_context(reading)?;
+        let record = RecordCurve {
+            method,
+            track: first.track,
+            dir,
+            curve: to_sim_steps(curve, sim_per_agent),
+            started: first.unix_time,
+        };
+        match found
+            .iter_mut()
+            .find(|r| r.method == record.method && r.track == record.track)
+        {
+            Some(older) if older.started < record.started => *older = record,
+            Some(_) => {}
+            None => found.push(record),
+        }
+    }
+    Ok(found)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(root: &Path, name: &str, obs: &str, track: &str, seed: u64, time: u64, peak: f32) {
+        let dir = root.join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(
+            dir.join("config.toml"),
+            format!(
+                "[env]\nphysics_dt = 0.01\naction_repeat = 3\n[model]\nobs = \"{obs}\"\n\
+                 [rssm]\ncell = \"ls3c\"\ndivergence = \"dcd\"\n"
+            ),
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("invocations.jsonl"),
+            format!("{{\"track\":\"{track}\",\"seed\":{seed},\"unix_time\":{time}}}\n"),
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("eval.jsonl"),
+            format!(
+                "{{\"step\":1000,\"progress\":0.2,\"episodes\":[]}}\n\
+                 {{\"step\":2000,\"progress\":{peak},\"episodes\":[]}}\n"
+            ),
+        )
+        .unwrap();
+    }
+
+    #[test]
+    fn the_newest_seed0_run_of_a_method_counts_in_simulator_steps() {
+        let root = std::env::temp_dir().join(format!("xtask-records-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        run(&root, "old", "polarbarchart", "columbia", 0, 100, 0.5);
+        run(&root, "new", "polarbarchart", "columbia", 0, 200, 1.7);
+        run(&root, "seed1", "polarbarchart", "columbia", 1, 300, 2.5);
+        run(&root, "other-method", "lidar", "columbia", 0, 300, 2.5);
+        run(
+            &root,
+            "other-track",
+            "polarbarchart",
+            "spielberg",
+            0,
+            300,
+            2.5,
+        );
+        std::fs::create_dir_all(root.join("not-a-run")).unwrap();
+        let tracks = vec!["austria".to_string(), "columbia".to_string()];
+        let found = newest_seed0(&root, &tracks).unwrap();
+        assert_eq!(found.len(), 1);
+        let r = &found[0];
+        assert_eq!(
+            (r.method, r.track.as_str()),
+            ("proposed method", "columbia")
+        );
+        assert!(r.dir.ends_with("new"));
+        assert_eq!(
+            r.curve.iter().map(|p| p.step).collect::<Vec<_>>(),
+            [3000, 6000]
+        );
+        assert_eq!(r.curve[1].progress, 1.7);
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    #[test]
+    fn action_repeat_and_physics_step_set_the_conversion() {
+        assert!((sim_steps_per_agent_step("[env]\naction_repeat = 4\n") - 4.0).abs() < 1e-6);
+        let s = sim_steps_per_agent_step("[env]\naction_repeat = 2\nphysics_dt = 0.02\n");
+        assert!((s - 4.0).abs() < 1e-9, "{s}");
+        // Keys it lacks take the simulator's defaults (3 x 0.01 s).
+        assert!((sim_steps_per_agent_step("x = 1\n") - 3.0).abs() < 1e-6);
+    }
+}
