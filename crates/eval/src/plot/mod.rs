@@ -219,7 +219,8 @@ pub fn curve_points(curve: &[CurvePoint]) -> Vec<(f64, f64)> {
 /// The Figure 7 panel of one track: one progress curve per method, and a vertical line at each
 /// curve's peak ([`crate::peak`]: first step of the best progress) labelled with the progress
 /// there, as the paper does. Methods without points (not run, or drivers that do not learn) are
-/// left out; `methods` gives label, style and curve.
+/// left out; `methods` gives label, style and curve, steps in the paper's unit, simulator steps of
+/// 0.01 s.
 pub fn figure7_panel(track: &str, methods: &[(String, LineStyle, Vec<CurvePoint>)]) -> Panel {
     let mut series = Vec::new();
     let mut vlines = Vec::new();
@@ -238,7 +239,7 @@ pub fn figure7_panel(track: &str, methods: &[(String, LineStyle, Vec<CurvePoint>
     }
     Panel {
         title: track.to_string(),
-        x_label: "env steps".to_string(),
+        x_label: "simulator steps (0.01 s)".to_string(),
         y_label: "progress (laps)".to_string(),
         series,
         vlines,
