@@ -326,11 +326,24 @@ pub struct Rejected {
     pub error: AgentError,
 }
 
+/// A checkpoint read back completely: what `--resume` continues from.
+pub struct Restored {
+    /// The checkpoint folder.
+    pub path: PathBuf,
+    /// Its config.
+    pub config: DreamerConfig,
+    /// An agent for the track with the checkpoint's weights and Adam moments (its acting
+    /// generator is restored from `state` by the caller).
+    pub agent: Agent,
+    /// Counters and generator positions.
+    pub state: TrainState,
+    /// The replay.
+    pub replay: Replay,
+}
+
 /// The newest checkpoint of `run` that loads completely (config, weights and Adam moments into
-/// an agent built for `track`, state and replay), and the newer ones passed over, newest first.
-/// Nothing is removed: a rejected checkpoint stays on disk for inspection.
-///
-/// Everything is read once here and again by the caller; a replay is read twice on resume.
+/// an agent built for `track` from `seed`, state and replay), loaded, and the newer ones passed
+/// over, newest first. Nothing is removed: a rejected checkpoint stays on disk for inspection.
 ///
 /// # Errors
 /// [`AgentError::Checkpoint`] when the run has no checkpoint, or none that loads (each one's
@@ -338,7 +351,8 @@ pub struct Rejected {
 pub fn newest_good(
     run: &RunDir,
     track: Arc<Track>,
-) -> Result<(PathBuf, Vec<Rejected>), AgentError> {
+    seed: u64,
+) -> Result<(Restored, Vec<Rejected>), AgentError> {
     let run_config = run.config_path();
     let text = std::fs::read_to_string(&run_config).map_err(|e| AgentError::io(&run_config, e))?;
     DreamerConfig::from_resolved_toml(&text, &run_config.display().to_string()).map_err(|e| {
@@ -353,8 +367,8 @@ pub fn newest_good(
     }
     let mut rejected = Vec::new();
     for ckpt in all.into_iter().rev() {
-        match check_loads(&ckpt, track.clone()) {
-            Ok(()) => return Ok((ckpt, rejected)),
+        match load_checked(&ckpt, track.clone(), seed) {
+            Ok(restored) => return Ok((restored, rejected)),
             Err(error) => rejected.push(Rejected { path: ckpt, error }),
         }
     }
@@ -376,8 +390,8 @@ pub fn newest_good(
 ///
 /// # Errors
 /// As [`newest_good`]; [`AgentError::Io`] when a rejected checkpoint cannot be moved.
-pub fn resume_point(run: &RunDir, track: Arc<Track>) -> Result<PathBuf, AgentError> {
-    let (ckpt, rejected) = newest_good(run, track)?;
+pub fn resume_point(run: &RunDir, track: Arc<Track>, seed: u64) -> Result<Restored, AgentError> {
+    let (restored, rejected) = newest_good(run, track, seed)?;
     for r in &rejected {
         let aside = set_aside(&r.path)?;
         eprintln!(
@@ -388,10 +402,28 @@ pub fn resume_point(run: &RunDir, track: Arc<Track>) -> Result<PathBuf, AgentErr
         );
     }
     if !rejected.is_empty() {
-        eprintln!("warning: resuming from {}", ckpt.display());
+        eprintln!("warning: resuming from {}", restored.path.display());
     }
-    Ok(ckpt)
+    Ok(restored)
 }
+
+/// Whether `run` has never written a checkpoint: none in `checkpoints/`, and none that resume
+/// set aside as corrupt (such a run had checkpoints, and must not silently start over).
+///
+/// # Errors
+/// [`AgentError::Io`] when `checkpoints/` exists but cannot be read.
+pub fn never_written(run: &RunDir) -> Result<bool, AgentError> {
+    let dir = run.checkpoints_dir();
+    let set_aside = std::fs::read_dir(&dir).is_ok_and(|entries| {
+        entries
+            .flatten()
+            .any(|e| e.file_name().to_string_lossy().starts_with(REJECTED))
+    });
+    Ok(list(&dir)?.is_empty() && !set_aside)
+}
+
+/// The name prefix of a checkpoint that resume set aside.
+const REJECTED: &str = "rejected-";
 
 /// Renames checkpoint `path` to a free `rejected-<name>[-k]` beside it.
 fn set_aside(path: &Path) -> Result<PathBuf, AgentError> {
@@ -406,7 +438,7 @@ fn set_aside(path: &Path) -> Result<PathBuf, AgentError> {
             } else {
                 format!("-{k}")
             };
-            path.with_file_name(format!("rejected-{name}{suffix}"))
+            path.with_file_name(format!("{REJECTED}{name}{suffix}"))
         })
         .find(|p| !p.exists())
         .expect("some name is free");
@@ -414,9 +446,10 @@ fn set_aside(path: &Path) -> Result<PathBuf, AgentError> {
     Ok(free)
 }
 
-fn check_loads(ckpt: &Path, track: Arc<Track>) -> Result<(), AgentError> {
+/// Loads checkpoint `ckpt` completely, refusing one whose weights are not finite.
+fn load_checked(ckpt: &Path, track: Arc<Track>, seed: u64) -> Result<Restored, AgentError> {
     let config = config(ckpt)?;
-    let mut agent = Agent::new(&config, track, 0)?;
+    let mut agent = Agent::new(&config, track, seed)?;
     load_weights(ckpt, &mut agent, true)?;
     let store = &agent.store;
     if let Some(id) = store
@@ -430,8 +463,14 @@ fn check_loads(ckpt: &Path, track: Arc<Track>) -> Result<(), AgentError> {
             store.name(id)
         )));
     }
-    load_state(ckpt)?;
-    Ok(())
+    let (state, replay) = load_state(ckpt)?;
+    Ok(Restored {
+        path: ckpt.to_path_buf(),
+        config,
+        agent,
+        state,
+        replay,
+    })
 }
 
 fn strip_config_prefix(e: AgentError) -> String {

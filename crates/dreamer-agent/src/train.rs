@@ -113,9 +113,9 @@ impl Trainer {
     /// [`AgentError::Checkpoint`] when resuming a run without checkpoint, or starting one in a
     /// directory that already holds a run; [`AgentError::Eval`] for run-directory failures.
     pub fn new(opts: &TrainOptions) -> Result<Self, AgentError> {
-        let (config, run, restored) = if opts.resume {
+        let (run, restored) = if opts.resume {
             let run = RunDir::open(&opts.out)?;
-            if checkpoint::list(&run.checkpoints_dir())?.is_empty() && !any_rejected(&run) {
+            if checkpoint::never_written(&run)? {
                 // Stopped before its first checkpoint: nothing to continue from, so the run
                 // starts again from its saved config (the same seed gives the same numbers),
                 // and the log lines of the lost start are dropped.
@@ -123,11 +123,10 @@ impl Trainer {
                 let config =
                     DreamerConfig::from_resolved_toml(&run.config()?, &path.display().to_string())?;
                 truncate_logs(&run, None)?;
-                (config, run, None)
+                (run, Err(config))
             } else {
-                let ckpt = checkpoint::resume_point(&run, opts.track.clone())?;
-                let config = checkpoint::config(&ckpt)?;
-                (config, run, Some(ckpt))
+                let restored = checkpoint::resume_point(&run, opts.track.clone(), opts.seed)?;
+                (run, Ok(restored))
             }
         } else {
             if opts.out.join("config.toml").exists() {
@@ -137,21 +136,24 @@ impl Trainer {
                 )));
             }
             let run = RunDir::create(&opts.out, &opts.config.to_toml())?;
-            (opts.config.clone(), run, None)
+            (run, Err(opts.config.clone()))
         };
-        let mut agent = Agent::new(&config, opts.track.clone(), opts.seed)?;
-        let mut replay = Replay::new(config.env.lidar.n_rays, config.train.replay_capacity);
-        let mut counters = Counters::default();
-        let mut rng = ChaCha8Rng::seed_from_u64(opts.seed.wrapping_mul(0x9e37_79b9) ^ 0x7a11);
-        if let Some(ckpt) = &restored {
-            checkpoint::load_weights(ckpt, &mut agent, true)?;
-            let (state, r) = checkpoint::load_state(ckpt)?;
-            replay = r;
-            counters = state.counters;
-            rng = state.train_rng.restore()?;
-            agent.set_acting_rng(state.acting_rng.restore()?);
-            truncate_logs(&run, Some(counters.env_steps))?;
-        }
+        // `Ok`: continue from a checkpoint; `Err`: start fresh with this config.
+        let (config, agent, replay, counters, rng) = match restored {
+            Ok(r) => {
+                let mut agent = r.agent;
+                agent.set_acting_rng(r.state.acting_rng.restore()?);
+                truncate_logs(&run, Some(r.state.counters.env_steps))?;
+                let rng = r.state.train_rng.restore()?;
+                (r.config, agent, r.replay, r.state.counters, rng)
+            }
+            Err(config) => {
+                let agent = Agent::new(&config, opts.track.clone(), opts.seed)?;
+                let replay = Replay::new(config.env.lidar.n_rays, config.train.replay_capacity);
+                let rng = ChaCha8Rng::seed_from_u64(opts.seed.wrapping_mul(0x9e37_79b9) ^ 0x7a11);
+                (config, agent, replay, Counters::default(), rng)
+            }
+        };
         let env = RacingEnv::new(opts.track.clone(), config.env.clone(), EpisodeMode::Train)?;
         let protocol = eval_protocol(&config);
         let eval_env = protocol.env(opts.track.clone(), &config.env)?;
@@ -477,16 +479,6 @@ pub fn extra_eval_path(run: &RunDir, action: EvalAction) -> PathBuf {
 /// The smallest multiple of `every` above `step`.
 fn next_multiple(step: u64, every: u64) -> u64 {
     (step / every + 1) * every
-}
-
-/// Whether resume has set aside a checkpoint of `run` as corrupt (`rejected-step-…`): such a
-/// run had checkpoints, and must not silently start over.
-fn any_rejected(run: &RunDir) -> bool {
-    std::fs::read_dir(run.checkpoints_dir()).is_ok_and(|entries| {
-        entries
-            .flatten()
-            .any(|e| e.file_name().to_string_lossy().starts_with("rejected-"))
-    })
 }
 
 /// Drops log lines written after the checkpoint a run resumes from, at agent step `step`

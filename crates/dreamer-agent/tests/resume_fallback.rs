@@ -66,8 +66,8 @@ fn a_corrupt_latest_checkpoint_falls_back_to_the_previous_one() {
     for (file, bad) in corruptions(&newest) {
         let good = std::fs::read(newest.join(file)).unwrap();
         std::fs::write(newest.join(file), &bad).unwrap();
-        let (chosen, rejected) = checkpoint::newest_good(&run, common::austria()).unwrap();
-        assert_eq!(chosen, older, "{file}");
+        let (chosen, rejected) = checkpoint::newest_good(&run, common::austria(), 0).unwrap();
+        assert_eq!(chosen.path, older, "{file}");
         assert_eq!(rejected.len(), 1, "{file}");
         assert_eq!(rejected[0].path, newest);
         let why = rejected[0].error.to_string();
