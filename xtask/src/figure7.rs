@@ -46,6 +46,8 @@ pub struct MethodCurves {
     pub style: LineStyle,
     /// Per track of the table's columns, its evaluation curve.
     pub curves: Vec<Vec<CurvePoint>>,
+    /// Per track, the run directory the curve was read from (`None` where there is no curve).
+    pub dirs: Vec<Option<PathBuf>>,
     /// Whether a curve comes from a run of made-up records (its `SYNTHETIC` marker).
     pub synthetic: bool,
 }
@@ -56,6 +58,7 @@ pub fn from_ablate(ablate_dir: &Path, tracks: &[String]) -> anyhow::Result<Vec<M
     let mut methods = Vec::new();
     for (i, (method, prefix)) in FROM_ABLATE.iter().enumerate() {
         let mut curves = vec![Vec::new(); tracks.len()];
+        let mut dirs = vec![None; tracks.len()];
         let mut synthetic = false;
         for (t, track) in tracks.iter().enumerate() {
             let dir = ablate_dir.join(format!("{prefix}-{track}-s0"));
@@ -64,6 +67,7 @@ pub fn from_ablate(ablate_dir: &Path, tracks: &[String]) -> anyhow::Result<Vec<M
                 let rd = RunDir::open(&dir).with_context(reading)?;
                 let per_agent = sim_steps_per_agent_step(&rd.config().with_context(reading)?);
                 curves[t] = to_sim_steps(rd.eval_curve().with_context(reading)?, per_agent);
+                dirs[t] = Some(dir.clone());
                 synthetic |= rd.synthetic()?.is_some();
             }
         }
@@ -76,6 +80,7 @@ pub fn from_ablate(ablate_dir: &Path, tracks: &[String]) -> anyhow::Result<Vec<M
             method: method.to_string(),
             style: style(i, family),
             curves,
+            dirs,
             synthetic,
         });
     }

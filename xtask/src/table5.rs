@@ -210,24 +210,23 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     let mut sources = Vec::new();
     for m in &mut learned {
         for (t, track) in names.iter().enumerate() {
-            let source = if m.curves[t].is_empty() {
-                let Some(r) = records
+            if m.curves[t].is_empty() {
+                if let Some(r) = records
                     .iter()
                     .find(|r| r.method == m.method && &r.track == track)
-                else {
-                    continue;
-                };
-                m.curves[t] = r.curve.clone();
-                r.dir.clone()
-            } else {
-                ablate_dir.join(format!("(ablate run on {track})"))
-            };
-            sources.push(Source {
-                method: m.method.clone(),
-                track: track.clone(),
-                dir: source,
-                curve: m.curves[t].clone(),
-            });
+                {
+                    m.curves[t] = r.curve.clone();
+                    m.dirs[t] = Some(r.dir.clone());
+                }
+            }
+            if let Some(dir) = &m.dirs[t] {
+                sources.push(Source {
+                    method: m.method.clone(),
+                    track: track.clone(),
+                    dir: dir.clone(),
+                    curve: m.curves[t].clone(),
+                });
+            }
         }
     }
     for m in &learned {
