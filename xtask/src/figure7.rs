@@ -65,7 +65,13 @@ pub fn from_ablate(ablate_dir: &Path, tracks: &[String]) -> anyhow::Result<Vec<M
             if dir.join("config.toml").exists() {
                 let reading = || format!("reading {}", dir.display());
                 let rd = RunDir::open(&dir).with_context(reading)?;
-                let per_agent = sim_steps_per_agent_step(&rd.config().with_context(reading)?);
+                // A config that is not TOML (a hand-made test run) takes the defaults.
+                let config = rd
+                    .config()
+                    .with_context(reading)?
+                    .parse()
+                    .unwrap_or_default();
+                let per_agent = sim_steps_per_agent_step(&config);
                 curves[t] = to_sim_steps(rd.eval_curve().with_context(reading)?, per_agent);
                 dirs[t] = Some(dir.clone());
                 synthetic |= rd.synthetic()?.is_some();

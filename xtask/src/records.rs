@@ -39,11 +39,10 @@ struct Invocation {
     unix_time: u64,
 }
 
-/// Simulator steps of 0.01 s per agent step of the run whose resolved `config.toml` is `text`:
+/// Simulator steps of 0.01 s per agent step of the run whose resolved `config.toml` is `table`:
 /// `env.action_repeat · env.physics_dt / 0.01`, with the simulator's defaults for keys it lacks.
-pub fn sim_steps_per_agent_step(text: &str) -> f64 {
+pub fn sim_steps_per_agent_step(table: &toml::Table) -> f64 {
     let defaults = racing_sim::EnvParams::default();
-    let table: toml::Table = text.parse().unwrap_or_default();
     let env = table.get("env").and_then(|e| e.as_table());
     let get = |key: &str| env.and_then(|e| e.get(key));
     let repeat = get("action_repeat")
@@ -114,7 +113,7 @@ pub fn newest_seed0(root: &Path, tracks: &[String]) -> anyhow::Result<Vec<Record
         if first.seed != 0 || !tracks.contains(&first.track) {
             continue;
         }
-        let sim_per_agent = sim_steps_per_agent_step(&text);
+        let sim_per_agent = sim_steps_per_agent_step(&config);
         let curve = RunDir::open(&dir)
             .and_then(|rd| rd.eval_curve())
             .with_context(reading)?;
@@ -204,10 +203,11 @@ mod tests {
 
     #[test]
     fn action_repeat_and_physics_step_set_the_conversion() {
-        assert!((sim_steps_per_agent_step("[env]\naction_repeat = 4\n") - 4.0).abs() < 1e-6);
-        let s = sim_steps_per_agent_step("[env]\naction_repeat = 2\nphysics_dt = 0.02\n");
+        let of = |text: &str| sim_steps_per_agent_step(&text.parse().unwrap());
+        assert!((of("[env]\naction_repeat = 4\n") - 4.0).abs() < 1e-6);
+        let s = of("[env]\naction_repeat = 2\nphysics_dt = 0.02\n");
         assert!((s - 4.0).abs() < 1e-9, "{s}");
         // Keys it lacks take the simulator's defaults (3 x 0.01 s).
-        assert!((sim_steps_per_agent_step("x = 1\n") - 3.0).abs() < 1e-6);
+        assert!((of("x = 1\n") - 3.0).abs() < 1e-6);
     }
 }
