@@ -50,7 +50,17 @@ impl TrackSource {
     /// neither a ROS map nor a racecar_gym track, a ROS map without a start pose, or `start` given
     /// for a source that defines its own.
     pub fn identify(spec: &str, start: Option<Pose>) -> Result<TrackSource, TrackError> {
-        let source = Self::identify_kind(spec)?;
+        Self::identify_in(Path::new(""), spec, start)
+    }
+
+    /// [`TrackSource::identify`] with a relative path taken relative to `base` instead of the
+    /// working directory (a shipped name stays a name); the source holds the joined path.
+    pub fn identify_in(
+        base: &Path,
+        spec: &str,
+        start: Option<Pose>,
+    ) -> Result<TrackSource, TrackError> {
+        let source = Self::identify_kind(base, spec)?;
         match source {
             TrackSource::RosMap {
                 yaml,
@@ -72,13 +82,14 @@ impl TrackSource {
         }
     }
 
-    fn identify_kind(spec: &str) -> Result<TrackSource, TrackError> {
-        let path = Path::new(spec);
+    fn identify_kind(base: &Path, spec: &str) -> Result<TrackSource, TrackError> {
         let bare_word = !spec.is_empty()
             && !spec.contains(['/', '\\'])
-            && path.extension().is_none()
+            && Path::new(spec).extension().is_none()
             && spec != "."
             && spec != "..";
+        let joined = base.join(spec);
+        let path = joined.as_path();
         if bare_word && tracks_dir().join(spec).join("drivable_area.png").is_file() {
             return Ok(TrackSource::Shipped(spec.into()));
         }
@@ -103,6 +114,15 @@ impl TrackSource {
             Some("csv") => Ok(TrackSource::CentrelineCsv(path.into())),
             Some("yaml" | "yml") => yaml_source(path),
             _ => Err(TrackError::UnknownSource { path: path.into() }),
+        }
+    }
+
+    /// The file or folder a user's source reads; `None` for a shipped track.
+    pub fn path(&self) -> Option<&Path> {
+        match self {
+            TrackSource::Shipped(_) => None,
+            TrackSource::Folder(p) | TrackSource::CentrelineCsv(p) => Some(p),
+            TrackSource::RosMap { yaml, .. } => Some(yaml),
         }
     }
 

@@ -76,21 +76,15 @@ const USAGE_FLAGS: [&str; 15] = [
 fn grid_track(spec: &str, start: Option<&str>, cwd: &Path) -> anyhow::Result<grid::GridTrack> {
     use racing_sim::track::{parse_pose, TrackSource};
     let pose = start.map(parse_pose).transpose()?;
-    // A bare word may be a shipped name; anything else is a path relative to `cwd`.
-    let bare = !spec.contains(['/', '\\']) && Path::new(spec).extension().is_none();
-    let spec = if bare {
-        spec.to_string()
-    } else {
-        cwd.join(spec).display().to_string()
+    let source = TrackSource::identify_in(cwd, spec, pose)?;
+    let Some(path) = source.path() else {
+        return Ok(grid::GridTrack::shipped(spec));
     };
-    let source = TrackSource::identify(&spec, pose)?;
-    if let TrackSource::Shipped(name) = &source {
-        return Ok(grid::GridTrack::shipped(name));
-    }
+    let arg = path.display().to_string();
     let track = source.load()?;
     Ok(grid::GridTrack {
         name: track.name,
-        arg: spec,
+        arg,
         start: start.map(str::to_string),
     })
 }
