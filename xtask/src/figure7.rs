@@ -1,12 +1,13 @@
 //! The paper's Figure 7 for `cargo xtask table5`: progress against env steps per method and
 //! track, with a vertical line at each curve's peak.
 //!
-//! Only methods with an evaluation curve are drawn. Today those are the rows of Table 5 that are
-//! points of the ablation grid, read from `cargo xtask ablate`'s run directories (seed 0) or else
-//! from the committed training records ([`crate::records`]):
-//! dreamerv1+lidar (lidar, GRU, KL), dreamerv1+lidaroccupancy (lidaroccupancy, GRU, KL) and the
-//! proposed method (polarbarchart, LS3C, DCD). The classical drivers do not learn (one
-//! evaluation at step 0), so they have no curve. Where no method has one, no plot is written.
+//! Only methods with an evaluation curve are drawn: the rows of Table 5 that are points of the
+//! ablation grid, read from `cargo xtask ablate`'s run directories (seed 0) or else from the
+//! committed training records ([`crate::records`]) — dreamerv1+lidar (lidar, GRU, KL),
+//! dreamerv1+lidaroccupancy (lidaroccupancy, GRU, KL) and the proposed method (polarbarchart,
+//! LS3C, DCD) — and the model-free baselines (PPO, SAC, D4PG, MPO) from their records. The
+//! classical drivers do not learn (one evaluation at step 0), so they have no curve. Where no
+//! method has one, no plot is written.
 
 use std::path::{Path, PathBuf};
 

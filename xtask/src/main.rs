@@ -16,6 +16,7 @@ mod records;
 mod soak;
 mod table5;
 mod tracks;
+mod tune;
 
 const USAGE: &str = "\
 usage: cargo xtask <task> [options]
@@ -29,6 +30,7 @@ tasks:
                                                 every classical controller on the three tracks (40 s, grid start)
   params [--cell gru|ls3c] [--obs lidar|image] [--json]   parameter count of every RSSM module
   table5 [--tracks NAME|PATH,...] [--budget STEPS] [--only classical] [--episodes N] [--out-dir DIR] [--ablate-dir DIR]
+         [--runs-dir DIR] [--model-free-dir DIR]
                                                 Table 5: the paper's numbers beside ours
   ablate [--tracks NAME|PATH,...] [--only FILTER] [--budget STEPS] [--seeds N] [--config cpu|paper|PATH] [--jobs N]
          [--out DIR] [--dry-run] [--report] [--executor local|slurm] [--slurm-cpus N]
@@ -37,6 +39,10 @@ tasks:
   learn-check [--track NAME|PATH] [--steps N] [--seed N] [--config cpu|PATH] [--set K=V]...
               [--pass P] [--hold F] [--threads N] [--out DIR]
                                                 a short dreamer run: does the agent learn? (PASS/FAIL)
+  tune ppo|sac|d4pg|mpo --track NAME|PATH [--start X,Y,YAW] --trials N [--steps TOTAL] [--rungs K]
+       [--evals-per-rung E] [--seed S] [--startup M] [--out DIR] [--bin PATH] [--threads N] [--dry-run]
+                                                hyperparameter search of a model-free baseline
+                                                (random search, median pruning; resumable)
   soak [--kills N] [--steps N] [--config debug|PATH] [--out DIR]
                                                 SIGKILL a training run N times, resume, compare (crash safety)
   bench sim [--json]                            simulator speed (steps/s, scan cost, VecEnv)
@@ -64,6 +70,7 @@ fn main() -> anyhow::Result<()> {
         "ablate" => ablate::run(rest),
         "learn-check" => learn_check::run(rest),
         "soak" => soak::run(rest),
+        "tune" => tune::run(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

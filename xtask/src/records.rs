@@ -1,6 +1,7 @@
-//! The learned rows of Table 5 from committed training records: the run directories under
-//! `experiments/results/dreamer/` that `dreamer train` wrote (config.toml, invocations.jsonl,
-//! eval.jsonl), matched to a method by their encoder, cell and divergence.
+//! The learned rows of Table 5 from committed training records: the run directories (config.toml,
+//! invocations.jsonl, eval.jsonl) that `dreamer train` wrote under `experiments/results/dreamer/`,
+//! matched to a method by their encoder, cell and divergence, and those that `model-free train`
+//! wrote under `experiments/results/model-free/`, matched by their `algo` (see [`Family`]).
 //!
 //! Steps are converted to the paper's unit, simulator steps of 0.01 s (racing_dreamer counts 4
 //! per agent step at its action repeat 4; this simulator's default agent step is 3 of them), with
@@ -31,12 +32,32 @@ pub struct RecordCurve {
     pub started: u64,
 }
 
+/// The fields of an `invocations.jsonl` line that both binaries write.
 #[derive(Deserialize)]
 struct Invocation {
     track: String,
     seed: u64,
+    /// When it ran: `dreamer train` writes it here...
     #[serde(default)]
     unix_time: u64,
+    /// ...and `model-free train` in its provenance.
+    #[serde(default)]
+    provenance: Option<InvocationTime>,
+}
+
+#[derive(Deserialize)]
+struct InvocationTime {
+    #[serde(default)]
+    unix_time: u64,
+}
+
+impl Invocation {
+    /// Seconds since the Unix epoch when it ran (0 when the line does not say).
+    fn unix_time(&self) -> u64 {
+        self.provenance
+            .as_ref()
+            .map_or(self.unix_time, |p| p.unix_time)
+    }
 }
 
 /// Simulator steps of 0.01 s per agent step of the run whose resolved `config.toml` is `table`:
@@ -65,26 +86,56 @@ pub fn to_sim_steps(curve: Vec<CurvePoint>, sim_per_agent: f64) -> Vec<CurvePoin
         .collect()
 }
 
-/// The method of [`FROM_ABLATE`] a resolved config trains, if any.
-fn method_of(config: &toml::Table) -> Option<&'static str> {
-    let key =
-        |section: &str, key: &str| config.get(section)?.get(key)?.as_str().map(str::to_string);
-    let prefix = format!(
-        "{}-{}-{}",
-        key("model", "obs")?,
-        key("rssm", "cell")?,
-        key("rssm", "divergence")?
-    );
-    FROM_ABLATE
-        .iter()
-        .find(|(_, p)| *p == prefix)
-        .map(|(m, _)| *m)
+/// The model-free methods of Table 5, built by the `model-free` crate: each is both the Table 5
+/// method name and the `algo` of its runs' `config.toml` (`model-free train --config <algo>`).
+pub const MODEL_FREE: [&str; 4] = ["d4pg", "mpo", "ppo", "sac"];
+
+/// Which binary's training records a directory holds, and so how a run's resolved config names
+/// its Table 5 method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Family {
+    /// `dreamer train` runs: the [`FROM_ABLATE`] method of the config's `model.obs`, `rssm.cell`
+    /// and `rssm.divergence`.
+    Dreamer,
+    /// `model-free train` runs: the config's top-level `algo`, one of [`MODEL_FREE`].
+    ModelFree,
 }
 
-/// For each method and track of `tracks`, the newest seed-0 run directly under `root` (none
-/// where there is none). Directories that are not runs of a [`FROM_ABLATE`] method are skipped;
-/// a run directory that cannot be read is an error naming it.
-pub fn newest_seed0(root: &Path, tracks: &[String]) -> anyhow::Result<Vec<RecordCurve>> {
+impl Family {
+    /// The method a resolved config of this family trains, if it is one of the table's.
+    fn method_of(self, config: &toml::Table) -> Option<&'static str> {
+        match self {
+            Family::Dreamer => {
+                let key = |section: &str, key: &str| {
+                    config.get(section)?.get(key)?.as_str().map(str::to_string)
+                };
+                let prefix = format!(
+                    "{}-{}-{}",
+                    key("model", "obs")?,
+                    key("rssm", "cell")?,
+                    key("rssm", "divergence")?
+                );
+                FROM_ABLATE
+                    .iter()
+                    .find(|(_, p)| *p == prefix)
+                    .map(|(m, _)| *m)
+            }
+            Family::ModelFree => {
+                let algo = config.get("algo")?.as_str()?;
+                MODEL_FREE.iter().copied().find(|m| *m == algo)
+            }
+        }
+    }
+}
+
+/// For each method and track of `tracks`, the newest seed-0 run of `family` directly under
+/// `root` (none where there is none). Directories that are not runs of one of the family's
+/// methods are skipped; a run directory that cannot be read is an error naming it.
+pub fn newest_seed0(
+    root: &Path,
+    tracks: &[String],
+    family: Family,
+) -> anyhow::Result<Vec<RecordCurve>> {
     let mut found: Vec<RecordCurve> = Vec::new();
     let Ok(entries) = std::fs::read_dir(root) else {
         return Ok(found);
@@ -101,7 +152,7 @@ pub fn newest_seed0(root: &Path, tracks: &[String]) -> anyhow::Result<Vec<Record
         let config: toml::Table = text
             .parse()
             .with_context(|| format!("{}: not TOML", config_path.display()))?;
-        let Some(method) = method_of(&config) else {
+        let Some(method) = family.method_of(&config) else {
             continue;
         };
         let first: Invocation = eval::read_jsonl(&invocations)
@@ -117,12 +168,13 @@ pub fn newest_seed0(root: &Path, tracks: &[String]) -> anyhow::Result<Vec<Record
         let curve = RunDir::open(&dir)
             .and_then(|rd| rd.eval_curve())
             .with_context(reading)?;
+        let started = first.unix_time();
         let record = RecordCurve {
             method,
             track: first.track,
             dir,
             curve: to_sim_steps(curve, sim_per_agent),
-            started: first.unix_time,
+            started,
         };
         match found
             .iter_mut()
@@ -185,7 +237,7 @@ mod tests {
         );
         std::fs::create_dir_all(root.join("not-a-run")).unwrap();
         let tracks = vec!["austria".to_string(), "columbia".to_string()];
-        let found = newest_seed0(&root, &tracks).unwrap();
+        let found = newest_seed0(&root, &tracks, Family::Dreamer).unwrap();
         assert_eq!(found.len(), 1);
         let r = &found[0];
         assert_eq!(
@@ -198,6 +250,76 @@ mod tests {
             [3000, 6000]
         );
         assert_eq!(r.curve[1].progress, 1.7);
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    /// A `model-free train` run of `algo` on `track` (seed `seed`, started at `time`), action
+    /// repeat 2 at 0.01 s, with evaluations at 1000 and 2000 agent steps peaking at `peak`.
+    fn model_free_run(
+        root: &Path,
+        name: &str,
+        algo: &str,
+        track: &str,
+        seed: u64,
+        time: u64,
+        peak: f32,
+    ) {
+        let dir = root.join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(
+            dir.join("config.toml"),
+            format!(
+                "algo = \"{algo}\"\n[env]\nphysics_dt = 0.01\naction_repeat = 2\n\
+                 [run]\nsteps = 2000\n[{algo}]\nlr = 0.0003\n"
+            ),
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("invocations.jsonl"),
+            format!(
+                "{{\"provenance\":{{\"argv\":[],\"cwd\":\"\",\"git_commit\":\"x\",\
+                 \"git_dirty\":false,\"unix_time\":{time}}},\"track\":\"{track}\",\
+                 \"seed\":{seed},\"budget\":2000,\"resumed_from\":null}}\n"
+            ),
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("eval.jsonl"),
+            format!(
+                "{{\"step\":1000,\"progress\":{peak},\"episodes\":[]}}\n\
+                 {{\"step\":2000,\"progress\":0.1,\"episodes\":[]}}\n"
+            ),
+        )
+        .unwrap();
+    }
+
+    #[test]
+    fn model_free_runs_are_found_by_their_algo_and_only_in_their_family() {
+        let root = std::env::temp_dir().join(format!("xtask-records-mf-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        model_free_run(&root, "sac-1-old", "sac", "austria", 0, 100, 0.3);
+        // Newer, though listed after the old one: the invocation time decides.
+        model_free_run(&root, "sac-2-new", "sac", "austria", 0, 200, 0.4);
+        model_free_run(&root, "ppo", "ppo", "austria", 0, 150, 0.9);
+        model_free_run(&root, "ppo-seed1", "ppo", "austria", 1, 300, 2.0);
+        model_free_run(&root, "a2c", "a2c", "austria", 0, 300, 2.0);
+        // A dreamer run in the same directory is not a model-free record, and vice versa.
+        run(&root, "dreamer", "polarbarchart", "austria", 0, 300, 2.5);
+        let tracks = vec!["austria".to_string()];
+        let mut found = newest_seed0(&root, &tracks, Family::ModelFree).unwrap();
+        found.sort_by_key(|r| r.method);
+        let methods: Vec<&str> = found.iter().map(|r| r.method).collect();
+        assert_eq!(methods, ["ppo", "sac"]);
+        assert!(found[1].dir.ends_with("sac-2-new"));
+        // Action repeat 2 at 0.01 s: 2 simulator steps per agent step.
+        assert_eq!(
+            found[0].curve.iter().map(|p| p.step).collect::<Vec<_>>(),
+            [2000, 4000]
+        );
+        assert_eq!(found[0].curve[0].progress, 0.9);
+        let dreamer = newest_seed0(&root, &tracks, Family::Dreamer).unwrap();
+        assert_eq!(dreamer.len(), 1);
+        assert_eq!(dreamer[0].method, "proposed method");
         std::fs::remove_dir_all(&root).unwrap();
     }
 

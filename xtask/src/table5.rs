@@ -4,7 +4,8 @@
 //! "not implemented", built methods without a run "not run", both with empty cells for our
 //! numbers. The Dreamer rows that are points of the
 //! ablation grid (DreamerV1 + lidar / lidaroccupancy, the proposed method) take their numbers
-//! from the seed-0 runs of `cargo xtask ablate` where those exist. Our classical drivers are evaluated with
+//! from the seed-0 runs of `cargo xtask ablate` where those exist; the model-free rows (PPO, SAC,
+//! D4PG, MPO) from `model-free train` records. Our classical drivers are evaluated with
 //! the paper's protocol and added below the paper's rows. Writes `table5.md` and `table5.csv` to
 //! the output directory.
 //!
@@ -16,7 +17,9 @@
 //! `experiments/results/ablate`: where Figure 7 finds the curves of the learning methods that are
 //! ablation runs; see [`crate::figure7`]), `--runs-dir DIR` (default
 //! `experiments/results/dreamer`: training records that fill a learned cell no ablation run
-//! covers, the newest seed-0 run per method and track; see [`crate::records`]). Learned steps are
+//! covers, the newest seed-0 run per method and track; see [`crate::records`]),
+//! `--model-free-dir DIR` (default `experiments/results/model-free`: the same for the model-free
+//! rows, runs whose `config.toml` has `algo = "ppo" | "sac" | "d4pg" | "mpo"`). Learned steps are
 //! simulator steps of 0.01 s, the paper's unit. Figure 7 is written beside the tables where any
 //! method has a curve.
 
@@ -31,6 +34,8 @@ use racing_sim::{EnvParams, Track};
 
 use crate::classical::{driver, CONTROLLERS, TRACKS};
 use crate::cli::Flags;
+use crate::figure7::MethodCurves;
+use crate::records::{newest_seed0, Family, MODEL_FREE};
 
 /// The paper's Table 5 as data (numbers as printed, without thousands separators).
 const PAPER: &str = include_str!("../../experiments/paper/table5.csv");
@@ -62,12 +67,19 @@ struct Row {
     paper: Vec<Option<Cell>>,
 }
 
-/// Methods of the paper's table that this project builds, whatever runs exist.
+/// Dreamer methods of the paper's table that this project builds, whatever runs exist (the
+/// model-free ones, built by the `model-free` crate, are [`MODEL_FREE`]).
 const BUILT: [&str; 3] = [
     "dreamerv1+lidar",
     "dreamerv1+lidaroccupancy",
     "proposed method",
 ];
+
+/// Whether this project builds `method` (a Dreamer row of [`BUILT`] or a model-free baseline of
+/// [`MODEL_FREE`]).
+fn is_built(method: &str) -> bool {
+    BUILT.contains(&method) || MODEL_FREE.contains(&method)
+}
 
 /// The family of a method of the paper's table.
 fn family(method: &str) -> &'static str {
@@ -99,7 +111,7 @@ fn paper_rows(tracks: &[String]) -> anyhow::Result<Vec<Row>> {
         rows.push(Row {
             method: f[0].to_string(),
             family: family(f[0]),
-            status: if BUILT.contains(&f[0]) {
+            status: if is_built(f[0]) {
                 "not run"
             } else {
                 "not implemented"
@@ -124,6 +136,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
             "out-dir",
             "ablate-dir",
             "runs-dir",
+            "model-free-dir",
         ],
         &[],
     )?;
@@ -193,56 +206,25 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         }
         details = evaluations;
     }
-    // The Dreamer rows that are ablation grid points, from the runs `cargo xtask ablate` made.
-    let ablate_dir = PathBuf::from(
-        flags
-            .value("ablate-dir")
-            .unwrap_or("experiments/results/ablate"),
-    );
-    let mut learned = crate::figure7::from_ablate(&ablate_dir, &names)?;
-    // Where no ablate run exists, the newest seed-0 training record of the method and track.
-    let runs_dir = PathBuf::from(
-        flags
-            .value("runs-dir")
-            .unwrap_or("experiments/results/dreamer"),
-    );
-    let records = crate::records::newest_seed0(&runs_dir, &names)?;
-    let mut sources = Vec::new();
-    for m in &mut learned {
-        for (t, track) in names.iter().enumerate() {
-            if m.curves[t].is_empty() {
-                if let Some(r) = records
-                    .iter()
-                    .find(|r| r.method == m.method && &r.track == track)
-                {
-                    m.curves[t] = r.curve.clone();
-                    m.dirs[t] = Some(r.dir.clone());
-                }
-            }
-            if let Some(dir) = &m.dirs[t] {
-                sources.push(Source {
-                    method: m.method.clone(),
-                    track: track.clone(),
-                    dir: dir.clone(),
-                    curve: m.curves[t].clone(),
-                });
-            }
-        }
-    }
-    for m in &learned {
-        let Some(row) = rows.iter_mut().find(|r| r.method == m.method) else {
-            continue;
-        };
-        for (t, curve) in m.curves.iter().enumerate() {
-            if let Some(p) = peak(curve) {
-                row.ours[t] = Some(Cell {
-                    step: p.step.to_string(),
-                    progress: format!("{:.4}", p.progress),
-                });
-                row.status = "trained (seed 0)";
-            }
-        }
-    }
+    let dirs = LearnedDirs {
+        ablate: PathBuf::from(
+            flags
+                .value("ablate-dir")
+                .unwrap_or("experiments/results/ablate"),
+        ),
+        dreamer: PathBuf::from(
+            flags
+                .value("runs-dir")
+                .unwrap_or("experiments/results/dreamer"),
+        ),
+        model_free: PathBuf::from(
+            flags
+                .value("model-free-dir")
+                .unwrap_or("experiments/results/model-free"),
+        ),
+    };
+    let learned = learned_curves(&dirs, &names)?;
+    let sources = fill_learned(&mut rows, &learned, &names);
     let wall = start.elapsed().as_secs_f64();
 
     std::fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
@@ -258,8 +240,10 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     match figure.first() {
         Some(svg) => eprintln!("wrote Figure 7: {} (and PNG)", svg.display()),
         None => eprintln!(
-            "no Figure 7: no learning curve under {} (classical drivers do not learn)",
-            ablate_dir.display()
+            "no Figure 7: no learning curve under {}, {} or {} (classical drivers do not learn)",
+            dirs.ablate.display(),
+            dirs.dreamer.display(),
+            dirs.model_free.display()
         ),
     }
     eprintln!(
@@ -268,6 +252,85 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         csv_path.display()
     );
     Ok(())
+}
+
+/// Where the learned rows' runs are.
+struct LearnedDirs {
+    /// `--ablate-dir`: `cargo xtask ablate`'s runs.
+    ablate: PathBuf,
+    /// `--runs-dir`: `dreamer train` records.
+    dreamer: PathBuf,
+    /// `--model-free-dir`: `model-free train` records.
+    model_free: PathBuf,
+}
+
+/// The learned methods' curves on `tracks`: the Dreamer rows that are ablation grid points from
+/// the runs `cargo xtask ablate` made, and where no ablate run covers a cell, the newest seed-0
+/// `dreamer train` record of the method and track; the model-free rows (no ablate runs) from the
+/// newest seed-0 `model-free train` record. Steps are simulator steps of 0.01 s.
+fn learned_curves(dirs: &LearnedDirs, tracks: &[String]) -> anyhow::Result<Vec<MethodCurves>> {
+    let mut learned = crate::figure7::from_ablate(&dirs.ablate, tracks)?;
+    let first_colour = learned.len();
+    learned.extend(
+        MODEL_FREE
+            .iter()
+            .enumerate()
+            .map(|(i, method)| MethodCurves {
+                method: method.to_string(),
+                style: crate::figure7::style(first_colour + i, "model-free"),
+                curves: vec![Vec::new(); tracks.len()],
+                dirs: vec![None; tracks.len()],
+                synthetic: false,
+            }),
+    );
+    let mut records = newest_seed0(&dirs.dreamer, tracks, Family::Dreamer)?;
+    records.extend(newest_seed0(&dirs.model_free, tracks, Family::ModelFree)?);
+    for m in &mut learned {
+        for (t, track) in tracks.iter().enumerate() {
+            if !m.curves[t].is_empty() {
+                continue;
+            }
+            if let Some(r) = records
+                .iter()
+                .find(|r| r.method == m.method && &r.track == track)
+            {
+                m.curves[t] = r.curve.clone();
+                m.dirs[t] = Some(r.dir.clone());
+            }
+        }
+    }
+    Ok(learned)
+}
+
+/// Fills the rows of the `learned` methods with their peaks (status "trained (seed 0)" where a
+/// track has one) and returns the runs behind the cells.
+fn fill_learned(rows: &mut [Row], learned: &[MethodCurves], tracks: &[String]) -> Vec<Source> {
+    let mut sources = Vec::new();
+    for m in learned {
+        for ((dir, curve), track) in m.dirs.iter().zip(&m.curves).zip(tracks) {
+            if let Some(dir) = dir {
+                sources.push(Source {
+                    method: m.method.clone(),
+                    track: track.clone(),
+                    dir: dir.clone(),
+                    curve: curve.clone(),
+                });
+            }
+        }
+        let Some(row) = rows.iter_mut().find(|r| r.method == m.method) else {
+            continue;
+        };
+        for (t, curve) in m.curves.iter().enumerate() {
+            if let Some(p) = peak(curve) {
+                row.ours[t] = Some(Cell {
+                    step: p.step.to_string(),
+                    progress: format!("{:.4}", p.progress),
+                });
+                row.status = "trained (seed 0)";
+            }
+        }
+    }
+    sources
 }
 
 /// Where a learned row's cell comes from.
@@ -445,7 +508,8 @@ fn markdown(
          state-based (they read the pose and follow the centreline), so they are references, not \
          like-for-like competitors of the LiDAR agents (see docs/classical.md).\n\
          - \"not implemented\": the method is not built in this project yet; \"not run\": it is \
-         built, but no run of it was found (see `cargo xtask ablate`). Only the paper's numbers \
+         built, but no run of it was found (see `cargo xtask ablate`, and `model-free train` for \
+         the model-free rows). Only the paper's numbers \
          are shown for both; nothing is estimated in their place.\n\
          - Training budget (`--budget`): {}; it applies to learning methods only. This command \
          trains none: the learned rows come from existing runs, listed at the end.\n\
@@ -543,7 +607,7 @@ mod tests {
         assert!(rows.iter().all(|r| r.family != "other"));
         // Built methods without a run say so; only the unbuilt ones are "not implemented".
         for r in &rows {
-            let built = BUILT.contains(&r.method.as_str());
+            let built = is_built(&r.method);
             assert_eq!(r.status == "not run", built, "{}", r.method);
             assert_eq!(r.status == "not implemented", !built, "{}", r.method);
         }
@@ -583,6 +647,60 @@ mod tests {
                 .count(),
             3 + 8
         );
+    }
+
+    #[test]
+    fn model_free_records_fill_their_rows_and_list_their_runs() {
+        let root = std::env::temp_dir().join(format!("xtask-table5-mf-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let dirs = LearnedDirs {
+            ablate: root.join("ablate"),
+            dreamer: root.join("dreamer"),
+            model_free: root.join("model-free"),
+        };
+        let run = dirs.model_free.join("ppo-columbia-s0");
+        std::fs::create_dir_all(&run).unwrap();
+        let write = |name: &str, text: &str| std::fs::write(run.join(name), text).unwrap();
+        write(
+            "config.toml",
+            "algo = \"ppo\"\n[env]\naction_repeat = 4\nphysics_dt = 0.01\n",
+        );
+        write(
+            "invocations.jsonl",
+            "{\"provenance\":{\"unix_time\":1},\"track\":\"columbia\",\"seed\":0}\n",
+        );
+        write(
+            "eval.jsonl",
+            "{\"step\":500,\"progress\":0.3,\"episodes\":[]}\n\
+             {\"step\":1000,\"progress\":1.2,\"episodes\":[]}\n",
+        );
+        let tracks = vec!["austria".to_string(), "columbia".to_string()];
+        let learned = learned_curves(&dirs, &tracks).unwrap();
+        let mut rows = paper_rows(&tracks).unwrap();
+        let sources = fill_learned(&mut rows, &learned, &tracks);
+        let row = |m: &str| rows.iter().find(|r| r.method == m).unwrap();
+        let ppo = row("ppo");
+        assert_eq!(ppo.status, "trained (seed 0)");
+        assert!(ppo.ours[0].is_none());
+        // Action repeat 4 at 0.01 s: the peak at 1000 agent steps is 4000 simulator steps.
+        let cell = ppo.ours[1].as_ref().unwrap();
+        assert_eq!(
+            (cell.step.as_str(), cell.progress.as_str()),
+            ("4000", "1.2000")
+        );
+        for m in ["sac", "d4pg", "mpo", "proposed method"] {
+            assert_eq!(row(m).status, "not run", "{m}");
+        }
+        assert_eq!(row("mbpo").status, "not implemented");
+        assert_eq!(sources.len(), 1);
+        assert_eq!(
+            (sources[0].method.as_str(), sources[0].track.as_str()),
+            ("ppo", "columbia")
+        );
+        assert!(sources_markdown(&sources).contains("ppo-columbia-s0"));
+        let ppo_curves = learned.iter().find(|m| m.method == "ppo").unwrap();
+        assert_eq!(ppo_curves.style.dash, eval::plot::Dash::Dotted);
+        std::fs::remove_dir_all(&root).unwrap();
     }
 
     #[test]

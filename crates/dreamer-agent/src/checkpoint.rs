@@ -16,7 +16,6 @@ use std::sync::Arc;
 
 use eval::RunDir;
 use racing_sim::Track;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::agent::Agent;
@@ -73,41 +72,7 @@ impl EpisodeStats {
     }
 }
 
-/// A generator's position.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RngState {
-    seed: [u8; 32],
-    stream: u64,
-    word_pos: String,
-}
-
-impl RngState {
-    /// The state of `rng`.
-    pub fn of(rng: &ChaCha8Rng) -> Self {
-        RngState {
-            seed: rng.get_seed(),
-            stream: rng.get_stream(),
-            // u128 does not fit JSON numbers.
-            word_pos: rng.get_word_pos().to_string(),
-        }
-    }
-
-    /// A generator at this position.
-    ///
-    /// # Errors
-    /// [`AgentError::Checkpoint`] for a malformed position.
-    pub fn restore(&self) -> Result<ChaCha8Rng, AgentError> {
-        use rand::SeedableRng;
-        let mut rng = ChaCha8Rng::from_seed(self.seed);
-        rng.set_stream(self.stream);
-        let pos: u128 = self
-            .word_pos
-            .parse()
-            .map_err(|_| AgentError::Checkpoint(format!("bad word_pos `{}`", self.word_pos)))?;
-        rng.set_word_pos(pos);
-        Ok(rng)
-    }
-}
+pub use eval::RngState;
 
 /// `state.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -142,9 +142,18 @@ impl Trainer {
         let (config, agent, replay, counters, rng) = match restored {
             Ok(r) => {
                 let mut agent = r.agent;
-                agent.set_acting_rng(r.state.acting_rng.restore()?);
+                agent.set_acting_rng(
+                    r.state
+                        .acting_rng
+                        .restore()
+                        .map_err(AgentError::Checkpoint)?,
+                );
                 truncate_logs(&run, Some(r.state.counters.env_steps))?;
-                let rng = r.state.train_rng.restore()?;
+                let rng = r
+                    .state
+                    .train_rng
+                    .restore()
+                    .map_err(AgentError::Checkpoint)?;
                 (r.config, agent, r.replay, r.state.counters, rng)
             }
             Err(config) => {

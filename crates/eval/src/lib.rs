@@ -5,6 +5,7 @@
 //!   progress = max(laps + lap fraction) per episode, plus lap times, collisions, mean speed).
 //! - [`peak`]: evaluation curves → *progress at peak* and *step at peak*, aggregated over seeds.
 //! - [`run_dir`]: `config.toml`, `metrics.jsonl`, `eval.jsonl`, `checkpoints/`, `done`.
+//! - [`config_text`]: `--set key=value` overrides of TOML configs, the non-finite check.
 //! - [`provenance`]: the commit, command line and time stamped into every record.
 //! - [`plot`]: progress and reward-loss curves as SVG and PNG, styled like the paper's figures.
 //!
@@ -28,11 +29,13 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod config_text;
 mod error;
 pub mod peak;
 pub mod plot;
 pub mod protocol;
 pub mod provenance;
+mod rng_state;
 pub mod run_dir;
 
 pub use error::EvalError;
@@ -40,4 +43,5 @@ pub use peak::{peak, CurvePoint, Peak, PeakAggregate, Stats};
 pub use protocol::{ActMode, EpisodeMetrics, EvalAggregate, EvalProtocol, Evaluation, Stochastic};
 pub use provenance::Provenance;
 pub use racing_sim::Policy;
+pub use rng_state::RngState;
 pub use run_dir::{append_jsonl, read_jsonl, EvalRecord, JsonLines, RunDir};

@@ -1,5 +1,5 @@
 //! Running the sweep's runs: their state on disk, the `dreamer` command line of each, locating
-//! the binary, and the local process pool.
+//! the workspace binaries xtask runs (`dreamer`, `model-free`), and the local process pool.
 
 use std::fs::{File, OpenOptions};
 use std::path::{Path, PathBuf};
@@ -108,14 +108,45 @@ pub fn keep_log(live: &Path, dir: &Path) -> std::io::Result<PathBuf> {
     Ok(kept)
 }
 
-/// The `dreamer` binary: `$DREAMER_BIN`, else `<target>/release/dreamer` beside this xtask's
-/// target directory, brought up to date with `cargo build` when `build` is set (a no-op when it
-/// is current; a stale binary would run old code).
+/// A release binary of the workspace that xtask runs as a process (it never links the crate, so
+/// a crate being rewritten cannot break xtask's build).
+#[derive(Clone, Copy, Debug)]
+pub struct WorkspaceBin {
+    /// The package that builds it.
+    pub package: &'static str,
+    /// The binary's name.
+    pub bin: &'static str,
+    /// The environment variable that points at a prebuilt one instead.
+    pub env: &'static str,
+}
+
+/// The `dreamer` training binary.
+pub const DREAMER: WorkspaceBin = WorkspaceBin {
+    package: "dreamer-agent",
+    bin: "dreamer",
+    env: "DREAMER_BIN",
+};
+
+/// The `model-free` training binary (PPO, SAC, D4PG, MPO).
+pub const MODEL_FREE: WorkspaceBin = WorkspaceBin {
+    package: "model-free",
+    bin: "model-free",
+    env: "MODEL_FREE_BIN",
+};
+
+/// The `dreamer` binary; see [`workspace_bin`].
 pub fn dreamer_bin(build: bool) -> anyhow::Result<PathBuf> {
-    if let Some(bin) = std::env::var_os("DREAMER_BIN") {
+    workspace_bin(DREAMER, build)
+}
+
+/// The binary `b`: `$<b.env>`, else `<target>/release/<b.bin>` beside this xtask's target
+/// directory, brought up to date with `cargo build` when `build` is set (a no-op when it is
+/// current; a stale binary would run old code).
+pub fn workspace_bin(b: WorkspaceBin, build: bool) -> anyhow::Result<PathBuf> {
+    if let Some(bin) = std::env::var_os(b.env) {
         let bin = PathBuf::from(bin);
         if !bin.is_file() {
-            bail!("DREAMER_BIN={} is not a file", bin.display());
+            bail!("{}={} is not a file", b.env, bin.display());
         }
         return Ok(bin);
     }
@@ -125,28 +156,25 @@ pub fn dreamer_bin(build: bool) -> anyhow::Result<PathBuf> {
         .parent()
         .and_then(Path::parent)
         .context("the xtask executable has no target directory")?;
-    let bin = target.join("release").join("dreamer");
+    let bin = target.join("release").join(b.bin);
     if !build {
         return Ok(bin);
     }
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let status = Command::new(cargo)
-        .args([
-            "build",
-            "--release",
-            "-p",
-            "dreamer-agent",
-            "--bin",
-            "dreamer",
-        ])
+        .args(["build", "--release", "-p", b.package, "--bin", b.bin])
         .env("CARGO_TARGET_DIR", target)
         .status()
-        .context("running cargo build for the dreamer binary")?;
+        .with_context(|| format!("running cargo build for the {} binary", b.bin))?;
     if !status.success() || !bin.is_file() {
         bail!(
-            "no dreamer binary at {} and `cargo build --release -p dreamer-agent --bin dreamer` \
-             failed ({status}); build it, or point DREAMER_BIN at one",
-            bin.display()
+            "no {} binary at {} and `cargo build --release -p {} --bin {}` failed ({status}); \
+             build it, or point {} at one",
+            b.bin,
+            bin.display(),
+            b.package,
+            b.bin,
+            b.env
         );
     }
     Ok(bin)

@@ -1,0 +1,161 @@
+//! What the model-free tests share: the ring track, scratch run directories, a training run,
+//! the PyTorch fixtures, and the comparison of a resumed run with an uninterrupted one.
+#![allow(dead_code)] // each test binary uses a part
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use model_free::train::Trainer;
+use model_free::MfConfig;
+use nn::Tensor;
+use racing_sim::Track;
+
+/// The ring of centreline radius 5 m, 2.4 m wide; built once per test binary. Driving straight
+/// from the start hits the outer wall within an eighth of a lap.
+pub fn ring() -> Arc<Track> {
+    static TRACK: std::sync::OnceLock<Arc<Track>> = std::sync::OnceLock::new();
+    TRACK
+        .get_or_init(|| Arc::new(Track::ring(3.8, 6.2, 0.05).expect("ring")))
+        .clone()
+}
+
+/// An empty scratch directory named after the test and this process.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("mf-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    dir
+}
+
+/// Trains `config` on the ring (seed 0) into `out` up to `budget` agent steps.
+pub fn train(config: MfConfig, out: &Path, resume: bool, budget: u64) {
+    let mut t = Trainer::new(config, ring(), "ring", 0, out, resume, budget).expect("trainer");
+    t.run(budget, |_| {}).expect("run");
+}
+
+/// The evaluation progress of a run, in order.
+pub fn progress(dir: &Path) -> Vec<f32> {
+    eval::RunDir::open(dir)
+        .unwrap()
+        .eval_curve()
+        .unwrap()
+        .iter()
+        .map(|p| p.progress)
+        .collect()
+}
+
+/// `metrics.jsonl` without its wall-clock times.
+pub fn metrics(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v.as_object_mut().unwrap().remove("wall_s");
+            v
+        })
+        .collect()
+}
+
+/// Trains `config` to `budget` in one go and, in another directory, to `budget / 2` and then
+/// resumed to `budget` (its `run.checkpoint_every` must be `budget / 2`), and asserts the two
+/// end with the same weights and optimiser moments, the same `files` in the last checkpoint,
+/// and the same evaluations and metrics. Returns the metrics, for checks of their content.
+pub fn assert_resume_is_exact(
+    name: &str,
+    config: impl Fn() -> MfConfig,
+    budget: u64,
+    files: &[&str],
+) -> Vec<serde_json::Value> {
+    let whole = scratch(&format!("{name}-whole"));
+    train(config(), &whole, false, budget);
+    let parts = scratch(&format!("{name}-parts"));
+    train(config(), &parts, false, budget / 2);
+    train(config(), &parts, true, budget);
+    let last = format!("checkpoints/step-{budget}");
+    let tensors = |dir: &Path| {
+        nn::checkpoint::load_tensors(&dir.join(&last).join("weights.safetensors"))
+            .unwrap()
+            .into_iter()
+            .map(|(k, t)| (k, t.data().to_vec()))
+            .collect::<Vec<_>>()
+    };
+    let (a, b) = (tensors(&whole), tensors(&parts));
+    assert!(
+        a.iter().any(|(k, _)| k.contains("opt/m/")),
+        "Adam moments are saved"
+    );
+    assert_eq!(a.len(), b.len());
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        assert!(x == y, "`{name}` differs after resuming");
+    }
+    let file = |dir: &Path, f: &str| std::fs::read(dir.join(&last).join(f)).unwrap();
+    for f in files {
+        assert!(
+            file(&whole, f) == file(&parts, f),
+            "{f} differs after resuming"
+        );
+    }
+    assert_eq!(progress(&whole), progress(&parts));
+    let m = metrics(&whole);
+    assert_eq!(m, metrics(&parts));
+    for d in [whole, parts] {
+        std::fs::remove_dir_all(d).ok();
+    }
+    m
+}
+
+/// The PyTorch fixture `tests/fixtures/{name}.safetensors`.
+pub fn fixture(name: &str) -> BTreeMap<String, Tensor> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(format!("{name}.safetensors"));
+    nn::checkpoint::load_tensors(&path)
+        .unwrap_or_else(|e| panic!("{e} (run tools/make_{name}_fixture.py)"))
+}
+
+/// `ours` equals `theirs` element by element within `rel` relative and `abs` absolute error.
+#[track_caller]
+pub fn close(what: &str, ours: &[f32], theirs: &[f32], rel: f32, abs: f32) {
+    assert_eq!(ours.len(), theirs.len(), "{what}: lengths");
+    for (i, (a, b)) in ours.iter().zip(theirs).enumerate() {
+        assert!(
+            (a - b).abs() <= rel * b.abs() + abs,
+            "{what}[{i}]: ours {a}, PyTorch {b}"
+        );
+    }
+}
+
+/// Exports the newest checkpoint of the run in `out` to `out/policy` and asserts the export is
+/// smaller, holds no optimiser state or target network, and drives one evaluation episode
+/// exactly as the checkpoint does.
+pub fn assert_export_drives_as_checkpoint(out: &Path) {
+    let ckpt = model_free::checkpoint::resolve(out).unwrap();
+    let policy = out.join("policy");
+    let bytes = model_free::checkpoint::export_policy(&ckpt, &policy).unwrap();
+    let full = std::fs::metadata(ckpt.join("weights.safetensors"))
+        .unwrap()
+        .len();
+    assert!(
+        bytes * 2 < full,
+        "the export drops Adam's moments: {bytes} of {full} bytes"
+    );
+    let names = nn::checkpoint::load_tensors(&policy.join("weights.safetensors")).unwrap();
+    assert!(names
+        .keys()
+        .all(|k| !k.contains("opt/") && !k.starts_with("target/")));
+    let drive = |dir: &Path| {
+        let mut loaded = model_free::train::Loaded::read(dir).unwrap();
+        let protocol = eval::EvalProtocol {
+            episodes: 1,
+            ..Default::default()
+        };
+        let mut env = protocol.env(ring(), &loaded.config.env).unwrap();
+        let mut driver = loaded.driver().unwrap();
+        protocol
+            .run_in_mode(&mut env, &mut driver)
+            .unwrap()
+            .episodes
+    };
+    assert_eq!(drive(&ckpt), drive(&policy));
+}
