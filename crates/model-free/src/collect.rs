@@ -252,3 +252,47 @@ impl Collector {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn collector(sets: &[&str]) -> Collector {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let config = MfConfig::load("ppo", &sets).unwrap();
+        let track = Arc::new(Track::ring(3.8, 6.2, 0.05).unwrap());
+        let mut c = Collector::new(&config, track).unwrap();
+        c.reset(0).unwrap();
+        c
+    }
+
+    #[test]
+    fn a_non_finite_action_is_refused_naming_it() {
+        let mut c = collector(&["run.envs=2", "obs.rays=36"]);
+        let e = c.step(vec![[0.5, 0.0], [f32::NAN, 0.0]]).unwrap_err();
+        assert!(matches!(e, MfError::Diverged(_)), "{e}");
+        assert!(e.to_string().contains("NaN"), "{e}");
+        assert_eq!(c.steps(), 0, "nothing was stepped");
+    }
+
+    #[test]
+    fn a_crash_terminates_and_the_next_episode_starts_at_once() {
+        let mut c = collector(&["run.envs=1", "obs.rays=36"]);
+        // Full throttle straight ahead leaves the 5 m ring within a few metres.
+        for _ in 0..200 {
+            let t = c.step(vec![[1.0, 0.0]]).unwrap();
+            if t.terminated[0] {
+                assert!(!t.truncated[0]);
+                assert_ne!(
+                    t.next_obs.data(),
+                    c.obs().data(),
+                    "the reset observation is next"
+                );
+                let e = c.take_episodes();
+                assert_eq!((e.count, e.crashes), (1, 1));
+                return;
+            }
+        }
+        panic!("driving straight never hit the wall");
+    }
+}

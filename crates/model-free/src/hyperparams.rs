@@ -134,8 +134,8 @@ pub struct SacParams {
     pub policy_frequency: usize,
     /// Learn the temperature α towards `target_entropy`. Default true.
     pub autotune: bool,
-    /// α when not autotuned, and its initial value when autotuned. Default 0.2 (fixed) —
-    /// CleanRL starts the learned log α at 0, i.e. α = 1; this project starts at `alpha`.
+    /// α when not autotuned, and its initial value when autotuned. Default 0.2 (CleanRL's fixed
+    /// α; CleanRL's learned α starts at 1 instead).
     pub alpha: f32,
     /// Target entropy; default −|A| = −2.
     pub target_entropy: f32,

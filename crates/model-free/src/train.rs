@@ -101,6 +101,9 @@ impl Trainer {
         resume: bool,
         budget: u64,
     ) -> Result<Self, MfError> {
+        // Everything that can refuse the config comes before the run directory is written.
+        let mut collector = Collector::new(&config, track.clone())?;
+        let mut algo = build(&config, collector.dim(), seed)?;
         let run = RunDir::create(out, &config.to_toml())?;
         let checkpoints = checkpoint::list(&run.checkpoints_dir())?;
         let has_records = run.eval_path().exists() || run.metrics_path().exists();
@@ -110,8 +113,6 @@ impl Trainer {
                 out.display()
             )));
         }
-        let mut collector = Collector::new(&config, track.clone())?;
-        let mut algo = build(&config, collector.dim(), seed)?;
         let mut state = RunState {
             steps: 0,
             iterations: 0,
