@@ -159,23 +159,25 @@ pub fn commit(
 }
 
 /// The checkpoint folder a `--checkpoint` path names: a checkpoint folder itself, or a run
-/// directory (its newest checkpoint).
+/// directory (its newest checkpoint, else the exported policy in its `policy/`).
 ///
 /// # Errors
-/// [`MfError::Checkpoint`] when neither holds a checkpoint.
+/// [`MfError::Checkpoint`] when none of them holds a checkpoint.
 pub fn resolve(path: &Path) -> Result<PathBuf, MfError> {
     if path.join("run.json").exists() {
         return Ok(path.to_path_buf());
     }
-    list(&path.join("checkpoints"))?
-        .pop()
-        .map(|(_, p)| p)
-        .ok_or_else(|| {
-            MfError::Checkpoint(format!(
-                "{}: neither a checkpoint folder nor a run directory with checkpoints",
-                path.display()
-            ))
-        })
+    if let Some((_, newest)) = list(&path.join("checkpoints"))?.pop() {
+        return Ok(newest);
+    }
+    let policy = path.join("policy");
+    if policy.join("run.json").exists() {
+        return Ok(policy);
+    }
+    Err(MfError::Checkpoint(format!(
+        "{}: neither a checkpoint folder nor a run directory with checkpoints or a policy/",
+        path.display()
+    )))
 }
 
 /// Whether a checkpoint tensor is optimiser state (`{name}_opt/m/…`, `opt/v/…`) rather than a

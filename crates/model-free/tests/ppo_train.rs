@@ -85,5 +85,9 @@ fn an_exported_policy_drives_exactly_as_its_checkpoint() {
     ];
     train(config(&sets), &out, false, 512);
     common::assert_export_drives_as_checkpoint(&out);
+    // A run directory whose checkpoints were deleted after the export resolves to its policy.
+    std::fs::remove_dir_all(out.join("checkpoints")).unwrap();
+    let resolved = model_free::checkpoint::resolve(&out).unwrap();
+    assert_eq!(resolved, out.join("policy"));
     std::fs::remove_dir_all(&out).ok();
 }
