@@ -33,26 +33,12 @@ fn learner() -> (D4pg, BTreeMap<String, Tensor>) {
         ..D4pgParams::default()
     };
     let mut d4pg = D4pg::new(&params, 5, 1, 0);
-    let store = d4pg.store_mut();
-    for id in store.ids() {
-        let name = store.name(id).to_string();
-        let w = f
-            .get(&name)
-            .unwrap_or_else(|| panic!("fixture lacks `{name}`"));
-        assert_eq!(w.dims(), store.get(id).dims(), "{name}");
-        store.set(id, w.clone());
-    }
+    common::set_weights(d4pg.store_mut(), &f);
     (d4pg, f)
 }
 
 fn batch(f: &BTreeMap<String, Tensor>) -> Batch {
-    Batch {
-        obs: f["obs"].clone(),
-        actions: f["actions"].clone(),
-        rewards: f["rewards"].clone(),
-        discounts: f["discounts"].clone(),
-        next_obs: f["next_obs"].clone(),
-    }
+    common::batch(f)
 }
 
 #[test]

@@ -40,13 +40,7 @@ fn d4pg_learns_to_drive_round_a_ring() {
     let curve = progress(&out);
     println!("evaluation progress {curve:?}");
     // The first evaluation comes when learning starts: the untrained policy.
-    let first = curve[0];
-    let best = curve[1..].iter().copied().fold(0.0, f32::max);
-    let last = curve[curve.len() - 1];
-    assert!(
-        best > 1.0 && best > first + 0.5 && last > first,
-        "evaluation progress {curve:?}"
-    );
+    common::assert_learned(&curve);
     std::fs::remove_dir_all(&out).ok();
 }
 

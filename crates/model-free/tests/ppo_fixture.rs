@@ -25,11 +25,7 @@ fn the_clipped_surrogate_value_clipping_and_entropy_match_pytorch() {
         ..PpoParams::default()
     };
     let mut ppo = Ppo::new(&params, 5, 1, 1000, 0);
-    let store = ppo.store_mut();
-    for id in store.ids() {
-        let name = store.name(id).to_string();
-        store.set(id, f[&name].clone());
-    }
+    common::set_weights(ppo.store_mut(), &f);
     let v = |k: &str| f[k].data().to_vec();
     let mb = Minibatch {
         obs: f["obs"].clone(),

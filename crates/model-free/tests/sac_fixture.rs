@@ -29,26 +29,12 @@ fn learner() -> (Sac, BTreeMap<String, Tensor>) {
         ..SacParams::default()
     };
     let mut sac = Sac::new(&params, 5, 1, 0);
-    let store = sac.store_mut();
-    for id in store.ids() {
-        let name = store.name(id).to_string();
-        let w = f
-            .get(&name)
-            .unwrap_or_else(|| panic!("fixture lacks `{name}`"));
-        assert_eq!(w.dims(), store.get(id).dims(), "{name}");
-        store.set(id, w.clone());
-    }
+    common::set_weights(sac.store_mut(), &f);
     (sac, f)
 }
 
 fn batch(f: &BTreeMap<String, Tensor>) -> Batch {
-    Batch {
-        obs: f["obs"].clone(),
-        actions: f["actions"].clone(),
-        rewards: f["rewards"].clone(),
-        discounts: f["discounts"].clone(),
-        next_obs: f["next_obs"].clone(),
-    }
+    common::batch(f)
 }
 
 #[test]

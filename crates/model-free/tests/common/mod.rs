@@ -6,9 +6,10 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use model_free::replay::Batch;
 use model_free::train::Trainer;
 use model_free::MfConfig;
-use nn::Tensor;
+use nn::{ParamStore, Tensor};
 use racing_sim::Track;
 
 /// The ring of centreline radius 5 m, 2.4 m wide; built once per test binary. Driving straight
@@ -158,4 +159,41 @@ pub fn assert_export_drives_as_checkpoint(out: &Path) {
             .episodes
     };
     assert_eq!(drive(&ckpt), drive(&policy));
+}
+
+/// Sets every parameter of `store` to the fixture's tensor of the same name.
+pub fn set_weights(store: &mut ParamStore, f: &BTreeMap<String, Tensor>) {
+    for id in store.ids() {
+        let name = store.name(id).to_string();
+        let w = f
+            .get(&name)
+            .unwrap_or_else(|| panic!("fixture lacks `{name}`"));
+        assert_eq!(w.dims(), store.get(id).dims(), "{name}");
+        store.set(id, w.clone());
+    }
+}
+
+/// The fixture's replay batch (`obs`, `actions`, `rewards`, `discounts`, `next_obs`).
+pub fn batch(f: &BTreeMap<String, Tensor>) -> Batch {
+    Batch {
+        obs: f["obs"].clone(),
+        actions: f["actions"].clone(),
+        rewards: f["rewards"].clone(),
+        discounts: f["discounts"].clone(),
+        next_obs: f["next_obs"].clone(),
+    }
+}
+
+/// Asserts an evaluation curve whose first point is the untrained policy learned to drive
+/// round the ring: its best is over a lap and half a lap above the start, and it ends above
+/// the start.
+#[track_caller]
+pub fn assert_learned(curve: &[f32]) {
+    let first = curve[0];
+    let best = curve[1..].iter().copied().fold(0.0, f32::max);
+    let last = curve[curve.len() - 1];
+    assert!(
+        best > 1.0 && best > first + 0.5 && last > first,
+        "evaluation progress {curve:?}"
+    );
 }
