@@ -159,12 +159,12 @@ fn results_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments/results")
 }
 
-/// The committed run records were resolved when `rssm.embed` and `rssm.action` were still
+/// The committed Dreamer run records were resolved when `rssm.embed` and `rssm.action` were still
 /// written: they read back as resolved configs, and their resolved form no longer has them.
 #[test]
 fn committed_resolved_configs_still_load() {
     let mut paths = Vec::new();
-    committed_configs(&results_dir(), &mut paths);
+    committed_configs(&results_dir().join("dreamer"), &mut paths);
     assert!(paths.len() >= 10, "{paths:?}");
     for path in paths {
         let text = std::fs::read_to_string(&path).unwrap();
