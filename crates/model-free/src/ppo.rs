@@ -113,6 +113,28 @@ impl Ppo {
         (mean, values)
     }
 
+    /// σ of each action dimension, `exp` of the state-independent log-std.
+    fn std(&self) -> [f32; 2] {
+        let log_std = self.store.get(self.log_std).data();
+        [log_std[0].exp(), log_std[1].exp()]
+    }
+
+    /// Actions `a = μ + σε` for each row of the means `[n, 2]`, and their log-probabilities
+    /// `ln π(a|s) = Σ_j (−ε_j²/2 − ln σ_j − ln √(2π))`, known from ε without a second pass.
+    fn sample(&mut self, mean: &Tensor) -> (Vec<[f32; 2]>, Vec<f32>) {
+        let std = self.std();
+        mean.data()
+            .chunks_exact(2)
+            .map(|m| {
+                let eps = [0, 1].map(|_| nn::standard_normal(&mut self.rng));
+                let logp = (0..2)
+                    .map(|j| -0.5 * eps[j] * eps[j] - std[j].ln() - HALF_LN_2PI)
+                    .sum::<f32>();
+                ([0, 1].map(|j| m[j] + std[j] * eps[j]), logp)
+            })
+            .unzip()
+    }
+
     /// `T` steps of every environment with sampled actions.
     fn collect(&mut self, collector: &mut Collector) -> Result<Rollout, MfError> {
         let (t_len, n, d) = (self.params.rollout, collector.len(), collector.dim());
@@ -124,31 +146,10 @@ impl Ppo {
             rewards: Vec::with_capacity(t_len * n),
             dones: Vec::with_capacity(t_len * n),
         };
-        let std: Vec<f32> = self
-            .store
-            .get(self.log_std)
-            .data()
-            .iter()
-            .map(|v| v.exp())
-            .collect();
         for _ in 0..t_len {
             let obs = collector.obs().clone();
             let (mean, values) = self.evaluate(&obs);
-            // a = μ + σε, so ln π(a|s) = Σ_j (−ε_j²/2 − ln σ_j − ln √(2π)) without a second pass.
-            let mut logp = Vec::with_capacity(n);
-            let actions: Vec<[f32; 2]> = mean
-                .data()
-                .chunks_exact(2)
-                .map(|m| {
-                    let eps = [0, 1].map(|_| nn::standard_normal(&mut self.rng));
-                    logp.push(
-                        (0..2)
-                            .map(|j| -0.5 * eps[j] * eps[j] - std[j].ln() - HALF_LN_2PI)
-                            .sum::<f32>(),
-                    );
-                    [0, 1].map(|j| m[j] + std[j] * eps[j])
-                })
-                .collect();
+            let (actions, logp) = self.sample(&mean);
             let a = Tensor::from_vec(actions.iter().flatten().copied().collect(), [n, 2]);
             let step = collector.step(actions)?;
             let boot = if step.truncated.iter().any(|&t| t) {
@@ -335,22 +336,10 @@ fn rows(src: &[f32], idx: &[usize], w: usize) -> Tensor {
 impl Algorithm for Ppo {
     fn act(&mut self, obs: &Tensor, mode: ActMode) -> Vec<[f32; 2]> {
         let (mean, _) = self.evaluate(obs);
-        let std: Vec<f32> = self
-            .store
-            .get(self.log_std)
-            .data()
-            .iter()
-            .map(|v| v.exp())
-            .collect();
-        mean.data()
-            .chunks_exact(2)
-            .map(|m| match mode {
-                ActMode::Mode => [m[0], m[1]],
-                ActMode::Sample => {
-                    [0, 1].map(|j| m[j] + std[j] * nn::standard_normal(&mut self.rng))
-                }
-            })
-            .collect()
+        match mode {
+            ActMode::Mode => mean.data().chunks_exact(2).map(|m| [m[0], m[1]]).collect(),
+            ActMode::Sample => self.sample(&mean).0,
+        }
     }
 
     fn iterate(&mut self, collector: &mut Collector) -> Result<Metrics, MfError> {
@@ -399,9 +388,9 @@ impl Algorithm for Ppo {
         };
         m.insert("explained_variance".into(), ev);
         m.insert("lr".into(), f64::from(self.opt.groups[0].lr));
-        let std = self.store.get(self.log_std).data().to_vec();
-        m.insert("action_std_motor".into(), f64::from(std[0].exp()));
-        m.insert("action_std_steer".into(), f64::from(std[1].exp()));
+        let std = self.std();
+        m.insert("action_std_motor".into(), f64::from(std[0]));
+        m.insert("action_std_steer".into(), f64::from(std[1]));
         Ok(m)
     }
 

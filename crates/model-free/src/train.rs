@@ -71,7 +71,10 @@ pub struct Trainer {
     protocol: EvalProtocol,
     state: RunState,
     pending: Vec<Metrics>,
-    last_eval: Option<f64>,
+    /// Step and mean progress of the newest evaluation in `eval.jsonl`.
+    last_eval: Option<(u64, f64)>,
+    /// Step of the newest checkpoint.
+    last_checkpoint: Option<u64>,
 }
 
 /// The seed of the episode starts after `checkpoints` checkpoints.
@@ -155,9 +158,10 @@ impl Trainer {
         };
         let eval_env = protocol.env(track.clone(), &config.env)?;
         let last_eval = run
-            .eval_curve()
-            .ok()
-            .and_then(|c| c.last().map(|p| f64::from(p.progress)));
+            .eval_curve()?
+            .last()
+            .map(|p| (p.step, f64::from(p.progress)));
+        let last_checkpoint = checkpoints.last().map(|c| c.0);
         Ok(Self {
             config,
             run,
@@ -170,6 +174,7 @@ impl Trainer {
             state,
             pending: Vec::new(),
             last_eval,
+            last_checkpoint,
         })
     }
 
@@ -212,30 +217,23 @@ impl Trainer {
             on_progress(&Progress {
                 steps: now,
                 budget,
-                last_eval: self.last_eval,
+                last_eval: self.last_eval.map(|e| e.1),
                 steps_per_s: (now - start_steps) as f64 / start.elapsed().as_secs_f64().max(1e-9),
             });
         }
-        let evaluated = self
-            .run
-            .read_eval()?
-            .records
-            .last()
-            .is_some_and(|e| e.step == self.state.steps);
         if !self.pending.is_empty() {
             self.log(start)?;
         }
-        if !evaluated {
+        if self.last_eval.map(|e| e.0) != Some(self.state.steps) {
             self.evaluate()?;
         }
-        let have = checkpoint::list(&self.run.checkpoints_dir())?;
-        if have.last().map(|c| c.0) != Some(self.state.steps) {
+        if self.last_checkpoint != Some(self.state.steps) {
             self.checkpoint()?;
         }
         self.run.mark_done(&format!(
             "{} agent steps, last evaluation {:.4}",
             self.state.steps,
-            self.last_eval.unwrap_or(f64::NAN)
+            self.last_eval.map_or(f64::NAN, |e| e.1)
         ))?;
         Ok(())
     }
@@ -263,7 +261,7 @@ impl Trainer {
         )?;
         self.run
             .append_eval(&EvalRecord::new(self.state.steps, &evaluation))?;
-        self.last_eval = Some(evaluation.aggregate.progress.mean);
+        self.last_eval = Some((self.state.steps, evaluation.aggregate.progress.mean));
         Ok(evaluation)
     }
 
@@ -284,6 +282,7 @@ impl Trainer {
                 checkpoint::save_json(dir, "run.json", state)
             },
         )?;
+        self.last_checkpoint = Some(self.state.steps);
         self.collector
             .reset(reset_seed(self.seed, self.state.checkpoints))?;
         self.algo.on_reset();

@@ -11,9 +11,7 @@ use model_free::MfConfig;
 
 /// SAC with 36 pooled rays, one simulator thread, and `sets`.
 fn config(sets: &[&str]) -> MfConfig {
-    let mut all = vec!["obs.rays=36".to_string(), "run.threads=1".to_string()];
-    all.extend(sets.iter().map(|s| s.to_string()));
-    MfConfig::load("sac", &all).expect("config")
+    common::ring_preset("sac", sets)
 }
 
 #[test]

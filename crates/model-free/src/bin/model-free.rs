@@ -89,9 +89,11 @@ struct TrainArgs {
     quiet: bool,
 }
 
+/// A trained policy and the track it drives on (`eval`, `record`).
 #[derive(Args)]
-struct EvalArgs {
-    /// A run directory (its newest checkpoint) or a checkpoint folder.
+struct PolicyOnTrack {
+    /// A run directory (its newest checkpoint, else its exported `policy/`) or a checkpoint
+    /// folder.
     #[arg(long)]
     checkpoint: PathBuf,
     /// The track (name or path, as for train).
@@ -100,6 +102,20 @@ struct EvalArgs {
     /// Start pose for a ROS map without a `start_pose` key.
     #[arg(long, value_name = "X,Y,YAW")]
     start: Option<String>,
+}
+
+impl PolicyOnTrack {
+    /// The track and the policy read back from its checkpoint.
+    fn load(&self) -> Result<(Arc<Track>, Loaded)> {
+        let track = load_track(&self.track, self.start.as_deref())?;
+        Ok((track, Loaded::read(&self.checkpoint)?))
+    }
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    #[command(flatten)]
+    policy: PolicyOnTrack,
     /// Episodes.
     #[arg(long, default_value_t = 5)]
     episodes: usize,
@@ -110,15 +126,8 @@ struct EvalArgs {
 
 #[derive(Args)]
 struct RecordArgs {
-    /// A run directory or a checkpoint folder.
-    #[arg(long)]
-    checkpoint: PathBuf,
-    /// The track.
-    #[arg(long, default_value = "columbia")]
-    track: String,
-    /// Start pose for a ROS map without a `start_pose` key.
-    #[arg(long, value_name = "X,Y,YAW")]
-    start: Option<String>,
+    #[command(flatten)]
+    policy: PolicyOnTrack,
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
@@ -200,8 +209,7 @@ fn train(a: TrainArgs) -> Result<()> {
 }
 
 fn evaluate(a: EvalArgs) -> Result<()> {
-    let track = load_track(&a.track, a.start.as_deref())?;
-    let mut loaded = Loaded::read(&a.checkpoint)?;
+    let (track, mut loaded) = a.policy.load()?;
     let protocol = EvalProtocol {
         episodes: a.episodes,
         ..EvalProtocol::default()
@@ -231,8 +239,7 @@ fn evaluate(a: EvalArgs) -> Result<()> {
 }
 
 fn record(a: RecordArgs) -> Result<()> {
-    let track = load_track(&a.track, a.start.as_deref())?;
-    let mut loaded = Loaded::read(&a.checkpoint)?;
+    let (track, mut loaded) = a.policy.load()?;
     let protocol = EvalProtocol::default();
     let mut env = protocol.env(track.clone(), &loaded.config.env)?;
     let p = loaded.config.env.clone();

@@ -28,6 +28,13 @@ pub fn scratch(name: &str) -> PathBuf {
     dir
 }
 
+/// The preset `name` for the ring tests: 36 pooled rays, one simulator thread, then `sets`.
+pub fn ring_preset(name: &str, sets: &[&str]) -> MfConfig {
+    let mut all = vec!["obs.rays=36".to_string(), "run.threads=1".to_string()];
+    all.extend(sets.iter().map(|s| s.to_string()));
+    MfConfig::load(name, &all).expect("config")
+}
+
 /// Trains `config` on the ring (seed 0) into `out` up to `budget` agent steps.
 pub fn train(config: MfConfig, out: &Path, resume: bool, budget: u64) {
     let mut t = Trainer::new(config, ring(), "ring", 0, out, resume, budget).expect("trainer");
