@@ -28,7 +28,8 @@ tasks:
   encode --track NAME|PATH --pose X,Y,YAW --out DIR  PNGs of the three LiDAR encodings at one pose
   classical [--json] [--out FILE] [--tracks NAME|PATH,...] [--start X,Y,YAW]
                                                 every classical controller on the three tracks (40 s, grid start)
-  params [--cell gru|ls3c] [--obs lidar|image] [--json]   parameter count of every RSSM module
+  params [--cell gru|ls3c] [--latent gaussian|categorical] [--obs lidar|image] [--json]
+                                                parameter count of every RSSM module
   table5 [--tracks NAME|PATH,...] [--budget STEPS] [--only classical] [--episodes N] [--out-dir DIR] [--ablate-dir DIR]
          [--runs-dir DIR] [--model-free-dir DIR]
                                                 Table 5: the paper's numbers beside ours

@@ -90,12 +90,15 @@ pub fn to_sim_steps(curve: Vec<CurvePoint>, sim_per_agent: f64) -> Vec<CurvePoin
 /// method name and the `algo` of its runs' `config.toml` (`model-free train --config <algo>`).
 pub const MODEL_FREE: [&str; 4] = ["d4pg", "mpo", "ppo", "sac"];
 
+/// DreamerV2's rows of Table 5: categorical latents, GRU, KL (balanced), per `model.obs`.
+pub const DREAMERV2: [&str; 2] = ["dreamerv2+lidar", "dreamerv2+lidaroccupancy"];
+
 /// Which binary's training records a directory holds, and so how a run's resolved config names
 /// its Table 5 method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Family {
     /// `dreamer train` runs: the [`FROM_ABLATE`] method of the config's `model.obs`, `rssm.cell`
-    /// and `rssm.divergence`.
+    /// and `rssm.divergence` for Gaussian latents, a [`DREAMERV2`] row for categorical ones.
     Dreamer,
     /// `model-free train` runs: the config's top-level `algo`, one of [`MODEL_FREE`].
     ModelFree,
@@ -109,6 +112,16 @@ impl Family {
                 let key = |section: &str, key: &str| {
                     config.get(section)?.get(key)?.as_str().map(str::to_string)
                 };
+                // Configs resolved before the latent was a key are Gaussian (DreamerV1).
+                let latent = key("rssm", "latent").unwrap_or_else(|| "gaussian".into());
+                if latent == "categorical" {
+                    let v2 = (key("rssm", "cell")? == "gru" && key("rssm", "divergence")? == "kl")
+                        .then(|| key("model", "obs"))??;
+                    return DREAMERV2
+                        .iter()
+                        .copied()
+                        .find(|m| m.ends_with(&format!("+{v2}")));
+                }
                 let prefix = format!(
                     "{}-{}-{}",
                     key("model", "obs")?,
@@ -321,6 +334,37 @@ mod tests {
         assert_eq!(dreamer.len(), 1);
         assert_eq!(dreamer[0].method, "proposed method");
         std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    #[test]
+    fn categorical_latents_name_dreamerv2_rows_and_gaussian_ones_the_ablation_rows() {
+        let method = |text: &str| Family::Dreamer.method_of(&text.parse().unwrap());
+        let cfg = |obs: &str, latent: &str, cell: &str, div: &str| {
+            format!(
+                "[model]\nobs = \"{obs}\"\n[rssm]\nlatent = \"{latent}\"\ncell = \"{cell}\"\n\
+                 divergence = \"{div}\"\n"
+            )
+        };
+        assert_eq!(
+            method(&cfg("lidar", "categorical", "gru", "kl")),
+            Some("dreamerv2+lidar")
+        );
+        assert_eq!(
+            method(&cfg("lidaroccupancy", "categorical", "gru", "kl")),
+            Some("dreamerv2+lidaroccupancy")
+        );
+        assert_eq!(method(&cfg("lidar", "categorical", "ls3c", "kl")), None);
+        assert_eq!(
+            method(&cfg("polarbarchart", "categorical", "gru", "kl")),
+            None
+        );
+        assert_eq!(
+            method(&cfg("lidar", "gaussian", "gru", "kl")),
+            Some("dreamerv1+lidar")
+        );
+        // Resolved before `latent` was a key: Gaussian.
+        let old = "[model]\nobs = \"lidar\"\n[rssm]\ncell = \"gru\"\ndivergence = \"kl\"\n";
+        assert_eq!(method(old), Some("dreamerv1+lidar"));
     }
 
     #[test]

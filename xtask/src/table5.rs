@@ -69,9 +69,11 @@ struct Row {
 
 /// Dreamer methods of the paper's table that this project builds, whatever runs exist (the
 /// model-free ones, built by the `model-free` crate, are [`MODEL_FREE`]).
-const BUILT: [&str; 3] = [
+const BUILT: [&str; 5] = [
     "dreamerv1+lidar",
     "dreamerv1+lidaroccupancy",
+    "dreamerv2+lidar",
+    "dreamerv2+lidaroccupancy",
     "proposed method",
 ];
 

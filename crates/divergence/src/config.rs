@@ -8,7 +8,8 @@ use nn::dist::Normal;
 use nn::Var;
 use serde::{Deserialize, Serialize};
 
-use crate::gaussian;
+use crate::ops::safe_sqrt;
+use crate::{categorical, gaussian};
 
 /// Which divergence measures the prior against the posterior.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -66,6 +67,12 @@ impl DivergenceKind {
         }
     }
 
+    /// Whether it is defined between categorical latents (KL and Hellinger; DCD and W₂ need a
+    /// ground metric between classes, which categories do not have).
+    pub fn supports_categorical(self) -> bool {
+        matches!(self, Self::Kl | Self::Hellinger)
+    }
+
     /// The free-bits threshold used when the config gives none: DreamerV1's 3 nats for KL, 0 for
     /// the others (their values live on other scales: Hellinger is at most 1).
     pub fn default_free(self) -> f32 {
@@ -90,6 +97,10 @@ pub struct DivergenceConfig {
     pub balance: Option<f32>,
     /// Loss scale `β`. Default 1 (DreamerV1's `kl_scale`).
     pub scale: f32,
+    /// Where the free nats apply: `true` to the mean over batch and time (DreamerV1, DreamerV2's
+    /// `free_avg`), `false` to each row before the mean (DreamerV3's per-step free bits).
+    /// Default true.
+    pub free_avg: bool,
 }
 
 impl Default for DivergenceConfig {
@@ -116,6 +127,7 @@ impl DivergenceConfig {
             free: None,
             balance: None,
             scale: 1.0,
+            free_avg: true,
         }
     }
 
@@ -124,26 +136,64 @@ impl DivergenceConfig {
         self.free.unwrap_or_else(|| self.kind.default_free())
     }
 
-    /// The loss between posterior `q` and prior `p`, each `[.., S]`.
+    /// The loss between Gaussian posterior `q` and prior `p`, each `[.., S]`.
     ///
     /// Derivative: that of the divergence where `mean D > F`, zero where the free nats clamp it
     /// (`max(F, x)` is `clamp(x, F, ∞)`).
     pub fn loss<'t>(&self, q: &Normal<'t>, p: &Normal<'t>) -> DivLoss<'t> {
+        let sg = |n: &Normal<'t>| Normal::new(n.mean.detach(), n.std.detach());
+        self.loss_by(|stop_q, stop_p| {
+            let q = if stop_q { sg(q) } else { *q };
+            let p = if stop_p { sg(p) } else { *p };
+            self.kind.between(&q, &p)
+        })
+    }
+
+    /// The loss between products of categoricals given by their logits `[N, S, K]` (posterior
+    /// `q`, prior `p`; DreamerV2/V3's latents). KL and Hellinger only: the others need a ground
+    /// metric between classes ([`DivergenceKind::supports_categorical`]).
+    ///
+    /// # Panics
+    /// For a divergence that does not support categorical latents (configs are checked first).
+    pub fn loss_categorical<'t>(&self, q_logits: Var<'t>, p_logits: Var<'t>) -> DivLoss<'t> {
+        assert!(
+            self.kind.supports_categorical(),
+            "divergence `{}` is defined for Gaussian latents only",
+            self.kind
+        );
+        self.loss_by(|stop_q, stop_p| {
+            let q = if stop_q { q_logits.detach() } else { q_logits };
+            let p = if stop_p { p_logits.detach() } else { p_logits };
+            match self.kind {
+                DivergenceKind::Kl => categorical::kl(q, p),
+                _ => safe_sqrt(categorical::hellinger_sq(p, q)),
+            }
+        })
+    }
+
+    /// The loss from `between(stop_q, stop_p)`, the per-row divergence with the gradient into the
+    /// posterior (`stop_q`) or the prior (`stop_p`) stopped, with free nats, balancing and scale.
+    fn loss_by<'t>(&self, between: impl Fn(bool, bool) -> Var<'t>) -> DivLoss<'t> {
         let free = self.free_nats();
-        let value = self.kind.between(q, p).mean();
-        let clamp = |v: Var<'t>| v.clamp(free, f32::INFINITY);
+        let free_bits = |rows: Var<'t>| {
+            if self.free_avg {
+                rows.mean().clamp(free, f32::INFINITY)
+            } else {
+                rows.clamp(free, f32::INFINITY).mean()
+            }
+        };
+        let rows = between(false, false);
         let loss = match self.balance {
-            None => clamp(value),
+            None => free_bits(rows),
             Some(alpha) => {
-                let sg = |n: &Normal<'t>| Normal::new(n.mean.detach(), n.std.detach());
-                let prior_term = clamp(self.kind.between(&sg(q), p).mean());
-                let post_term = clamp(self.kind.between(q, &sg(p)).mean());
+                let prior_term = free_bits(between(true, false));
+                let post_term = free_bits(between(false, true));
                 prior_term * alpha + post_term * (1.0 - alpha)
             }
         };
         DivLoss {
             loss: loss * self.scale,
-            value,
+            value: rows.mean(),
         }
     }
 }

@@ -4,13 +4,11 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use eval::{ActMode, Stochastic};
-use nn::dist::Normal;
 use nn::optim::{clip_grad_norm, Adam, AdamConfig};
 use nn::{ParamId, ParamStore, Tape, Tensor};
 use racing_sim::{Action, Obs, Policy, Track};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rssm::{Latent, State};
 
 use crate::behavior::Behavior;
 use crate::obs::ObsCodec;
@@ -305,6 +303,10 @@ impl Agent {
         if let Some((g_actor, g_value)) = &g_behavior {
             self.actor_opt.step(&mut self.store, g_actor);
             self.value_opt.step(&mut self.store, g_value);
+            if let Some(slow) = &self.behavior.slow {
+                let updates = self.value_opt.step_count(value_ids[0]);
+                slow.after_update(&self.behavior.value, updates, &mut self.store);
+            }
             self.check_finite(actor_ids, "actor")?;
             self.check_finite(value_ids, "value")?;
         }
@@ -363,32 +365,24 @@ impl Agent {
         } = &mut self.acting;
         self.codec.input(&obs.scan, input)?;
         let wm = &self.world_model;
-        let c = &wm.rssm.config;
         let tape = Tape::inference(&self.store);
-        let (deter, stoch) = match latent.take() {
-            Some((d, s)) => (tape.constant(d), tape.constant(s)),
-            None => (
-                tape.constant(Tensor::zeros([1, c.deter])),
-                tape.constant(Tensor::zeros([1, c.stoch])),
-            ),
-        };
-        let prev = State {
-            deter,
-            stoch,
-            dist: Latent::Gaussian(Normal::new(stoch, stoch)),
+        let prev = match latent.take() {
+            Some((d, s)) => wm.rssm.state_from(&tape, d, s),
+            None => wm.rssm.initial(&tape, 1),
         };
         let embed = wm
             .encoder
             .forward(tape.constant(Tensor::from_slice(input, [1, input.len()])));
         let action_in = tape.constant(Tensor::from_slice(prev_action, [1, 2]));
         let (mut post, _) = wm.rssm.obs_step(&prev, action_in, embed, rng);
-        let mean = post.dist.gaussian().mean;
         let how = match *mode {
             ActMode::Sample => None,
             ActMode::Mode => Some(*eval_action),
         };
         if how == Some(EvalAction::Mean) {
-            post.stoch = mean;
+            // Filtering with the most likely latent: the Gaussian mean, or each categorical's
+            // most likely class.
+            post.stoch = post.dist.mode();
         }
         let dist = self.behavior.actor.dist(post.feature());
         let action = match how {

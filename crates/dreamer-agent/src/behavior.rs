@@ -12,15 +12,18 @@
 //!   the one-sample entropy estimate `−ln π(a_t|s_t)` and `η = train.actor_entropy` (0 in
 //!   DreamerV1); with `train.actor_mean_reg = c > 0` the penalty `c·mean(μ²)` on the pre-tanh
 //!   means is added;
-//! - value: `L_v = −mean(w_t·ln N(sg(V_t); v(sg(s_t)), 1))`.
+//! - value: `L_v = −mean(w_t·ln N(sg(V_t); v(sg(s_t)), 1))`;
+//! - with `train.slow_value_every > 0` the `v` inside `V_t` is a slow critic's
+//!   ([`crate::slow_value`], DreamerV2/V3), not the value network being trained.
 
-use nn::dist::{Normal, TanhNormal};
+use nn::dist::TanhNormal;
 use nn::layers::Mlp;
 use nn::{concat_rows, ParamStore, Tensor, Var};
 use rand::Rng;
-use rssm::{Latent, State};
+use rssm::State;
 
 use crate::networks::{dense_head, unit_normal_log_prob};
+use crate::slow_value::SlowValue;
 use crate::world_model::WorldModel;
 use crate::DreamerConfig;
 
@@ -68,6 +71,8 @@ pub struct Behavior {
     pub entropy: f32,
     /// Weight `c` of the penalty `c·mean(μ²)` on the actor's pre-tanh means.
     pub mean_reg: f32,
+    /// The slow critic that bootstraps the λ-returns, when `train.slow_value_every > 0`.
+    pub slow: Option<SlowValue>,
 }
 
 /// The two behaviour losses and a summary.
@@ -102,6 +107,10 @@ impl Behavior {
     ) -> Self {
         let m = &config.model;
         let init = m.actor_init_std;
+        let t = &config.train;
+        let value = dense_head("value", feature, m.units, m.value_layers, 1, store, rng);
+        let slow = (t.slow_value_every > 0)
+            .then(|| SlowValue::new(&value, t.slow_value_every, t.slow_value_fraction, store));
         Behavior {
             actor: Actor {
                 net: dense_head("actor", feature, m.units, m.actor_layers, 4, store, rng),
@@ -109,7 +118,8 @@ impl Behavior {
                 raw_init_std: (init.exp() - 1.0).ln(),
                 min_std: m.actor_min_std,
             },
-            value: dense_head("value", feature, m.units, m.value_layers, 1, store, rng),
+            value,
+            slow,
             horizon: config.train.horizon,
             lambda: config.train.lambda,
             max_starts: config.train.imag_starts,
@@ -165,7 +175,11 @@ impl Behavior {
         let feats = concat_rows(&states.iter().map(|s| s.feature()).collect::<Vec<_>>());
         let reward = wm.reward.forward(feats);
         let discount = wm.discount(feats);
-        let value = self.value.forward(feats);
+        // The bootstrap values: the slow critic's where there is one (DreamerV2/V3).
+        let value = match &self.slow {
+            Some(slow) => slow.net.forward(feats),
+            None => self.value.forward(feats),
+        };
         let at = |v: Var<'t>, t: usize| v.slice_rows(t * n, n);
 
         let steps = |v: Var<'t>| (0..h).map(|t| at(v, t)).collect::<Vec<_>>();
@@ -250,7 +264,6 @@ pub fn select_starts<'t>(
     max: usize,
     rng: &mut impl Rng,
 ) -> (State<'t>, Vec<usize>) {
-    let g = state.dist.gaussian();
     let n = state.deter.dims()[0];
     assert_eq!(live.len(), n, "select_starts: one flag per row");
     let mut rows: Vec<usize> = (0..n).filter(|&r| live[r]).collect();
@@ -278,7 +291,7 @@ pub fn select_starts<'t>(
     let picked = State {
         deter: pick(state.deter),
         stoch: pick(state.stoch),
-        dist: Latent::Gaussian(Normal::new(pick(g.mean), pick(g.std))),
+        dist: state.dist.map(pick),
     };
     (picked, rows)
 }
@@ -286,6 +299,8 @@ pub fn select_starts<'t>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nn::dist::Normal;
+    use rssm::Latent;
 
     fn fixture() -> serde_json::Value {
         let text = include_str!("../tests/fixtures/behavior.json");

@@ -22,7 +22,7 @@ mod toml_table;
 use toml_table::{apply_override, non_finite_key, parse_table, refuse_derived, strip_prefix};
 
 /// The presets shipped in `experiments/configs/`, embedded so the binary works anywhere.
-pub const PRESETS: [(&str, &str); 3] = [
+pub const PRESETS: [(&str, &str); 5] = [
     (
         "paper",
         include_str!("../../../experiments/configs/paper.toml"),
@@ -31,6 +31,14 @@ pub const PRESETS: [(&str, &str); 3] = [
     (
         "debug",
         include_str!("../../../experiments/configs/debug.toml"),
+    ),
+    (
+        "dreamerv2",
+        include_str!("../../../experiments/configs/dreamerv2.toml"),
+    ),
+    (
+        "dreamerv2-cpu",
+        include_str!("../../../experiments/configs/dreamerv2-cpu.toml"),
     ),
 ];
 
@@ -172,6 +180,12 @@ pub struct TrainConfig {
     /// Rewards are multiplied by this before the world model sees them (the reward head is a
     /// unit-variance Normal; returns in the logs are in the simulator's units). Default 1.
     pub reward_scale: f32,
+    /// Value updates between moves of the slow critic towards the value network; 0 = no slow
+    /// critic, the λ-returns bootstrap from the value being trained (DreamerV1). DreamerV2: 100
+    /// (with fraction 1, a hard copy); DreamerV3: 1 (with fraction 0.02). Default 0.
+    pub slow_value_every: u64,
+    /// The fraction of the way the slow critic moves each time (1 = copy). Default 1.
+    pub slow_value_fraction: f32,
     /// Discount γ (the constant one, and the pcont target's scale). Default 0.99.
     pub gamma: f32,
     /// λ of the λ-return. Default 0.95.
@@ -213,6 +227,8 @@ impl Default for TrainConfig {
             actor_entropy: 0.0,
             actor_mean_reg: 0.0,
             behavior_warmup: 0,
+            slow_value_every: 0,
+            slow_value_fraction: 1.0,
             gamma: 0.99,
             lambda: 0.95,
             model_lr: 6e-4,
@@ -297,7 +313,8 @@ pub struct DreamerConfig {
 }
 
 impl DreamerConfig {
-    /// A preset by name (`paper`, `cpu`, `debug`) or a TOML file by path, with `overrides`
+    /// A preset by name ([`PRESETS`]: `paper`, `cpu`, `debug`, `dreamerv2`, `dreamerv2-cpu`) or a
+    /// TOML file by path, with `overrides`
     /// (`section.key=value`, the value in TOML syntax; a bare word is read as a string).
     ///
     /// # Errors
@@ -402,6 +419,9 @@ impl DreamerConfig {
         self.env
             .validate()
             .map_err(|e| AgentError::Config(format!("env: {e}")))?;
+        self.rssm
+            .validate()
+            .map_err(|e| AgentError::Config(format!("rssm: {}", e.0)))?;
         if m.image_size != 64 {
             return bad(
                 "model.image_size",
@@ -464,6 +484,9 @@ impl DreamerConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(key, "must be a non-negative number");
             }
+        }
+        if !(t.slow_value_fraction > 0.0 && t.slow_value_fraction <= 1.0) {
+            return bad("train.slow_value_fraction", "must be in (0, 1]");
         }
         if s.eval_actions.is_empty() {
             return bad("schedule.eval_actions", "must name at least one mode");

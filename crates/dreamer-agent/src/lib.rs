@@ -42,6 +42,7 @@ mod error;
 pub mod networks;
 pub mod obs;
 pub mod replay;
+pub mod slow_value;
 pub mod train;
 pub mod world_model;
 

@@ -96,7 +96,7 @@ impl WorldModel {
             ..config.rssm
         };
         let rssm = Rssm::new(&rssm_config, store, "rssm", rng);
-        let feature = rssm_config.stoch + rssm_config.deter;
+        let feature = rssm_config.feature_dim();
         let decoder = match (m.obs, target) {
             (_, Frame::Vector(n)) => Decoder::vector(feature, &m.lidar_decoder, n, store, rng),
             (ObsKind::Lidaroccupancy, Frame::Image(side)) => {
@@ -119,9 +119,9 @@ impl WorldModel {
         }
     }
 
-    /// Length of the model feature `[stoch, deter]`.
+    /// Length of the model feature `[stoch sample, deter]`.
     pub fn feature_dim(&self) -> usize {
-        self.rssm.config.stoch + self.rssm.config.deter
+        self.rssm.config.feature_dim()
     }
 
     /// The loss on `batch`.

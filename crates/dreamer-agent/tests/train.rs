@@ -15,16 +15,7 @@ use racing_sim::{EpisodeMode, RacingEnv};
 use rand::SeedableRng;
 
 fn options(out: PathBuf, sets: &[&str]) -> TrainOptions {
-    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    TrainOptions {
-        config: DreamerConfig::load("debug", &sets).expect("debug preset"),
-        track: common::austria(),
-        seed: 3,
-        out,
-        resume: false,
-        steps: None,
-        stop_after: None,
-    }
+    common::debug_options(out, sets)
 }
 
 #[test]
@@ -135,73 +126,12 @@ fn imagination_gradients_reach_the_actor_and_only_the_right_losses_reach_each_mo
 
 /// `(step, progress)` of each evaluation in `eval.jsonl` of the run in `dir`.
 fn evals(dir: &std::path::Path) -> Vec<(u64, f32)> {
-    RunDir::open(dir)
-        .unwrap()
-        .read_eval()
-        .unwrap()
-        .records
-        .iter()
-        .map(|r| (r.step, r.progress))
-        .collect()
+    common::evals(dir)
 }
-
-/// `(step, updates, losses, training-episode stats)` of one training round.
-type RoundLosses = (u64, u64, Vec<(String, f32)>, String);
 
 #[test]
 fn resume_after_a_stop_gives_the_same_metrics_as_an_uninterrupted_run() {
-    let (a, b) = (
-        common::scratch("dreamer-test", "resume-a"),
-        common::scratch("dreamer-test", "resume-b"),
-    );
-    let sets = ["train.steps=1700", "schedule.eval_every=300"];
-    Trainer::new(&options(a.clone(), &sets))
-        .unwrap()
-        .run(None, &mut Silent)
-        .unwrap();
-    let finished = Trainer::new(&options(b.clone(), &sets))
-        .unwrap()
-        .run(Some(1000), &mut Silent)
-        .unwrap();
-    assert!(!finished);
-    assert!(!RunDir::open(&b).unwrap().is_done());
-    let mut resumed = options(b.clone(), &[]);
-    resumed.resume = true;
-    assert!(Trainer::new(&resumed)
-        .unwrap()
-        .run(None, &mut Silent)
-        .unwrap());
-
-    let (ra, rb) = (RunDir::open(&a).unwrap(), RunDir::open(&b).unwrap());
-    let strip = |run: &RunDir| -> Vec<RoundLosses> {
-        run.read_metrics::<MetricsRecord>()
-            .unwrap()
-            .records
-            .into_iter()
-            .map(|r| {
-                let episodes = serde_json::to_string(&r.episodes).unwrap();
-                (
-                    r.step,
-                    r.train_steps,
-                    r.loss.into_iter().collect(),
-                    episodes,
-                )
-            })
-            .collect()
-    };
-    let (ma, mb) = (strip(&ra), strip(&rb));
-    assert!(ma.len() > 5);
-    assert_eq!(ma, mb);
-    let evals = |run: &RunDir| evals(run.path());
-    assert!(evals(&ra).len() >= 3);
-    assert_eq!(evals(&ra), evals(&rb));
-    // The second evaluation mode's log is cut and rewritten on resume too.
-    let other = |run: &RunDir| std::fs::read_to_string(run.path().join("eval_mean.jsonl")).unwrap();
-    assert_eq!(other(&ra).lines().count(), evals(&ra).len());
-    assert_eq!(other(&ra), other(&rb));
-    for d in [a, b] {
-        let _ = std::fs::remove_dir_all(d);
-    }
+    common::assert_resume_matches_uninterrupted("resume", &[]);
 }
 
 #[test]

@@ -9,11 +9,19 @@ use serde::{Deserialize, Serialize};
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum LatentKind {
-    /// A diagonal Gaussian with `std = softplus(·) + min_std` (DreamerV1). DreamerV2/V3's
-    /// categorical latents (32×32 classes, unimix) will be a second variant.
+    /// A diagonal Gaussian of `stoch` dimensions with `std = softplus(·) + min_std` (DreamerV1).
     #[default]
     Gaussian,
+    /// `stoch` categorical variables of `classes` classes each, sampled as straight-through
+    /// one-hot vectors, optionally mixed with `unimix` of the uniform distribution
+    /// (DreamerV2: 32 × 32; DreamerV3 adds unimix 0.01).
+    Categorical,
 }
+
+/// A combination of settings that no RSSM has.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("invalid rssm config: {0}")]
+pub struct InvalidRssmConfig(pub String);
 
 /// Settings of an [`crate::Rssm`]. Every field has DreamerV1's value as default
 /// (`docs/reference/algorithms.md` §1–2), with the racing embed of the raw 1080-beam LiDAR scan.
@@ -46,9 +54,17 @@ pub struct RssmConfig {
     pub kl_balance: Option<f32>,
     /// Scale `β` of the divergence term. Default 1.
     pub kl_scale: f32,
-    /// The latent family. Default Gaussian.
+    /// Free nats on the batch-and-time mean (`true`, DreamerV1/V2) or on every step before the
+    /// mean (`false`, DreamerV3's free bits). Default true.
+    pub free_avg: bool,
+    /// The latent family, `"gaussian"` or `"categorical"`. Default `"gaussian"`.
     pub latent: LatentKind,
-    /// Added to the softplus of the std head. Default 0.1.
+    /// Categorical only: classes per variable `K`. Default 32.
+    pub classes: usize,
+    /// Categorical only: the uniform mixture `u` in `p = (1 − u)·softmax(ℓ) + u/K`, applied to
+    /// prior and posterior before sampling and the divergence (DreamerV3: 0.01). Default 0.
+    pub unimix: f32,
+    /// Gaussian only: added to the softplus of the std head. Default 0.1.
     pub min_std: f32,
     /// Whether the cell runs its fused op (`false`: the composed reference). Default true.
     pub fused: bool,
@@ -69,7 +85,10 @@ impl Default for RssmConfig {
             free_nats: None,
             kl_balance: None,
             kl_scale: 1.0,
+            free_avg: true,
             latent: LatentKind::Gaussian,
+            classes: 32,
+            unimix: 0.0,
             min_std: 0.1,
             fused: true,
         }
@@ -84,6 +103,59 @@ impl RssmConfig {
             free: self.free_nats,
             balance: self.kl_balance,
             scale: self.kl_scale,
+            free_avg: self.free_avg,
+        }
+    }
+
+    /// Length of a latent sample: `stoch` (Gaussian) or `stoch · classes` (categorical, the
+    /// flattened one-hot vectors).
+    pub fn stoch_dim(&self) -> usize {
+        match self.latent {
+            LatentKind::Gaussian => self.stoch,
+            LatentKind::Categorical => self.stoch * self.classes,
+        }
+    }
+
+    /// Length of the model feature `[stoch sample, deter]`.
+    pub fn feature_dim(&self) -> usize {
+        self.stoch_dim() + self.deter
+    }
+
+    /// Checks the combination of settings.
+    ///
+    /// # Errors
+    /// Zero sizes, a categorical latent with fewer than 2 classes, `unimix` outside `[0, 1)` or
+    /// on a Gaussian latent, or a divergence the latent does not support (DCD and W₂ between
+    /// categoricals).
+    pub fn validate(&self) -> Result<(), InvalidRssmConfig> {
+        let bad = |m: String| Err(InvalidRssmConfig(m));
+        for (key, v) in [
+            ("stoch", self.stoch),
+            ("deter", self.deter),
+            ("hidden", self.hidden),
+            ("action", self.action),
+            ("embed", self.embed),
+        ] {
+            if v == 0 {
+                return bad(format!("`{key}` must be positive"));
+            }
+        }
+        match self.latent {
+            LatentKind::Gaussian if self.unimix != 0.0 => {
+                bad("`unimix` applies to categorical latents only".into())
+            }
+            LatentKind::Categorical if self.classes < 2 => {
+                bad(format!("`classes` = {} (needs at least 2)", self.classes))
+            }
+            LatentKind::Categorical if !(0.0..1.0).contains(&self.unimix) => bad(format!(
+                "`unimix` = {} (needs 0 <= unimix < 1)",
+                self.unimix
+            )),
+            LatentKind::Categorical if !self.divergence.supports_categorical() => bad(format!(
+                "divergence `{}` is defined for gaussian latents only (categorical: kl, hellinger)",
+                self.divergence
+            )),
+            _ => Ok(()),
         }
     }
 }

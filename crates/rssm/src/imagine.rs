@@ -1,6 +1,5 @@
 //! `imagine`: rolling the prior forward under a policy, DreamerV1's `imagine_ahead`.
 
-use nn::Tensor;
 use nn::Var;
 use rand::Rng;
 
@@ -23,11 +22,7 @@ impl Rssm {
         let mut out = Vec::with_capacity(horizon);
         for k in 0..horizon {
             let action = policy(k, &state);
-            state = self.img_step(
-                &state,
-                action,
-                &Tensor::randn([b, self.config.stoch], 1.0, rng),
-            );
+            state = self.img_step(&state, action, &self.noise(b, rng));
             out.push(state);
         }
         out

@@ -1,7 +1,8 @@
-//! DreamerV1's recurrent state-space model (RSSM), generic over the recurrent cell
+//! The recurrent state-space model (RSSM) of DreamerV1, generic over the recurrent cell
 //! ([`ls3c::CellKind`]: `"gru"` or `"ls3c"`) and the prior/posterior divergence
 //! ([`divergence::DivergenceKind`]: `"kl"`, `"hellinger"`, `"dcd"`, `"w2_squared"`), both chosen
-//! by [`RssmConfig`].
+//! by [`RssmConfig`], and over the latent family (DreamerV1's Gaussian, DreamerV2/V3's
+//! categoricals).
 //!
 //! Layers (DreamerV1 `models.py`, `S` stoch, `D` deter, `H` hidden, `A` action, `E` embed):
 //!
@@ -24,14 +25,25 @@
 //! assert_eq!(total("ls3c"), 487_520);
 //! ```
 //!
-//! Latents are diagonal Gaussians ([`LatentKind::Gaussian`]); [`LatentKind`], [`Latent`] and
-//! [`State`] are the places where DreamerV2/V3's categorical latents will join.
+//! Latents are diagonal Gaussians ([`LatentKind::Gaussian`], DreamerV1) or products of
+//! categoricals ([`LatentKind::Categorical`], DreamerV2/V3: straight-through one-hot samples,
+//! optional unimix), whose heads emit `S·K` logits instead of `2S` moments. DreamerV2's RSSM at
+//! `S = K = 32, D = H = 600` counts the paper's 5,379,848 parameters:
+//!
+//! ```
+//! use rssm::{param_table, LatentKind, RssmConfig};
+//! let v2 = RssmConfig {
+//!     latent: LatentKind::Categorical, stoch: 32, classes: 32, deter: 600, hidden: 600,
+//!     ..RssmConfig::default()
+//! };
+//! assert_eq!(param_table(&v2).iter().map(|(_, n)| n).sum::<usize>(), 5_379_848);
+//! ```
 
 mod config;
 mod imagine;
 mod model;
 mod observe;
 
-pub use config::{LatentKind, RssmConfig};
+pub use config::{InvalidRssmConfig, LatentKind, RssmConfig};
 pub use model::{param_table, Latent, Rssm, State};
 pub use observe::Observed;

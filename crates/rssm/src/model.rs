@@ -3,12 +3,12 @@
 
 use divergence::DivLoss;
 use ls3c::{AnyCell, Ls3cConfig, RecurrentCell};
-use nn::dist::Normal;
+use nn::dist::{Categorical, Normal};
 use nn::layers::{Linear, LinearConfig};
-use nn::{concat, ParamId, ParamStore, Tape, Tensor, Var};
+use nn::{concat, concat_rows, ParamId, ParamStore, Tape, Tensor, Var};
 use rand::{Rng, SeedableRng};
 
-use crate::RssmConfig;
+use crate::{LatentKind, RssmConfig};
 
 /// The distribution of the stochastic latent.
 #[derive(Clone, Copy)]
@@ -16,13 +16,83 @@ use crate::RssmConfig;
 pub enum Latent<'t> {
     /// A diagonal Gaussian `[B, S]`.
     Gaussian(Normal<'t>),
+    /// `S` categoricals of `classes` classes: their logits `[B, S·classes]`, variable-major
+    /// (after unimix, so `softmax` of each `classes`-wide block is the distribution sampled).
+    Categorical {
+        /// The logits `[B, S·classes]`.
+        logits: Var<'t>,
+        /// Classes per variable.
+        classes: usize,
+    },
 }
 
 impl<'t> Latent<'t> {
-    /// The Gaussian, which every latent is for now.
-    pub fn gaussian(&self) -> &Normal<'t> {
+    /// The Gaussian, if the latent is one.
+    pub fn gaussian(&self) -> Option<&Normal<'t>> {
         match self {
-            Latent::Gaussian(n) => n,
+            Latent::Gaussian(n) => Some(n),
+            Latent::Categorical { .. } => None,
+        }
+    }
+
+    /// The same latent with `f` applied to each of its `[B, ..]` parameter tensors (a row
+    /// selection or a stop-gradient, say).
+    pub fn map(&self, f: impl Fn(Var<'t>) -> Var<'t>) -> Latent<'t> {
+        match *self {
+            Latent::Gaussian(n) => Latent::Gaussian(Normal::new(f(n.mean), f(n.std))),
+            Latent::Categorical { logits, classes } => Latent::Categorical {
+                logits: f(logits),
+                classes,
+            },
+        }
+    }
+
+    /// The latents of `parts` (one family) stacked along the rows.
+    ///
+    /// # Panics
+    /// If `parts` is empty or mixes families.
+    pub fn stack(parts: &[Latent<'t>]) -> Latent<'t> {
+        let rows = |f: &dyn Fn(&Latent<'t>) -> Var<'t>| {
+            concat_rows(&parts.iter().map(f).collect::<Vec<_>>())
+        };
+        match parts[0] {
+            Latent::Gaussian(_) => {
+                let g = |l: &Latent<'t>| *l.gaussian().expect("one latent family");
+                Latent::Gaussian(Normal::new(rows(&|l| g(l).mean), rows(&|l| g(l).std)))
+            }
+            Latent::Categorical { classes, .. } => Latent::Categorical {
+                logits: rows(&|l| match l {
+                    Latent::Categorical { logits, .. } => *logits,
+                    Latent::Gaussian(_) => panic!("Latent::stack: mixed latent families"),
+                }),
+                classes,
+            },
+        }
+    }
+
+    /// The most likely sample `[B, stoch dim]`: the Gaussian mean, or each variable's most likely
+    /// class one-hot (a constant).
+    pub fn mode(&self) -> Var<'t> {
+        match *self {
+            Latent::Gaussian(n) => n.mean,
+            Latent::Categorical { logits, classes } => {
+                let d = logits.dims();
+                let (b, sk) = (d[0], d[1]);
+                let per_var = logits.detach().reshape([b, sk / classes, classes]);
+                let one_hot = Categorical::new(per_var).mode();
+                logits.tape().constant(one_hot.reshape([b, sk]))
+            }
+        }
+    }
+
+    /// The categorical logits as `[B, S, classes]`, if the latent is categorical.
+    pub fn categorical_logits(&self) -> Option<Var<'t>> {
+        match *self {
+            Latent::Categorical { logits, classes } => {
+                let d = logits.dims();
+                Some(logits.reshape([d[0], d[1] / classes, classes]))
+            }
+            Latent::Gaussian(_) => None,
         }
     }
 }
@@ -83,7 +153,7 @@ impl Rssm {
             ..Ls3cConfig::new(c.hidden, c.deter)
         };
         // Registration order follows the data flow: img1, cell, img2, img3, obs1, obs2.
-        let img1 = dense(store, name, "img1", c.stoch + c.action, c.hidden, rng);
+        let img1 = dense(store, name, "img1", c.stoch_dim() + c.action, c.hidden, rng);
         let cell_name = format!("{name}/cell");
         let cell = AnyCell::init(
             c.cell,
@@ -99,33 +169,100 @@ impl Rssm {
             img1,
             cell,
             img2: dense(store, name, "img2", c.deter, c.hidden, rng),
-            img3: dense(store, name, "img3", c.hidden, 2 * c.stoch, rng),
+            img3: dense(store, name, "img3", c.hidden, Self::head_dim(c), rng),
             obs1: dense(store, name, "obs1", c.deter + c.embed, c.hidden, rng),
-            obs2: dense(store, name, "obs2", c.hidden, 2 * c.stoch, rng),
+            obs2: dense(store, name, "obs2", c.hidden, Self::head_dim(c), rng),
         }
     }
 
-    /// The all-zero state of DreamerV1's `initial(batch)`, with a unit Gaussian as its latent.
+    /// The all-zero state of DreamerV1's `initial(batch)`, with a unit Gaussian (or uniform
+    /// categoricals) as its latent.
     pub fn initial<'t>(&self, tape: &'t Tape<'t>, batch: usize) -> State<'t> {
-        let (s, d) = (self.config.stoch, self.config.deter);
-        let zeros = tape.constant(Tensor::zeros([batch, s]));
+        let d = self.config.deter;
+        self.state_from(
+            tape,
+            Tensor::zeros([batch, d]),
+            Tensor::zeros([batch, self.config.stoch_dim()]),
+        )
+    }
+
+    /// A state from stored values `deter` `[B, D]` and `stoch` `[B, stoch dim]` (an agent's
+    /// filtering state between steps), as constants. Its distribution is a placeholder (a unit
+    /// Gaussian or uniform categoricals): the next step reads only `deter` and `stoch`.
+    pub fn state_from<'t>(&self, tape: &'t Tape<'t>, deter: Tensor, stoch: Tensor) -> State<'t> {
+        let b = deter.dims()[0];
+        let dist = match self.config.latent {
+            LatentKind::Gaussian => {
+                let s = self.config.stoch;
+                Latent::Gaussian(Normal::new(
+                    tape.constant(Tensor::zeros([b, s])),
+                    tape.constant(Tensor::ones([b, s])),
+                ))
+            }
+            LatentKind::Categorical => Latent::Categorical {
+                logits: tape.constant(Tensor::zeros([b, self.config.stoch_dim()])),
+                classes: self.config.classes,
+            },
+        };
         State {
-            deter: tape.constant(Tensor::zeros([batch, d])),
-            stoch: zeros,
-            dist: Latent::Gaussian(Normal::new(zeros, tape.constant(Tensor::ones([batch, s])))),
+            deter: tape.constant(deter),
+            stoch: tape.constant(stoch),
+            dist,
         }
     }
 
-    /// `(μ, softplus(σ̂) + min_std)` from a `[B, 2S]` head output, sampled with `noise`.
-    fn latent<'t>(&self, head: Var<'t>, deter: Var<'t>, noise: &Tensor) -> State<'t> {
+    /// The random draw behind one latent sample of `batch` rows: standard-normal `[B, S]`
+    /// (Gaussian), or one uniform in `[0, 1)` per variable `[B, S]` (categorical, inverse CDF).
+    pub fn noise(&self, batch: usize, rng: &mut impl Rng) -> Tensor {
         let s = self.config.stoch;
-        let mean = head.slice_last(0, s);
-        let std = head.slice_last(s, s).softplus() + self.config.min_std;
-        let dist = Normal::new(mean, std);
-        State {
-            deter,
-            stoch: dist.rsample(noise),
-            dist: Latent::Gaussian(dist),
+        match self.config.latent {
+            LatentKind::Gaussian => Tensor::randn([batch, s], 1.0, rng),
+            LatentKind::Categorical => Tensor::uniform([batch, s], 0.0, 1.0, rng),
+        }
+    }
+
+    /// The latent of a head output, sampled with `noise` ([`Rssm::noise`]):
+    /// Gaussian `(μ, softplus(σ̂) + min_std)` from `[B, 2S]`, or categorical logits `[B, S·K]`
+    /// mixed with `unimix` of the uniform, `ℓ' = ln((1 − u)·softmax(ℓ) + u/K)`, sampled one-hot
+    /// with the straight-through gradient of the probabilities.
+    fn latent<'t>(&self, head: Var<'t>, deter: Var<'t>, noise: &Tensor) -> State<'t> {
+        let c = &self.config;
+        let s = c.stoch;
+        match c.latent {
+            LatentKind::Gaussian => {
+                let mean = head.slice_last(0, s);
+                let std = head.slice_last(s, s).softplus() + c.min_std;
+                let dist = Normal::new(mean, std);
+                State {
+                    deter,
+                    stoch: dist.rsample(noise),
+                    dist: Latent::Gaussian(dist),
+                }
+            }
+            LatentKind::Categorical => {
+                let (b, k) = (head.dims()[0], c.classes);
+                let mut logits = head.reshape([b, s, k]);
+                if c.unimix > 0.0 {
+                    logits = (logits.softmax() * (1.0 - c.unimix) + c.unimix / k as f32).log();
+                }
+                let sample = Categorical::new(logits).sample_straight_through(noise.data());
+                State {
+                    deter,
+                    stoch: sample.reshape([b, s * k]),
+                    dist: Latent::Categorical {
+                        logits: logits.reshape([b, s * k]),
+                        classes: k,
+                    },
+                }
+            }
+        }
+    }
+
+    /// Width of the prior and posterior heads: `2S` (Gaussian) or `S·K` (categorical logits).
+    fn head_dim(config: &RssmConfig) -> usize {
+        match config.latent {
+            LatentKind::Gaussian => 2 * config.stoch,
+            LatentKind::Categorical => config.stoch * config.classes,
         }
     }
 
@@ -156,8 +293,8 @@ impl Rssm {
         self.latent(head, deter, noise)
     }
 
-    /// The prior `p(s_t | s_{t−1}, a_{t−1})`: DreamerV1's `img_step`. `noise` `[B, S]` is the
-    /// standard-normal draw of the sample.
+    /// The prior `p(s_t | s_{t−1}, a_{t−1})`: DreamerV1's `img_step`. `noise` is the draw of the
+    /// sample ([`Rssm::noise`]).
     pub fn img_step<'t>(&self, prev: &State<'t>, action: Var<'t>, noise: &Tensor) -> State<'t> {
         let deter = self.deter_step(prev, action);
         self.prior_from(deter, noise)
@@ -173,16 +310,25 @@ impl Rssm {
         rng: &mut impl Rng,
     ) -> (State<'t>, State<'t>) {
         let b = action.dims()[0];
-        let s = self.config.stoch;
-        let prior = self.img_step(prev, action, &Tensor::randn([b, s], 1.0, rng));
+        let prior = self.img_step(prev, action, &self.noise(b, rng));
         let pre = self.obs1.forward(concat(&[prior.deter, embed]));
-        let post = self.posterior_from(pre, prior.deter, &Tensor::randn([b, s], 1.0, rng));
+        let post = self.posterior_from(pre, prior.deter, &self.noise(b, rng));
         (post, prior)
     }
 
-    /// The divergence term between posterior and prior distributions (stacked `[N, S]`).
-    pub fn divergence<'t>(&self, post: &Normal<'t>, prior: &Normal<'t>) -> DivLoss<'t> {
-        self.config.divergence_config().loss(post, prior)
+    /// The divergence term between posterior and prior latents (stacked over `N` rows).
+    ///
+    /// # Panics
+    /// If the two latents are of different families.
+    pub fn divergence<'t>(&self, post: &Latent<'t>, prior: &Latent<'t>) -> DivLoss<'t> {
+        let cfg = self.config.divergence_config();
+        match (post, prior) {
+            (Latent::Gaussian(q), Latent::Gaussian(p)) => cfg.loss(q, p),
+            _ => cfg.loss_categorical(
+                post.categorical_logits().expect("one latent family"),
+                prior.categorical_logits().expect("one latent family"),
+            ),
+        }
     }
 
     /// The parameter count of each module, in order img1, cell, img2, img3, obs1, obs2.

@@ -3,11 +3,10 @@
 //! `obs1([deter, embed]) = deter·W_dᵀ + (embed·W_eᵀ + b)`, `W = [W_d | W_e]` (same parameters).
 
 use divergence::DivLoss;
-use nn::dist::Normal;
-use nn::{concat_rows, Tensor, Var};
+use nn::{concat_rows, Var};
 use rand::Rng;
 
-use crate::{Rssm, State};
+use crate::{Latent, Rssm, State};
 
 /// The states of one observed sequence, time-major.
 pub struct Observed<'t> {
@@ -29,14 +28,10 @@ impl<'t> Observed<'t> {
 
     /// Every posterior state as one batch of `T·B` rows: the starts of imagination.
     pub fn flatten(&self) -> State<'t> {
-        let g = |s: &State<'t>| *s.dist.gaussian();
         State {
             deter: stack(&self.post, |s| s.deter),
             stoch: stack(&self.post, |s| s.stoch),
-            dist: crate::Latent::Gaussian(Normal::new(
-                stack(&self.post, |s| g(s).mean),
-                stack(&self.post, |s| g(s).std),
-            )),
+            dist: Self::dist(&self.post),
         }
     }
 
@@ -45,11 +40,8 @@ impl<'t> Observed<'t> {
         *self.post.last().expect("at least one step")
     }
 
-    fn dist(states: &[State<'t>]) -> Normal<'t> {
-        Normal::new(
-            stack(states, |s| s.dist.gaussian().mean),
-            stack(states, |s| s.dist.gaussian().std),
-        )
+    fn dist(states: &[State<'t>]) -> Latent<'t> {
+        Latent::stack(&states.iter().map(|s| s.dist).collect::<Vec<_>>())
     }
 }
 
@@ -96,9 +88,9 @@ impl Rssm {
         let (mut post, mut prior) = (Vec::with_capacity(t_len), Vec::with_capacity(t_len));
         for t in 0..t_len {
             let deter = self.deter_step(&state, actions.slice_rows(t * b, b));
-            let p = self.prior_from(deter, &Tensor::randn([b, c.stoch], 1.0, rng));
+            let p = self.prior_from(deter, &self.noise(b, rng));
             let pre = deter.linear(w_d, None) + e_proj.slice_rows(t * b, b);
-            state = self.posterior_from(pre, deter, &Tensor::randn([b, c.stoch], 1.0, rng));
+            state = self.posterior_from(pre, deter, &self.noise(b, rng));
             post.push(state);
             prior.push(p);
         }

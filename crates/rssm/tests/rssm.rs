@@ -97,6 +97,7 @@ fn observe_matches_repeated_obs_step() {
             assert!(s
                 .dist
                 .gaussian()
+                .expect("gaussian latents")
                 .std
                 .value()
                 .data()

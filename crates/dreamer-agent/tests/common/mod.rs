@@ -68,3 +68,92 @@ pub fn evaluate_seed0(run: &Path, track: &str) -> EpisodeMetrics {
     let result = protocol.run_in_mode(&mut env, &mut agent).unwrap();
     result.episodes[0].clone()
 }
+
+/// Training options for the tiny `debug` preset on Austria, seed 3, with `sets` overrides.
+pub fn debug_options(out: PathBuf, sets: &[&str]) -> dreamer_agent::train::TrainOptions {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    dreamer_agent::train::TrainOptions {
+        config: DreamerConfig::load("debug", &sets).expect("debug preset"),
+        track: austria(),
+        seed: 3,
+        out,
+        resume: false,
+        steps: None,
+        stop_after: None,
+    }
+}
+
+/// `(step, progress)` of every evaluation in the run directory `dir`.
+pub fn evals(dir: &Path) -> Vec<(u64, f32)> {
+    eval::RunDir::open(dir)
+        .unwrap()
+        .read_eval()
+        .unwrap()
+        .records
+        .iter()
+        .map(|r| (r.step, r.progress))
+        .collect()
+}
+
+/// `(step, updates, losses, training-episode stats)` of one training round.
+type RoundLosses = (u64, u64, Vec<(String, f32)>, String);
+
+/// A `debug` run (with `extra` overrides) stopped at 1000 agent steps and resumed logs exactly
+/// the metrics and evaluations of the same run uninterrupted.
+pub fn assert_resume_matches_uninterrupted(tag: &str, extra: &[&str]) {
+    use dreamer_agent::train::{MetricsRecord, Silent, Trainer};
+    use eval::RunDir;
+    let (a, b) = (
+        scratch("dreamer-test", &format!("{tag}-a")),
+        scratch("dreamer-test", &format!("{tag}-b")),
+    );
+    let mut sets = vec!["train.steps=1700", "schedule.eval_every=300"];
+    sets.extend(extra);
+    Trainer::new(&debug_options(a.clone(), &sets))
+        .unwrap()
+        .run(None, &mut Silent)
+        .unwrap();
+    let finished = Trainer::new(&debug_options(b.clone(), &sets))
+        .unwrap()
+        .run(Some(1000), &mut Silent)
+        .unwrap();
+    assert!(!finished);
+    assert!(!RunDir::open(&b).unwrap().is_done());
+    let mut resumed = debug_options(b.clone(), &[]);
+    resumed.resume = true;
+    assert!(Trainer::new(&resumed)
+        .unwrap()
+        .run(None, &mut Silent)
+        .unwrap());
+
+    let (ra, rb) = (RunDir::open(&a).unwrap(), RunDir::open(&b).unwrap());
+    let strip = |run: &RunDir| -> Vec<RoundLosses> {
+        run.read_metrics::<MetricsRecord>()
+            .unwrap()
+            .records
+            .into_iter()
+            .map(|r| {
+                let episodes = serde_json::to_string(&r.episodes).unwrap();
+                (
+                    r.step,
+                    r.train_steps,
+                    r.loss.into_iter().collect(),
+                    episodes,
+                )
+            })
+            .collect()
+    };
+    let (ma, mb) = (strip(&ra), strip(&rb));
+    assert!(ma.len() > 5);
+    assert_eq!(ma, mb);
+    let evals = |run: &RunDir| evals(run.path());
+    assert!(evals(&ra).len() >= 3);
+    assert_eq!(evals(&ra), evals(&rb));
+    // The second evaluation mode's log is cut and rewritten on resume too.
+    let other = |run: &RunDir| std::fs::read_to_string(run.path().join("eval_mean.jsonl")).unwrap();
+    assert_eq!(other(&ra).lines().count(), evals(&ra).len());
+    assert_eq!(other(&ra), other(&rb));
+    for d in [a, b] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}

@@ -1,0 +1,104 @@
+//! The slow critic: a copy of the value network that trails it and gives the λ-returns their
+//! bootstrap values (DreamerV2: hard-copied every 100 updates; DreamerV3: an EMA with fraction
+//! 0.02 every update; DreamerV1 has none).
+//!
+//! Every `every` value updates: `θ_slow ← (1 − f)·θ_slow + f·θ` (`f = 1` is the hard copy).
+//! Its parameters sit in the store under `slow_value/` (saved with the checkpoint, outside every
+//! optimiser).
+
+use nn::layers::Mlp;
+use nn::ParamStore;
+
+/// The slow critic and its schedule.
+#[derive(Clone, Debug)]
+pub struct SlowValue {
+    /// The trailing copy of the value network.
+    pub net: Mlp,
+    /// Value updates between moves towards the value network.
+    pub every: u64,
+    /// The fraction `f` of the way moved each time.
+    pub fraction: f32,
+}
+
+impl SlowValue {
+    /// Registers a copy of `value`'s parameters, `value/…` as `slow_value/…`.
+    pub fn new(value: &Mlp, every: u64, fraction: f32, store: &mut ParamStore) -> Self {
+        let mut net = value.clone();
+        for layer in &mut net.layers {
+            let ids = std::iter::once(&mut layer.weight).chain(layer.bias.as_mut());
+            for id in ids {
+                let name = format!("slow_{}", store.name(*id));
+                let copy = store.get(*id).clone();
+                *id = store.add(name, copy);
+            }
+        }
+        SlowValue {
+            net,
+            every,
+            fraction,
+        }
+    }
+
+    /// After the `updates`-th value update: moves towards `value` when `updates` is a multiple
+    /// of `every`.
+    pub fn after_update(&self, value: &Mlp, updates: u64, store: &mut ParamStore) {
+        if !updates.is_multiple_of(self.every) {
+            return;
+        }
+        let f = self.fraction;
+        for (slow, fast) in self.net.layers.iter().zip(&value.layers) {
+            let pairs = std::iter::once((slow.weight, fast.weight)).chain(slow.bias.zip(fast.bias));
+            for (s, v) in pairs {
+                let target = store.get(v).clone();
+                let moved = store.get(s).zip_map(&target, |a, b| a + f * (b - a));
+                store.set(s, moved);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::networks::dense_head;
+    use rand::SeedableRng;
+
+    fn setup() -> (ParamStore, Mlp) {
+        let mut store = ParamStore::new();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let value = dense_head("value", 3, 4, 1, 1, &mut store, &mut rng);
+        (store, value)
+    }
+
+    fn shift(store: &mut ParamStore, value: &Mlp, by: f32) {
+        for l in &value.layers {
+            for id in std::iter::once(l.weight).chain(l.bias) {
+                let t = store.get(id).map(|v| v + by);
+                store.set(id, t);
+            }
+        }
+    }
+
+    #[test]
+    fn hard_copy_waits_for_its_update_and_ema_moves_a_fraction() {
+        let (mut store, value) = setup();
+        let hard = SlowValue::new(&value, 100, 1.0, &mut store);
+        let ema = SlowValue::new(&value, 1, 0.25, &mut store);
+        assert!(store
+            .name(hard.net.layers[0].weight)
+            .starts_with("slow_value/"));
+        let w = |store: &ParamStore, net: &Mlp| store.get(net.layers[1].weight).data()[0];
+        let (w0, e0) = (w(&store, &value), w(&store, &ema.net));
+        assert_eq!(w0, e0, "starts as a copy");
+        shift(&mut store, &value, 1.0);
+        for (updates, want_hard) in [(99, w0), (100, w0 + 1.0)] {
+            hard.after_update(&value, updates, &mut store);
+            assert!(
+                (w(&store, &hard.net) - want_hard).abs() < 1e-6,
+                "update {updates}"
+            );
+        }
+        ema.after_update(&value, 7, &mut store);
+        assert!((w(&store, &ema.net) - (e0 + 0.25)).abs() < 1e-6);
+    }
+}
