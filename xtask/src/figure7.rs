@@ -5,9 +5,9 @@
 //! ablation grid, read from `cargo xtask ablate`'s run directories (seed 0) or else from the
 //! committed training records ([`crate::records`]) — dreamerv1+lidar (lidar, GRU, KL),
 //! dreamerv1+lidaroccupancy (lidaroccupancy, GRU, KL) and the proposed method (polarbarchart,
-//! LS3C, DCD) — and the model-free baselines (PPO, SAC, D4PG, MPO) from their records. The
-//! classical drivers do not learn (one evaluation at step 0), so they have no curve. Where no
-//! method has one, no plot is written.
+//! LS3C, DCD) — and DreamerV2 (+lidar, +lidaroccupancy) and the model-free baselines (PPO, SAC,
+//! D4PG, MPO) from their records. The classical drivers do not learn (one evaluation at step 0),
+//! so they have no curve. Where no method has one, no plot is written.
 
 use std::path::{Path, PathBuf};
 

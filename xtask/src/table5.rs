@@ -35,7 +35,7 @@ use racing_sim::{EnvParams, Track};
 use crate::classical::{driver, CONTROLLERS, TRACKS};
 use crate::cli::Flags;
 use crate::figure7::MethodCurves;
-use crate::records::{newest_seed0, Family, MODEL_FREE};
+use crate::records::{newest_seed0, Family, DREAMERV2, MODEL_FREE};
 
 /// The paper's Table 5 as data (numbers as printed, without thousands separators).
 const PAPER: &str = include_str!("../../experiments/paper/table5.csv");
@@ -272,14 +272,18 @@ struct LearnedDirs {
 /// newest seed-0 `model-free train` record. Steps are simulator steps of 0.01 s.
 fn learned_curves(dirs: &LearnedDirs, tracks: &[String]) -> anyhow::Result<Vec<MethodCurves>> {
     let mut learned = crate::figure7::from_ablate(&dirs.ablate, tracks)?;
+    // The rows no ablation run covers, filled from records only: DreamerV2's, the model-free.
+    let record_only = DREAMERV2
+        .iter()
+        .map(|m| (*m, "dreamer"))
+        .chain(MODEL_FREE.iter().map(|m| (*m, "model-free")));
     let first_colour = learned.len();
     learned.extend(
-        MODEL_FREE
-            .iter()
+        record_only
             .enumerate()
-            .map(|(i, method)| MethodCurves {
+            .map(|(i, (method, family))| MethodCurves {
                 method: method.to_string(),
-                style: crate::figure7::style(first_colour + i, "model-free"),
+                style: crate::figure7::style(first_colour + i, family),
                 curves: vec![Vec::new(); tracks.len()],
                 dirs: vec![None; tracks.len()],
                 synthetic: false,
@@ -652,7 +656,7 @@ mod tests {
     }
 
     #[test]
-    fn model_free_records_fill_their_rows_and_list_their_runs() {
+    fn model_free_and_dreamerv2_records_fill_their_rows_and_list_their_runs() {
         let root = std::env::temp_dir().join(format!("xtask-table5-mf-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);
         let dirs = LearnedDirs {
@@ -676,11 +680,41 @@ mod tests {
             "{\"step\":500,\"progress\":0.3,\"episodes\":[]}\n\
              {\"step\":1000,\"progress\":1.2,\"episodes\":[]}\n",
         );
+        // A DreamerV2 record (categorical latents) fills its own row, not DreamerV1's.
+        let v2 = dirs.dreamer.join("dreamerv2-lidar-austria-s0");
+        std::fs::create_dir_all(&v2).unwrap();
+        let write_v2 = |name: &str, text: &str| std::fs::write(v2.join(name), text).unwrap();
+        write_v2(
+            "config.toml",
+            "[env]\naction_repeat = 3\nphysics_dt = 0.01\n[model]\nobs = \"lidar\"\n\
+             [rssm]\nlatent = \"categorical\"\ncell = \"gru\"\ndivergence = \"kl\"\n",
+        );
+        write_v2(
+            "invocations.jsonl",
+            "{\"track\":\"austria\",\"seed\":0,\"unix_time\":5}\n",
+        );
+        write_v2(
+            "eval.jsonl",
+            "{\"step\":2000,\"progress\":0.7,\"episodes\":[]}\n",
+        );
         let tracks = vec!["austria".to_string(), "columbia".to_string()];
         let learned = learned_curves(&dirs, &tracks).unwrap();
         let mut rows = paper_rows(&tracks).unwrap();
         let sources = fill_learned(&mut rows, &learned, &tracks);
         let row = |m: &str| rows.iter().find(|r| r.method == m).unwrap();
+        let dv2 = row("dreamerv2+lidar");
+        assert_eq!(dv2.status, "trained (seed 0)");
+        let cell = dv2.ours[0].as_ref().unwrap();
+        assert_eq!(
+            (cell.step.as_str(), cell.progress.as_str()),
+            ("6000", "0.7000")
+        );
+        assert_eq!(row("dreamerv1+lidar").status, "not run");
+        let dv2_curves = learned
+            .iter()
+            .find(|m| m.method == "dreamerv2+lidar")
+            .unwrap();
+        assert_eq!(dv2_curves.style.dash, eval::plot::Dash::Dashed);
         let ppo = row("ppo");
         assert_eq!(ppo.status, "trained (seed 0)");
         assert!(ppo.ours[0].is_none());
@@ -694,11 +728,13 @@ mod tests {
             assert_eq!(row(m).status, "not run", "{m}");
         }
         assert_eq!(row("mbpo").status, "not implemented");
-        assert_eq!(sources.len(), 1);
-        assert_eq!(
-            (sources[0].method.as_str(), sources[0].track.as_str()),
-            ("ppo", "columbia")
-        );
+        assert_eq!(row("dreamerv3+lidar").status, "not implemented");
+        let mut found: Vec<(&str, &str)> = sources
+            .iter()
+            .map(|s| (s.method.as_str(), s.track.as_str()))
+            .collect();
+        found.sort();
+        assert_eq!(found, [("dreamerv2+lidar", "austria"), ("ppo", "columbia")]);
         assert!(sources_markdown(&sources).contains("ppo-columbia-s0"));
         let ppo_curves = learned.iter().find(|m| m.method == "ppo").unwrap();
         assert_eq!(ppo_curves.style.dash, eval::plot::Dash::Dotted);

@@ -81,24 +81,26 @@ mod tests {
 
     #[test]
     fn hard_copy_waits_for_its_update_and_ema_moves_a_fraction() {
+        let w = |store: &ParamStore, net: &Mlp| store.get(net.layers[1].weight).data()[0];
         let (mut store, value) = setup();
         let hard = SlowValue::new(&value, 100, 1.0, &mut store);
-        let ema = SlowValue::new(&value, 1, 0.25, &mut store);
         assert!(store
             .name(hard.net.layers[0].weight)
             .starts_with("slow_value/"));
-        let w = |store: &ParamStore, net: &Mlp| store.get(net.layers[1].weight).data()[0];
-        let (w0, e0) = (w(&store, &value), w(&store, &ema.net));
-        assert_eq!(w0, e0, "starts as a copy");
+        let w0 = w(&store, &value);
+        assert_eq!(w(&store, &hard.net), w0, "starts as a copy");
         shift(&mut store, &value, 1.0);
-        for (updates, want_hard) in [(99, w0), (100, w0 + 1.0)] {
+        for (updates, want) in [(99, w0), (100, w0 + 1.0)] {
             hard.after_update(&value, updates, &mut store);
             assert!(
-                (w(&store, &hard.net) - want_hard).abs() < 1e-6,
+                (w(&store, &hard.net) - want).abs() < 1e-6,
                 "update {updates}"
             );
         }
+        let (mut store, value) = setup();
+        let ema = SlowValue::new(&value, 1, 0.25, &mut store);
+        shift(&mut store, &value, 1.0);
         ema.after_update(&value, 7, &mut store);
-        assert!((w(&store, &ema.net) - (e0 + 0.25)).abs() < 1e-6);
+        assert!((w(&store, &ema.net) - (w0 + 0.25)).abs() < 1e-6);
     }
 }

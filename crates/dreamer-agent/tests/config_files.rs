@@ -82,7 +82,9 @@ fn presets_list_only_what_differs_from_the_defaults() {
                 }
                 (v, Some(d)) if v == d => same.push(key),
                 (_, Some(_)) => {}
-                (_, None) => panic!("{key} is not a config key"),
+                // An optional key, unset by default (`rssm.free_nats`, `rssm.kl_balance`): the
+                // presets load (`presets_parse_and_paper_is_the_default`), so it is a key.
+                (_, None) => {}
             }
         }
     }
