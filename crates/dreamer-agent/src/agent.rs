@@ -305,7 +305,7 @@ impl Agent {
             self.value_opt.step(&mut self.store, g_value);
             if let Some(slow) = &self.behavior.slow {
                 let updates = self.value_opt.step_count(value_ids[0]);
-                slow.after_update(&self.behavior.value, updates, &mut self.store);
+                slow.after_update(updates, &mut self.store);
             }
             self.check_finite(actor_ids, "actor")?;
             self.check_finite(value_ids, "value")?;

@@ -7,6 +7,7 @@
 //! optimiser).
 
 use nn::layers::Mlp;
+use nn::optim::Target;
 use nn::ParamStore;
 
 /// The slow critic and its schedule.
@@ -18,41 +19,38 @@ pub struct SlowValue {
     pub every: u64,
     /// The fraction `f` of the way moved each time.
     pub fraction: f32,
+    /// The `value/…` → `slow_value/…` parameter pairs.
+    target: Target,
 }
 
 impl SlowValue {
     /// Registers a copy of `value`'s parameters, `value/…` as `slow_value/…`.
     pub fn new(value: &Mlp, every: u64, fraction: f32, store: &mut ParamStore) -> Self {
         let mut net = value.clone();
+        let mut pairs = Vec::new();
         for layer in &mut net.layers {
             let ids = std::iter::once(&mut layer.weight).chain(layer.bias.as_mut());
             for id in ids {
                 let name = format!("slow_{}", store.name(*id));
                 let copy = store.get(*id).clone();
-                *id = store.add(name, copy);
+                let slow = store.add(name, copy);
+                pairs.push((*id, slow));
+                *id = slow;
             }
         }
         SlowValue {
             net,
             every,
             fraction,
+            target: Target::from_pairs(pairs),
         }
     }
 
-    /// After the `updates`-th value update: moves towards `value` when `updates` is a multiple
-    /// of `every`.
-    pub fn after_update(&self, value: &Mlp, updates: u64, store: &mut ParamStore) {
-        if !updates.is_multiple_of(self.every) {
-            return;
-        }
-        let f = self.fraction;
-        for (slow, fast) in self.net.layers.iter().zip(&value.layers) {
-            let pairs = std::iter::once((slow.weight, fast.weight)).chain(slow.bias.zip(fast.bias));
-            for (s, v) in pairs {
-                let target = store.get(v).clone();
-                let moved = store.get(s).zip_map(&target, |a, b| a + f * (b - a));
-                store.set(s, moved);
-            }
+    /// After the `updates`-th value update: moves towards the value network when `updates` is a
+    /// multiple of `every`.
+    pub fn after_update(&self, updates: u64, store: &mut ParamStore) {
+        if updates.is_multiple_of(self.every) {
+            self.target.soft_update(store, self.fraction);
         }
     }
 }
@@ -91,7 +89,7 @@ mod tests {
         assert_eq!(w(&store, &hard.net), w0, "starts as a copy");
         shift(&mut store, &value, 1.0);
         for (updates, want) in [(99, w0), (100, w0 + 1.0)] {
-            hard.after_update(&value, updates, &mut store);
+            hard.after_update(updates, &mut store);
             assert!(
                 (w(&store, &hard.net) - want).abs() < 1e-6,
                 "update {updates}"
@@ -100,7 +98,7 @@ mod tests {
         let (mut store, value) = setup();
         let ema = SlowValue::new(&value, 1, 0.25, &mut store);
         shift(&mut store, &value, 1.0);
-        ema.after_update(&value, 7, &mut store);
+        ema.after_update(7, &mut store);
         assert!((w(&store, &ema.net) - (w0 + 0.25)).abs() < 1e-6);
     }
 }

@@ -4,9 +4,7 @@
 
 mod common;
 
-use dreamer_agent::train::{MetricsRecord, Silent, Trainer};
 use dreamer_agent::{Agent, DreamerConfig};
-use eval::RunDir;
 use rssm::LatentKind;
 
 /// DreamerV2's parts on the `debug` preset's sizes (the slow critic copied every 3 updates, so a
@@ -75,21 +73,7 @@ fn dreamerv2_presets_build_the_papers_rssm_and_a_slow_critic() {
 
 #[test]
 fn a_tiny_dreamerv2_run_learns_its_world_model() {
-    let out = common::scratch("dreamer-family", "v2-loss");
-    let mut sets = V2_DEBUG.to_vec();
-    sets.extend([
-        "train.steps=2400",
-        "train.train_steps=20",
-        "schedule.eval_every=100000",
-    ]);
-    let mut trainer = Trainer::new(&common::debug_options(out.clone(), &sets)).unwrap();
-    assert!(trainer.run(None, &mut Silent).unwrap());
-    let metrics = RunDir::open(&out)
-        .unwrap()
-        .read_metrics::<MetricsRecord>()
-        .unwrap()
-        .records;
-    assert!(metrics.len() >= 10, "{} rounds", metrics.len());
+    let metrics = common::tiny_run_metrics("v2-loss", &V2_DEBUG);
     let mean_of_last = |key: &str| {
         metrics[metrics.len() - 3..]
             .iter()
@@ -105,12 +89,8 @@ fn a_tiny_dreamerv2_run_learns_its_world_model() {
         last < 0.5 * first,
         "reconstruction loss above its floor {first} → {last}"
     );
-    assert!(metrics
-        .iter()
-        .all(|r| r.loss.values().all(|v| v.is_finite())));
     // The KL between 4-class categoricals is at most 4·ln 4 per step.
     assert!(mean_of_last("div") <= 4.0 * 4f32.ln() + 1e-3);
-    let _ = std::fs::remove_dir_all(&out);
 }
 
 #[test]
@@ -124,6 +104,7 @@ fn settings_no_member_of_the_family_has_are_refused_by_name() {
         (vec!["rssm.divergence=dcd"], ["rssm", "dcd"]),
         (vec!["rssm.unimix=1.5"], ["rssm", "unimix"]),
         (vec!["rssm.classes=1"], ["rssm", "classes"]),
+        (vec!["rssm.deter=0"], ["rssm", "deter"]),
         (
             vec!["train.slow_value_fraction=0"],
             ["slow_value_fraction", "(0, 1]"],

@@ -20,31 +20,11 @@ fn options(out: PathBuf, sets: &[&str]) -> TrainOptions {
 
 #[test]
 fn world_model_loss_falls_on_a_tiny_run() {
-    let out = common::scratch("dreamer-test", "loss");
-    let opts = options(
-        out.clone(),
-        &[
-            "train.steps=2400",
-            "train.train_steps=20",
-            "schedule.eval_every=100000",
-        ],
-    );
-    let mut trainer = Trainer::new(&opts).unwrap();
-    assert!(trainer.run(None, &mut Silent).unwrap());
-    let metrics = RunDir::open(&out)
-        .unwrap()
-        .read_metrics::<MetricsRecord>()
-        .unwrap()
-        .records;
-    assert!(metrics.len() >= 10, "{} rounds", metrics.len());
+    let metrics = common::tiny_run_metrics("loss", &[]);
     let model = |r: &MetricsRecord| r.loss["model"];
     let first = model(&metrics[0]);
     let last: f32 = metrics[metrics.len() - 3..].iter().map(model).sum::<f32>() / 3.0;
     assert!(last < 0.9 * first, "model loss {first} → {last}");
-    assert!(metrics
-        .iter()
-        .all(|r| r.loss.values().all(|v| v.is_finite())));
-    let _ = std::fs::remove_dir_all(&out);
 }
 
 /// A replay of a few short random-ish episodes and an agent of the `debug` preset.

@@ -32,7 +32,7 @@ use std::path::Path;
 
 use eval::ActMode;
 use nn::layers::Init;
-use nn::optim::{clip_grad_norm, Adam, AdamConfig};
+use nn::optim::{clip_grad_norm, Adam, AdamConfig, Target};
 use nn::{ParamId, ParamStore, Tape, Tensor, Var};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -41,7 +41,7 @@ use crate::algorithm::{check_finite, mean_metrics, Algorithm, Metrics};
 use crate::collect::Collector;
 use crate::experience::{load_learner, save_learner, Experience, ExperienceParams};
 pub use crate::hyperparams::D4pgParams;
-use crate::nets::{state_action, LayerNormMlp, Target};
+use crate::nets::{state_action, LayerNormMlp};
 use crate::replay::Batch;
 use crate::MfError;
 

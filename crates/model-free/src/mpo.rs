@@ -25,7 +25,7 @@ use std::path::Path;
 use eval::ActMode;
 use nn::dist::Normal;
 use nn::layers::{Init, Mlp};
-use nn::optim::{clip_grad_norm, grad_norm, Adam, AdamConfig, ParamGroup};
+use nn::optim::{clip_grad_norm, grad_norm, Adam, AdamConfig, ParamGroup, Target};
 use nn::{ParamId, ParamStore, Tape, Tensor, Var};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -34,7 +34,7 @@ use crate::algorithm::{check_finite, mean_metrics, Algorithm, Metrics};
 use crate::collect::Collector;
 use crate::experience::{load_learner, save_learner, Experience, ExperienceParams};
 pub use crate::hyperparams::MpoParams;
-use crate::nets::{mlp, state_action, Act, Target};
+use crate::nets::{mlp, state_action, Act};
 use crate::replay::Batch;
 use crate::MfError;
 

@@ -1,10 +1,10 @@
-//! The networks every learner is built from: MLPs from a config, target copies, the
-//! state-action input of a critic.
+//! The networks every learner is built from: MLPs from a config, the state-action input of a
+//! critic (target copies are `nn::optim::Target`).
 
 use nn::layers::{
     Activation, Init, LayerNorm, LayerNormConfig, Linear, LinearConfig, Mlp, MlpConfig,
 };
-use nn::{ParamId, ParamStore, Var};
+use nn::{ParamStore, Var};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -67,59 +67,6 @@ pub fn state_action<'t>(obs: Var<'t>, action: Var<'t>) -> Var<'t> {
     nn::concat(&[obs, action])
 }
 
-/// A target network: a second copy of some parameters (`{prefix}/…` mirrored as
-/// `target/{prefix}/…`), moved towards the online ones by hard copies or Polyak averaging.
-#[derive(Clone, Debug)]
-pub struct Target {
-    /// `(online, target)` pairs.
-    pairs: Vec<(ParamId, ParamId)>,
-}
-
-impl Target {
-    /// Pairs every parameter named `{prefix}/…` with `target/{prefix}/…`, which the caller has
-    /// registered (build the target network with the same builder under `target/{prefix}`),
-    /// and copies the online values over.
-    ///
-    /// # Panics
-    /// If a target parameter is missing or has another shape: a programming error.
-    pub fn new(store: &mut ParamStore, prefix: &str) -> Self {
-        let pairs = store
-            .ids_with_prefix(&format!("{prefix}/"))
-            .into_iter()
-            .map(|online| {
-                let name = format!("target/{}", store.name(online));
-                let target = store
-                    .id(&name)
-                    .unwrap_or_else(|| panic!("target parameter `{name}` not registered"));
-                assert_eq!(store.get(online).dims(), store.get(target).dims(), "{name}");
-                (online, target)
-            })
-            .collect();
-        let t = Self { pairs };
-        t.hard_update(store);
-        t
-    }
-
-    /// target ← online.
-    pub fn hard_update(&self, store: &mut ParamStore) {
-        for &(online, target) in &self.pairs {
-            let v = store.get(online).clone();
-            store.set(target, v);
-        }
-    }
-
-    /// target ← (1 − τ)·target + τ·online.
-    pub fn soft_update(&self, store: &mut ParamStore, tau: f32) {
-        for &(online, target) in &self.pairs {
-            let o = store.get(online).clone();
-            let t = store.get_mut(target);
-            for (t, o) in t.data_mut().iter_mut().zip(o.data()) {
-                *t += tau * (o - *t);
-            }
-        }
-    }
-}
-
 /// acme's `LayerNormMLP` with an output layer (D4PG's and MPO's torsos): `Linear → LayerNorm →
 /// tanh`, then ELU layers over the other hidden widths, then a linear output.
 #[derive(Clone, Debug)]
@@ -176,39 +123,5 @@ impl LayerNormMlp {
     pub fn forward<'t>(&self, x: Var<'t>) -> Var<'t> {
         self.rest
             .forward(self.norm.forward(self.first.forward(x)).tanh())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use rand::SeedableRng;
-    use rand_chacha::ChaCha8Rng;
-
-    use super::*;
-
-    #[test]
-    fn a_target_starts_as_a_copy_and_follows_by_polyak_steps() {
-        let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let mut store = ParamStore::new();
-        let inits = (Init::GlorotUniform, Init::GlorotUniform);
-        let online = mlp(&mut store, "q", 3, &[4], 1, Act::Relu, inits, &mut rng);
-        let target = mlp(
-            &mut store,
-            "target/q",
-            3,
-            &[4],
-            1,
-            Act::Relu,
-            inits,
-            &mut rng,
-        );
-        let t = Target::new(&mut store, "q");
-        let (w, tw) = (online.layers[0].weight, target.layers[0].weight);
-        assert_eq!(store.get(w).data(), store.get(tw).data());
-        let before = store.get(tw).clone();
-        store.get_mut(w).data_mut()[0] += 1.0;
-        t.soft_update(&mut store, 0.25);
-        assert!((store.get(tw).data()[0] - before.data()[0] - 0.25).abs() < 1e-6);
-        assert_eq!(store.get(tw).data()[1], before.data()[1]);
     }
 }

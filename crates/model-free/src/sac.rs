@@ -22,7 +22,7 @@ use std::path::Path;
 use eval::ActMode;
 use nn::dist::TanhNormal;
 use nn::layers::{Init, Mlp};
-use nn::optim::{grad_norm, Adam, AdamConfig};
+use nn::optim::{grad_norm, Adam, AdamConfig, Target};
 use nn::{ParamId, ParamStore, Tape, Tensor, Var};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -31,7 +31,7 @@ use crate::algorithm::{check_finite, mean_metrics, Algorithm, Metrics};
 use crate::collect::Collector;
 use crate::experience::{load_learner, save_learner, Experience, ExperienceParams};
 pub use crate::hyperparams::SacParams;
-use crate::nets::{mlp, state_action, Target};
+use crate::nets::{mlp, state_action};
 use crate::replay::Batch;
 use crate::MfError;
 

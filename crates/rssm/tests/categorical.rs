@@ -2,6 +2,8 @@
 //! one-hot samples, unimix, KL balancing and per-step free bits on categoricals, and the checks
 //! that refuse what is not defined.
 
+mod common;
+
 use divergence::DivergenceKind;
 use ls3c::CellKind;
 use nn::{ParamStore, Tape, Tensor};
@@ -79,22 +81,13 @@ fn samples_are_one_hot_per_variable_and_observe_matches_obs_step() {
         None,
         &mut r,
     );
-    let mut r2 = rng(7);
-    let mut state = m.initial(&tape, 3);
-    for t in 0..4 {
-        let row = |x: &Tensor, w: usize| {
-            tape.constant(Tensor::from_slice(
-                &x.data()[t * 3 * w..(t + 1) * 3 * w],
-                [3, w],
-            ))
-        };
-        let (post, prior) = m.obs_step(&state, row(&a, c.action), row(&e, c.embed), &mut r2);
+    let steps = common::obs_steps(&m, &tape, &e, &a, &mut rng(7));
+    for (t, (post, prior)) in steps.iter().enumerate() {
         assert_eq!(post.stoch.value().data(), obs.post[t].stoch.value().data());
         assert_eq!(
             prior.stoch.value().data(),
             obs.prior[t].stoch.value().data()
         );
-        state = post;
     }
     for s in obs.post.iter().chain(&obs.prior) {
         let v = s.stoch.value();

@@ -1,6 +1,8 @@
 //! The RSSM against DreamerV1's structure: parameter counts, observe/obs_step agreement, fused and
 //! composed cells, every divergence, imagination and config strings.
 
+mod common;
+
 use divergence::DivergenceKind;
 use ls3c::CellKind;
 use nn::{ParamStore, Tape, Tensor};
@@ -72,16 +74,8 @@ fn observe_matches_repeated_obs_step() {
             None,
             &mut rng(9),
         );
-        let mut r = rng(9);
-        let mut state = m.initial(&tape, 3);
-        for t in 0..4 {
-            let row = |x: &Tensor, w: usize| {
-                tape.constant(Tensor::from_slice(
-                    &x.data()[t * 3 * w..(t + 1) * 3 * w],
-                    [3, w],
-                ))
-            };
-            let (post, prior) = m.obs_step(&state, row(&a, c.action), row(&e, c.embed), &mut r);
+        let steps = common::obs_steps(&m, &tape, &e, &a, &mut rng(9));
+        for (t, (post, prior)) in steps.iter().enumerate() {
             for (x, y) in [
                 (post.stoch, obs.post[t].stoch),
                 (prior.stoch, obs.prior[t].stoch),
@@ -89,7 +83,6 @@ fn observe_matches_repeated_obs_step() {
             ] {
                 assert!(x.value().max_abs_diff(&y.value()) < 1e-5, "{cell} step {t}");
             }
-            state = post;
         }
         let f = obs.features();
         assert_eq!(f.dims(), vec![12, c.stoch + c.deter]);

@@ -157,3 +157,30 @@ pub fn assert_resume_matches_uninterrupted(tag: &str, extra: &[&str]) {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+/// The metrics of a whole `debug` run of 2,400 agent steps with 20 updates a round and no
+/// evaluation (`extra` overrides on top), after checking that it logged at least 10 rounds, every
+/// loss finite. The run directory is removed.
+pub fn tiny_run_metrics(tag: &str, extra: &[&str]) -> Vec<dreamer_agent::train::MetricsRecord> {
+    use dreamer_agent::train::{MetricsRecord, Silent, Trainer};
+    let out = scratch("dreamer-test", tag);
+    let mut sets = extra.to_vec();
+    sets.extend([
+        "train.steps=2400",
+        "train.train_steps=20",
+        "schedule.eval_every=100000",
+    ]);
+    let mut trainer = Trainer::new(&debug_options(out.clone(), &sets)).unwrap();
+    assert!(trainer.run(None, &mut Silent).unwrap());
+    let metrics = eval::RunDir::open(&out)
+        .unwrap()
+        .read_metrics::<MetricsRecord>()
+        .unwrap()
+        .records;
+    assert!(metrics.len() >= 10, "{} rounds", metrics.len());
+    assert!(metrics
+        .iter()
+        .all(|r| r.loss.values().all(|v| v.is_finite())));
+    let _ = std::fs::remove_dir_all(&out);
+    metrics
+}
