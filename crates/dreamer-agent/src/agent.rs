@@ -221,6 +221,7 @@ impl Agent {
         let clip = self.config.train.grad_clip;
         let mut losses = Losses::new();
         let [model_ids, actor_ids, value_ids] = &self.ids;
+        let mut return_scale = None;
         let (mut g_model, mut g_behavior) = {
             let tape = Tape::new(&self.store);
             tape.set_profiling(self.profiling);
@@ -239,6 +240,10 @@ impl Agent {
                 losses.insert("value".into(), b.value.item());
                 losses.insert("return".into(), b.mean_return);
                 losses.insert("actor_entropy".into(), b.entropy);
+                if let Some(s) = b.return_scale {
+                    losses.insert("return_scale".into(), s.scale);
+                    return_scale = Some(s);
+                }
             }
             // The most specific term: the total `model` only when no term of it is named.
             let bad = losses
@@ -309,6 +314,9 @@ impl Agent {
             }
             self.check_finite(actor_ids, "actor")?;
             self.check_finite(value_ids, "value")?;
+        }
+        if let (Some(norm), Some(step)) = (&self.behavior.return_norm, return_scale) {
+            norm.commit(&mut self.store, step);
         }
         Ok(losses)
     }
@@ -472,7 +480,7 @@ impl Stochastic for Agent {
 /// The module a loss term of [`Agent::train_step`] trains, for divergence messages.
 fn module_of_loss(term: &str) -> &'static str {
     match term {
-        "actor" | "actor_entropy" | "return" => "actor",
+        "actor" | "actor_entropy" | "return" | "return_scale" => "actor",
         "value" => "value",
         _ => "world model",
     }

@@ -12,9 +12,16 @@
 //!   the one-sample entropy estimate `−ln π(a_t|s_t)` and `η = train.actor_entropy` (0 in
 //!   DreamerV1); with `train.actor_mean_reg = c > 0` the penalty `c·mean(μ²)` on the pre-tanh
 //!   means is added;
-//! - value: `L_v = −mean(w_t·ln N(sg(V_t); v(sg(s_t)), 1))`;
-//! - with `train.slow_value_every > 0` the `v` inside `V_t` is a slow critic's
-//!   ([`crate::slow_value`], DreamerV2/V3), not the value network being trained.
+//! - value: `L_v = −mean(w_t·ln p_v(sg(V_t) | sg(s_t)))`, `p_v` a unit Normal on the value head's
+//!   mean or its two-hot distribution ([`crate::scalar_head`]);
+//! - with `train.slow_value_every > 0` and `train.slow_value_bootstrap` the `v` inside `V_t` is a
+//!   slow critic's ([`crate::slow_value`], DreamerV2), not the value network being trained;
+//!   with `train.slow_value_reg = β > 0` the value loss adds
+//!   `−β·mean(w_t·ln p_v(v_slow(s_t) | sg(s_t)))` (DreamerV3's slow-critic regulariser);
+//! - with `train.return_norm = "percentile"` (DreamerV3, [`crate::return_norm`]) the actor
+//!   maximises the scaled advantage `(V_t − v_t)/S` instead of `V_t`:
+//!   `L_π = −mean(w_t·((V_t − v_t)/S + η·H_t))`, both terms differentiable through the
+//!   dynamics (the 2023 release's backprop objective).
 
 use nn::dist::TanhNormal;
 use nn::layers::Mlp;
@@ -22,10 +29,13 @@ use nn::{concat_rows, ParamStore, Tensor, Var};
 use rand::Rng;
 use rssm::State;
 
-use crate::networks::{dense_head, unit_normal_log_prob};
+use crate::networks::dense_head;
+use crate::return_norm::{ReturnNormalizer, ReturnScale};
+use crate::scalar_head::ScalarHead;
 use crate::slow_value::SlowValue;
 use crate::world_model::WorldModel;
 use crate::DreamerConfig;
+use crate::ReturnNorm;
 
 /// The tanh-Normal actor: `mean = s·tanh(μ/s)`, `std = softplus(σ + softplus⁻¹(init)) + min`.
 #[derive(Clone, Debug)]
@@ -60,7 +70,7 @@ pub struct Behavior {
     /// The policy.
     pub actor: Actor,
     /// Feature → value.
-    pub value: Mlp,
+    pub value: ScalarHead,
     /// Imagination horizon `H`.
     pub horizon: usize,
     /// λ.
@@ -71,8 +81,14 @@ pub struct Behavior {
     pub entropy: f32,
     /// Weight `c` of the penalty `c·mean(μ²)` on the actor's pre-tanh means.
     pub mean_reg: f32,
-    /// The slow critic that bootstraps the λ-returns, when `train.slow_value_every > 0`.
+    /// The slow critic, when `train.slow_value_every > 0`.
     pub slow: Option<SlowValue>,
+    /// Whether the λ-returns bootstrap from the slow critic.
+    pub slow_bootstrap: bool,
+    /// Weight of the value's regulariser towards the slow critic.
+    pub slow_reg: f32,
+    /// The percentile scaling of the returns, when `train.return_norm = "percentile"`.
+    pub return_norm: Option<ReturnNormalizer>,
 }
 
 /// The two behaviour losses and a summary.
@@ -90,6 +106,8 @@ pub struct BehaviorLoss<'t> {
     /// The λ-return of the first imagined step from each start (`[n]`, the model's units): the
     /// imagined counterpart of the return that followed the start in the replay.
     pub start_returns: Vec<f32>,
+    /// The return normaliser's step on this batch (commit it after the update).
+    pub return_scale: Option<ReturnScale>,
     /// The actor at the starts: mean over starts of the pre-tanh mean and of the std,
     /// `[motor, steering]` each.
     pub actor_mean: [f32; 2],
@@ -98,28 +116,42 @@ pub struct BehaviorLoss<'t> {
 }
 
 impl Behavior {
-    /// Registers `actor/` and `value/`.
+    /// Registers `actor/`, `value/` and, where configured, `slow_value/` and `return_norm/`.
     pub fn new(
         config: &DreamerConfig,
         feature: usize,
         store: &mut ParamStore,
         rng: &mut impl Rng,
     ) -> Self {
-        let m = &config.model;
+        let (m, heads) = (&config.model, &config.heads);
         let init = m.actor_init_std;
         let t = &config.train;
-        let value = dense_head("value", feature, m.units, m.value_layers, 1, store, rng);
+        let value_shape = (feature, m.units, m.value_layers);
+        let value = ScalarHead::new("value", value_shape, heads.value, heads, store, rng);
+        let actor_shape = (feature, m.units, m.actor_layers, 4);
+        let actor_net = dense_head("actor", actor_shape, (heads, false), store, rng);
         let slow = (t.slow_value_every > 0)
             .then(|| SlowValue::new(&value, t.slow_value_every, t.slow_value_fraction, store));
+        let return_norm = match t.return_norm {
+            ReturnNorm::None => None,
+            ReturnNorm::Percentile => Some(ReturnNormalizer::new(
+                t.return_norm_decay,
+                t.return_norm_limit,
+                store,
+            )),
+        };
         Behavior {
             actor: Actor {
-                net: dense_head("actor", feature, m.units, m.actor_layers, 4, store, rng),
+                net: actor_net,
                 mean_scale: m.actor_mean_scale,
                 raw_init_std: (init.exp() - 1.0).ln(),
                 min_std: m.actor_min_std,
             },
             value,
             slow,
+            slow_bootstrap: t.slow_value_bootstrap,
+            slow_reg: t.slow_value_reg,
+            return_norm,
             horizon: config.train.horizon,
             lambda: config.train.lambda,
             max_starts: config.train.imag_starts,
@@ -173,12 +205,12 @@ impl Behavior {
             m.map(|v| v / n as f32)
         };
         let feats = concat_rows(&states.iter().map(|s| s.feature()).collect::<Vec<_>>());
-        let reward = wm.reward.forward(feats);
+        let reward = wm.reward.mean(wm.reward.forward(feats));
         let discount = wm.discount(feats);
-        // The bootstrap values: the slow critic's where there is one (DreamerV2/V3).
+        // The bootstrap values: the slow critic's where it bootstraps (DreamerV2).
         let value = match &self.slow {
-            Some(slow) => slow.net.forward(feats),
-            None => self.value.forward(feats),
+            Some(slow) if self.slow_bootstrap => slow.head.mean(slow.head.forward(feats)),
+            _ => self.value.mean(self.value.forward(feats)),
         };
         let at = |v: Var<'t>, t: usize| v.slice_rows(t * n, n);
 
@@ -188,10 +220,22 @@ impl Behavior {
         let weights = tape.constant(discount_weights(&discount.value(), h, n));
         let ret = concat_rows(&returns);
         let log_prob = concat_rows(&log_probs);
-        // L_π = −mean(w·(V^λ + η·H)), with the one-sample entropy estimate H = −ln π(a|s)
+        let ret_values = ret.value();
+        let return_scale = self
+            .return_norm
+            .as_ref()
+            .and_then(|norm| norm.step(tape.store(), ret_values.data()));
+        // What the actor maximises: V^λ (DreamerV1, V2) or the advantage (V^λ − v)/S
+        // (DreamerV3's percentile normalisation; a NaN return leaves it unscaled, and the
+        // divergence check then names the actor's loss).
+        let objective = match return_scale {
+            Some(s) => (ret - value.slice_rows(0, (h - 1) * n)) * (1.0 / s.scale),
+            None => ret,
+        };
+        // L_π = −mean(w·(objective + η·H)), with the one-sample entropy estimate H = −ln π(a|s)
         // (DreamerV2's entropy bonus; η = 0 is DreamerV1). The tanh's change of variables is
         // in ln π, so the bonus also pushes back against saturated actions.
-        let mut actor = -(weights * (ret - log_prob * self.entropy)).mean();
+        let mut actor = -(weights * (objective - log_prob * self.entropy)).mean();
         if self.mean_reg > 0.0 {
             // c·mean(μ²): holds the pre-tanh means where tanh still has a gradient, so an action
             // the model is indifferent about cannot drift into saturation and stay there.
@@ -200,12 +244,17 @@ impl Behavior {
         }
         let entropy = -log_prob.value().data().iter().sum::<f32>() / ((h - 1) * n) as f32;
 
-        let value_pred = self
-            .value
-            .forward(feats.detach().slice_rows(0, (h - 1) * n));
-        let per_row = unit_normal_log_prob(value_pred, ret.detach());
-        let value_loss = -(weights.reshape([(h - 1) * n]) * per_row).mean();
-        let mean_return = ret.value().data().iter().sum::<f32>() / ((h - 1) * n) as f32;
+        let weighted_rows = feats.detach().slice_rows(0, (h - 1) * n);
+        let value_out = self.value.forward(weighted_rows);
+        let row_weights = weights.reshape([(h - 1) * n]);
+        let per_row = self.value.log_prob(value_out, ret_values.data());
+        let mut value_loss = -(row_weights * per_row).mean();
+        if let (Some(slow), true) = (&self.slow, self.slow_reg > 0.0) {
+            let slow_mean = slow.head.mean(slow.head.forward(weighted_rows)).value();
+            let per_row = self.value.log_prob(value_out, slow_mean.data());
+            value_loss = value_loss - (row_weights * per_row).mean() * self.slow_reg;
+        }
+        let mean_return = ret_values.data().iter().sum::<f32>() / ((h - 1) * n) as f32;
         BehaviorLoss {
             actor,
             value: value_loss,
@@ -213,6 +262,7 @@ impl Behavior {
             entropy,
             start_rows,
             start_returns: returns[0].value().data().to_vec(),
+            return_scale,
             actor_mean: column_means(&mean_t),
             actor_std: column_means(&std_t),
         }
@@ -402,7 +452,8 @@ mod tests {
         let mut store = ParamStore::new();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
         // A head whose output is its input: one 4 → 4 identity layer.
-        let mut net = dense_head("actor", 4, 4, 0, 4, &mut store, &mut rng);
+        let style = (&crate::HeadsConfig::default(), false);
+        let mut net = dense_head("actor", (4, 4, 0, 4), style, &mut store, &mut rng);
         let w = net.layers[0].weight;
         let mut eye = vec![0.0; 16];
         for i in 0..4 {

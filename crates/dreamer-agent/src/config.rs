@@ -18,11 +18,14 @@ use crate::compute::ComputeChoice;
 use crate::replay::Sampling;
 use crate::AgentError;
 
+mod heads;
 mod toml_table;
+mod validate;
+pub use heads::{HeadsConfig, ReturnNorm, ScalarDist};
 use toml_table::{apply_override, non_finite_key, parse_table, refuse_derived, strip_prefix};
 
 /// The presets shipped in `experiments/configs/`, embedded so the binary works anywhere.
-pub const PRESETS: [(&str, &str); 5] = [
+pub const PRESETS: [(&str, &str); 7] = [
     (
         "paper",
         include_str!("../../../experiments/configs/paper.toml"),
@@ -39,6 +42,14 @@ pub const PRESETS: [(&str, &str); 5] = [
     (
         "dreamerv2-cpu",
         include_str!("../../../experiments/configs/dreamerv2-cpu.toml"),
+    ),
+    (
+        "dreamerv3",
+        include_str!("../../../experiments/configs/dreamerv3.toml"),
+    ),
+    (
+        "dreamerv3-cpu",
+        include_str!("../../../experiments/configs/dreamerv3-cpu.toml"),
     ),
 ];
 
@@ -186,6 +197,19 @@ pub struct TrainConfig {
     pub slow_value_every: u64,
     /// The fraction of the way the slow critic moves each time (1 = copy). Default 1.
     pub slow_value_fraction: f32,
+    /// Whether the λ-returns bootstrap from the slow critic (DreamerV2) instead of the value
+    /// being trained (DreamerV3). Default true.
+    pub slow_value_bootstrap: bool,
+    /// Weight of the critic's regulariser towards the slow critic's prediction, the value loss
+    /// on the slow critic's mean as target (DreamerV3: 1). Default 0.
+    pub slow_value_reg: f32,
+    /// The scaling of the λ-returns that drive the actor. Default `none`; DreamerV3
+    /// `percentile`.
+    pub return_norm: ReturnNorm,
+    /// Decay of the percentile EMAs. Default 0.99 (DreamerV3).
+    pub return_norm_decay: f32,
+    /// The smallest divisor of the percentile normalisation. Default 1 (DreamerV3).
+    pub return_norm_limit: f32,
     /// Discount γ (the constant one, and the pcont target's scale). Default 0.99.
     pub gamma: f32,
     /// λ of the λ-return. Default 0.95.
@@ -229,6 +253,11 @@ impl Default for TrainConfig {
             behavior_warmup: 0,
             slow_value_every: 0,
             slow_value_fraction: 1.0,
+            slow_value_bootstrap: true,
+            slow_value_reg: 0.0,
+            return_norm: ReturnNorm::None,
+            return_norm_decay: 0.99,
+            return_norm_limit: 1.0,
             gamma: 0.99,
             lambda: 0.95,
             model_lr: 6e-4,
@@ -296,7 +325,7 @@ impl Default for ScheduleConfig {
     }
 }
 
-/// A whole run's settings: `[env]`, `[model]`, `[rssm]`, `[train]`, `[schedule]`.
+/// A whole run's settings: `[env]`, `[model]`, `[heads]`, `[rssm]`, `[train]`, `[schedule]`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DreamerConfig {
@@ -304,6 +333,8 @@ pub struct DreamerConfig {
     pub env: EnvParams,
     /// The networks around the RSSM.
     pub model: ModelConfig,
+    /// What the heads predict and how they are built.
+    pub heads: HeadsConfig,
     /// The RSSM (`embed` and `action` are derived from `[model]` when built: [`DERIVED_KEYS`]).
     pub rssm: RssmConfig,
     /// Schedule and optimisers.
@@ -313,7 +344,7 @@ pub struct DreamerConfig {
 }
 
 impl DreamerConfig {
-    /// A preset by name ([`PRESETS`]: `paper`, `cpu`, `debug`, `dreamerv2`, `dreamerv2-cpu`) or a
+    /// A preset by name ([`PRESETS`]: `paper`, `cpu`, `debug`, `dreamerv2(-cpu)`, `dreamerv3(-cpu)`) or a
     /// TOML file by path, with `overrides`
     /// (`section.key=value`, the value in TOML syntax; a bare word is read as a string).
     ///
@@ -403,95 +434,6 @@ impl DreamerConfig {
             }
         }
         toml::to_string(&table).expect("a config always serialises")
-    }
-
-    /// Checks the values, naming the first bad one.
-    ///
-    /// # Errors
-    /// [`AgentError::Config`].
-    pub fn validate(&self) -> Result<(), AgentError> {
-        let bad = |key: &str, why: &str| Err(AgentError::Config(format!("{key}: {why}")));
-        let (m, t, s) = (&self.model, &self.train, &self.schedule);
-        let table = toml::Table::try_from(self).expect("a config always serialises");
-        if let Some(key) = non_finite_key(&table, "") {
-            return bad(&key, "must be a finite number");
-        }
-        self.env
-            .validate()
-            .map_err(|e| AgentError::Config(format!("env: {e}")))?;
-        self.rssm
-            .validate()
-            .map_err(|e| AgentError::Config(format!("rssm: {}", e.0)))?;
-        if m.image_size != 64 {
-            return bad(
-                "model.image_size",
-                "only 64 is supported (DreamerV1's conv stacks)",
-            );
-        }
-        for (key, v) in [
-            ("model.cnn_depth", m.cnn_depth),
-            ("model.occupancy_depth", m.occupancy_depth),
-            ("model.units", m.units),
-            ("train.batch", t.batch),
-            ("train.horizon", t.horizon),
-            ("schedule.eval_episodes", s.eval_episodes),
-            ("schedule.keep_checkpoints", s.keep_checkpoints),
-        ] {
-            if v == 0 {
-                return bad(key, "must be at least 1");
-            }
-        }
-        if t.length < 2 {
-            return bad("train.length", "must be at least 2");
-        }
-        if t.train_every == 0 || s.eval_every == 0 || s.checkpoint_every == 0 {
-            return bad("train.train_every / schedule.*_every", "must be at least 1");
-        }
-        for (key, v) in [
-            ("train.model_lr", t.model_lr),
-            ("train.actor_lr", t.actor_lr),
-            ("train.value_lr", t.value_lr),
-            ("train.adam_eps", t.adam_eps),
-            ("train.grad_clip", t.grad_clip),
-            ("train.reward_scale", t.reward_scale),
-            ("model.actor_init_std", m.actor_init_std),
-            ("model.actor_mean_scale", m.actor_mean_scale),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(key, "must be a positive number");
-            }
-        }
-        let [lo, hi] = m.motor_range;
-        if !(-1.0 <= lo && lo < hi && hi <= 1.0) {
-            return bad(
-                "model.motor_range",
-                "must be [lo, hi] with -1 <= lo < hi <= 1",
-            );
-        }
-        if !(0.0..=1.0).contains(&t.gamma) || !(0.0..=1.0).contains(&t.lambda) {
-            return bad("train.gamma / train.lambda", "must be in [0, 1]");
-        }
-        if !(t.expl_noise.is_finite() && t.expl_noise >= 0.0) {
-            return bad("train.expl_noise", "must be a non-negative number");
-        }
-        for (key, v) in [
-            ("train.actor_entropy", t.actor_entropy),
-            ("train.actor_mean_reg", t.actor_mean_reg),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return bad(key, "must be a non-negative number");
-            }
-        }
-        if !(t.slow_value_fraction > 0.0 && t.slow_value_fraction <= 1.0) {
-            return bad("train.slow_value_fraction", "must be in (0, 1]");
-        }
-        if s.eval_actions.is_empty() {
-            return bad("schedule.eval_actions", "must name at least one mode");
-        }
-        if t.replay_capacity < t.length as u64 {
-            return bad("train.replay_capacity", "must hold at least one sequence");
-        }
-        Ok(())
     }
 }
 

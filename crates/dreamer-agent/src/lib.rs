@@ -9,7 +9,8 @@
 //!
 //! - [`config`]: every knob in one TOML file (`experiments/configs/{paper,cpu,debug}.toml`);
 //! - [`obs`]: scan → encoder input and reconstruction target;
-//! - [`networks`], [`world_model`], [`behavior`]: the model and its losses;
+//! - [`networks`], [`scalar_head`], [`world_model`], [`behavior`], [`return_norm`]: the model
+//!   and its losses;
 //! - [`agent`]: parameters, optimisers, one training step, acting ([`racing_sim::Policy`]);
 //! - [`replay`], [`checkpoint`], [`train`]: the run.
 //!
@@ -42,6 +43,8 @@ mod error;
 pub mod networks;
 pub mod obs;
 pub mod replay;
+pub mod return_norm;
+pub mod scalar_head;
 pub mod slow_value;
 pub mod train;
 pub mod world_model;
@@ -49,7 +52,8 @@ pub mod world_model;
 pub use agent::{Agent, Losses};
 pub use compute::ComputeChoice;
 pub use config::{
-    DreamerConfig, EvalAction, ModelConfig, ObsKind, PrefillPolicy, ScheduleConfig, TrainConfig,
+    DreamerConfig, EvalAction, HeadsConfig, ModelConfig, ObsKind, PrefillPolicy, ReturnNorm,
+    ScalarDist, ScheduleConfig, TrainConfig,
 };
 pub use error::AgentError;
 pub use replay::Sampling;

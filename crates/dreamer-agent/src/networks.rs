@@ -2,13 +2,18 @@
 //! with racing_dreamer's LiDAR and occupancy decoders).
 
 use nn::layers::{
-    Activation, Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig, Linear, LinearConfig,
-    Mlp, MlpConfig,
+    Activation, Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig, Init, Linear,
+    LinearConfig, Mlp, MlpConfig,
 };
 use nn::{ParamStore, Tensor, Var};
 use rand::Rng;
+use rssm::HiddenAct;
 
 use crate::obs::Frame;
+use crate::HeadsConfig;
+
+/// ε of the heads' layer norms (DreamerV3's).
+const NORM_EPS: f32 = 1e-3;
 
 /// `ln √(2π)`, the per-dimension constant of a unit-variance Normal's log-density.
 const HALF_LN_2PI: f32 = 0.918_938_5;
@@ -16,10 +21,13 @@ const HALF_LN_2PI: f32 = 0.918_938_5;
 /// Observation → embedding.
 #[derive(Clone, Debug)]
 pub enum Encoder {
-    /// The input vector itself (racing_dreamer's `IdentityEncoder` for LiDAR).
+    /// The input vector itself (racing_dreamer's `IdentityEncoder` for LiDAR), or its `symlog`
+    /// (DreamerV3).
     Identity {
         /// Its length.
         dim: usize,
+        /// Whether it is read through `symlog`.
+        symlog: bool,
     },
     /// DreamerV1's `ConvEncoder`: four 4×4 stride-2 ReLU convolutions of depth `d, 2d, 4d, 8d`
     /// on a 64 × 64 image, flattened to `2·2·8d = 32d`.
@@ -34,10 +42,16 @@ pub enum Encoder {
 }
 
 impl Encoder {
-    /// The encoder for inputs laid out as `frame`.
-    pub fn new(frame: Frame, depth: usize, store: &mut ParamStore, rng: &mut impl Rng) -> Self {
+    /// The encoder for inputs laid out as `frame`; `symlog` applies to vector inputs.
+    pub fn new(
+        frame: Frame,
+        depth: usize,
+        symlog: bool,
+        store: &mut ParamStore,
+        rng: &mut impl Rng,
+    ) -> Self {
         match frame {
-            Frame::Vector(dim) => Encoder::Identity { dim },
+            Frame::Vector(dim) => Encoder::Identity { dim, symlog },
             Frame::Image(side) => {
                 let ch = [1, depth, 2 * depth, 4 * depth, 8 * depth];
                 let layers = (0..4)
@@ -62,7 +76,7 @@ impl Encoder {
     /// Embedding length.
     pub fn dim(&self) -> usize {
         match self {
-            Encoder::Identity { dim } | Encoder::Conv { dim, .. } => *dim,
+            Encoder::Identity { dim, .. } | Encoder::Conv { dim, .. } => *dim,
         }
     }
 
@@ -70,7 +84,8 @@ impl Encoder {
     /// `x: [N, frame len]` → `[N, dim]`.
     pub fn forward<'t>(&self, x: Var<'t>) -> Var<'t> {
         match self {
-            Encoder::Identity { .. } => x,
+            Encoder::Identity { symlog: false, .. } => x,
+            Encoder::Identity { symlog: true, .. } => x.symlog(),
             Encoder::Conv { layers, side, dim } => {
                 let n = x.dims()[0];
                 let img = x.reshape([n, *side, *side, 1]);
@@ -87,10 +102,14 @@ impl Encoder {
 #[derive(Clone, Debug)]
 pub enum Decoder {
     /// The mean of a unit-variance Normal over a vector (racing_dreamer's LiDAR decoder widths:
-    /// a linear layer, ReLU layers, then the output).
+    /// a linear layer, ReLU layers, then the output), or DreamerV3's prediction of `symlog(x)`
+    /// scored by squared error.
     Vector {
         /// The layers; the first is linear, the middle ReLU.
         layers: Vec<Linear>,
+        /// Whether it predicts `symlog(x)` (`ln p = −Σ (out − symlog x)²`, DreamerV3's
+        /// `symlog_mse`).
+        symlog: bool,
     },
     /// Bernoulli logits of a 64 × 64 image: dense to `mult·d`, then transposed convolutions
     /// `4d (k5), 2d (k5), d (k6), 1 (k6)`, all stride 2 (1 → 5 → 13 → 30 → 64).
@@ -105,11 +124,11 @@ pub enum Decoder {
 }
 
 impl Decoder {
-    /// A vector decoder `feature → hidden… → dim`.
+    /// A vector decoder `feature → hidden… → dim`, of `symlog(x)` when `symlog`.
     pub fn vector(
         feature: usize,
-        hidden: &[usize],
-        dim: usize,
+        (hidden, dim): (&[usize], usize),
+        symlog: bool,
         store: &mut ParamStore,
         rng: &mut impl Rng,
     ) -> Self {
@@ -121,7 +140,7 @@ impl Decoder {
             .enumerate()
             .map(|(i, w)| LinearConfig::new(w[0], w[1]).init(store, &format!("decoder/{i}"), rng))
             .collect();
-        Decoder::Vector { layers }
+        Decoder::Vector { layers, symlog }
     }
 
     /// An image decoder of depth `d` whose dense layer has `mult·d` outputs (DreamerV1: 32;
@@ -160,7 +179,7 @@ impl Decoder {
     /// `feature: [N, F]` → `[N, frame len]`.
     pub fn forward<'t>(&self, feature: Var<'t>) -> Var<'t> {
         match self {
-            Decoder::Vector { layers } => {
+            Decoder::Vector { layers, .. } => {
                 let n = layers.len();
                 layers.iter().enumerate().fold(feature, |h, (i, l)| {
                     let y = l.forward(h);
@@ -194,7 +213,8 @@ impl Decoder {
     pub fn log_prob<'t>(&self, output: Var<'t>, target: &Tensor) -> Var<'t> {
         let x = output.tape().constant(target.clone());
         match self {
-            Decoder::Vector { .. } => unit_normal_log_prob(output, x),
+            Decoder::Vector { symlog: false, .. } => unit_normal_log_prob(output, x),
+            Decoder::Vector { symlog: true, .. } => -(output - x.symlog()).square().sum_axis(1),
             // x·l − softplus(l): the Bernoulli log-likelihood, also for soft targets in [0, 1].
             Decoder::Image { .. } => (x * output - output.softplus()).sum_axis(1),
         }
@@ -207,20 +227,29 @@ pub fn unit_normal_log_prob<'t>(mean: Var<'t>, x: Var<'t>) -> Var<'t> {
     ((x - mean).square() * -0.5).sum_axis(1) - HALF_LN_2PI * d
 }
 
-/// A dense ELU head `F → layers × units → out` (reward, discount, value, actor).
+/// A dense head `F → layers × units → out` (reward, discount, value, actor) with `style`'s
+/// activation and norms (DreamerV1: ELU, none), its output layer zeroed when `zero_output`.
 pub fn dense_head(
     name: &str,
-    feature: usize,
-    units: usize,
-    layers: usize,
-    out: usize,
+    (feature, units, layers, out): (usize, usize, usize, usize),
+    (style, zero_output): (&HeadsConfig, bool),
     store: &mut ParamStore,
     rng: &mut impl Rng,
 ) -> Mlp {
-    MlpConfig::new(feature, out)
+    let act = match style.act {
+        HiddenAct::Elu => Activation::Elu,
+        HiddenAct::Silu => Activation::Silu,
+    };
+    let mut config = MlpConfig::new(feature, out)
         .hidden(&vec![units; layers])
-        .activation(Activation::Elu)
-        .init(store, name, rng)
+        .activation(act);
+    if style.layer_norm {
+        config = config.layer_norm(NORM_EPS);
+    }
+    if zero_output {
+        config.output_init = Some(Init::Zeros);
+    }
+    config.init(store, name, rng)
 }
 
 #[cfg(test)]
@@ -242,13 +271,14 @@ mod tests {
         // of 2·1080).
         let mut store = ParamStore::new();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-        Decoder::vector(230, &[256, 512], 1080, &mut store, &mut rng);
+        Decoder::vector(230, (&[256, 512], 1080), false, &mut store, &mut rng);
         assert_eq!(store.numel(), 1_298_800 - 512 * 1080 - 1080);
         let mut store = ParamStore::new();
-        dense_head("reward", 230, 400, 2, 1, &mut store, &mut rng);
+        let v1 = (&HeadsConfig::default(), false);
+        dense_head("reward", (230, 400, 2, 1), v1, &mut store, &mut rng);
         assert_eq!(store.numel(), 253_201);
         let mut store = ParamStore::new();
-        dense_head("actor", 230, 400, 4, 4, &mut store, &mut rng);
+        dense_head("actor", (230, 400, 4, 4), v1, &mut store, &mut rng);
         assert_eq!(store.numel(), 575_204);
     }
 
@@ -256,7 +286,7 @@ mod tests {
     fn conv_stacks_map_64_px_to_32d_and_back() {
         let mut store = ParamStore::new();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-        let enc = Encoder::new(Frame::Image(64), 4, &mut store, &mut rng);
+        let enc = Encoder::new(Frame::Image(64), 4, false, &mut store, &mut rng);
         assert_eq!(enc.dim(), 128);
         let dec = Decoder::image(10, 4, 32, 64, &mut store, &mut rng);
         let tape = nn::Tape::new(&store);

@@ -3,18 +3,21 @@
 //! 0.02 every update; DreamerV1 has none).
 //!
 //! Every `every` value updates: `θ_slow ← (1 − f)·θ_slow + f·θ` (`f = 1` is the hard copy).
+//! DreamerV2 bootstraps the λ-returns from it; DreamerV3 bootstraps from the value being trained
+//! and instead regularises that value towards the slow critic's prediction.
 //! Its parameters sit in the store under `slow_value/` (saved with the checkpoint, outside every
 //! optimiser).
 
-use nn::layers::Mlp;
 use nn::optim::Target;
 use nn::ParamStore;
+
+use crate::scalar_head::ScalarHead;
 
 /// The slow critic and its schedule.
 #[derive(Clone, Debug)]
 pub struct SlowValue {
-    /// The trailing copy of the value network.
-    pub net: Mlp,
+    /// The trailing copy of the value head.
+    pub head: ScalarHead,
     /// Value updates between moves towards the value network.
     pub every: u64,
     /// The fraction `f` of the way moved each time.
@@ -25,21 +28,18 @@ pub struct SlowValue {
 
 impl SlowValue {
     /// Registers a copy of `value`'s parameters, `value/…` as `slow_value/…`.
-    pub fn new(value: &Mlp, every: u64, fraction: f32, store: &mut ParamStore) -> Self {
-        let mut net = value.clone();
+    pub fn new(value: &ScalarHead, every: u64, fraction: f32, store: &mut ParamStore) -> Self {
+        let mut head = value.clone();
         let mut pairs = Vec::new();
-        for layer in &mut net.layers {
-            let ids = std::iter::once(&mut layer.weight).chain(layer.bias.as_mut());
-            for id in ids {
-                let name = format!("slow_{}", store.name(*id));
-                let copy = store.get(*id).clone();
-                let slow = store.add(name, copy);
-                pairs.push((*id, slow));
-                *id = slow;
-            }
+        for id in head.net.param_ids_mut() {
+            let name = format!("slow_{}", store.name(*id));
+            let copy = store.get(*id).clone();
+            let slow = store.add(name, copy);
+            pairs.push((*id, slow));
+            *id = slow;
         }
         SlowValue {
-            net,
+            head,
             every,
             fraction,
             target: Target::from_pairs(pairs),
@@ -58,40 +58,46 @@ impl SlowValue {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::networks::dense_head;
+    use crate::{HeadsConfig, ScalarDist};
     use rand::SeedableRng;
 
-    fn setup() -> (ParamStore, Mlp) {
+    fn setup() -> (ParamStore, ScalarHead) {
         let mut store = ParamStore::new();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let value = dense_head("value", 3, 4, 1, 1, &mut store, &mut rng);
+        let style = HeadsConfig::default();
+        let value = ScalarHead::new(
+            "value",
+            (3, 4, 1),
+            ScalarDist::Normal,
+            &style,
+            &mut store,
+            &mut rng,
+        );
         (store, value)
     }
 
-    fn shift(store: &mut ParamStore, value: &Mlp, by: f32) {
-        for l in &value.layers {
-            for id in std::iter::once(l.weight).chain(l.bias) {
-                let t = store.get(id).map(|v| v + by);
-                store.set(id, t);
-            }
+    fn shift(store: &mut ParamStore, value: &ScalarHead, by: f32) {
+        for id in value.clone().net.param_ids_mut() {
+            let t = store.get(*id).map(|v| v + by);
+            store.set(*id, t);
         }
     }
 
     #[test]
     fn hard_copy_waits_for_its_update_and_ema_moves_a_fraction() {
-        let w = |store: &ParamStore, net: &Mlp| store.get(net.layers[1].weight).data()[0];
+        let w = |store: &ParamStore, h: &ScalarHead| store.get(h.net.layers[1].weight).data()[0];
         let (mut store, value) = setup();
         let hard = SlowValue::new(&value, 100, 1.0, &mut store);
         assert!(store
-            .name(hard.net.layers[0].weight)
+            .name(hard.head.net.layers[0].weight)
             .starts_with("slow_value/"));
         let w0 = w(&store, &value);
-        assert_eq!(w(&store, &hard.net), w0, "starts as a copy");
+        assert_eq!(w(&store, &hard.head), w0, "starts as a copy");
         shift(&mut store, &value, 1.0);
         for (updates, want) in [(99, w0), (100, w0 + 1.0)] {
             hard.after_update(updates, &mut store);
             assert!(
-                (w(&store, &hard.net) - want).abs() < 1e-6,
+                (w(&store, &hard.head) - want).abs() < 1e-6,
                 "update {updates}"
             );
         }
@@ -99,6 +105,28 @@ mod tests {
         let ema = SlowValue::new(&value, 1, 0.25, &mut store);
         shift(&mut store, &value, 1.0);
         ema.after_update(7, &mut store);
-        assert!((w(&store, &ema.net) - (w0 + 0.25)).abs() < 1e-6);
+        assert!((w(&store, &ema.head) - (w0 + 0.25)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_normed_two_hot_critic_is_copied_whole() {
+        let mut store = ParamStore::new();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let style = HeadsConfig {
+            layer_norm: true,
+            ..HeadsConfig::default()
+        };
+        let value = ScalarHead::new(
+            "value",
+            (3, 4, 2),
+            ScalarDist::TwoHot,
+            &style,
+            &mut store,
+            &mut rng,
+        );
+        let before = store.numel();
+        let slow = SlowValue::new(&value, 1, 0.02, &mut store);
+        assert_eq!(store.numel(), 2 * before, "weights, biases and norms");
+        assert_eq!(slow.head.bins, value.bins);
     }
 }

@@ -9,8 +9,9 @@ use nn::{ParamStore, Tape, Tensor, Var};
 use rand::Rng;
 use rssm::{Observed, Rssm, RssmConfig};
 
-use crate::networks::{dense_head, unit_normal_log_prob, Decoder, Encoder};
+use crate::networks::{dense_head, Decoder, Encoder};
 use crate::obs::Frame;
+use crate::scalar_head::ScalarHead;
 use crate::{DreamerConfig, ObsKind};
 
 /// A training batch, time-major: row `t·B + b` is step `t` of sequence `b`.
@@ -53,8 +54,8 @@ pub struct WorldModel {
     pub rssm: Rssm,
     /// Feature → reconstruction.
     pub decoder: Decoder,
-    /// Feature → reward mean.
-    pub reward: Mlp,
+    /// Feature → reward.
+    pub reward: ScalarHead,
     /// Feature → discount logit (when learned).
     pub pcont: Option<Mlp>,
     /// Weight of the discount term.
@@ -88,8 +89,9 @@ impl WorldModel {
         store: &mut ParamStore,
         rng: &mut impl Rng,
     ) -> Self {
-        let m = &config.model;
-        let encoder = Encoder::new(input, m.cnn_depth, store, rng);
+        let (m, heads) = (&config.model, &config.heads);
+        let symlog = heads.symlog_vectors;
+        let encoder = Encoder::new(input, m.cnn_depth, symlog, store, rng);
         let rssm_config = RssmConfig {
             embed: encoder.dim(),
             action: 2,
@@ -98,16 +100,26 @@ impl WorldModel {
         let rssm = Rssm::new(&rssm_config, store, "rssm", rng);
         let feature = rssm_config.feature_dim();
         let decoder = match (m.obs, target) {
-            (_, Frame::Vector(n)) => Decoder::vector(feature, &m.lidar_decoder, n, store, rng),
+            (_, Frame::Vector(n)) => {
+                Decoder::vector(feature, (&m.lidar_decoder, n), symlog, store, rng)
+            }
             (ObsKind::Lidaroccupancy, Frame::Image(side)) => {
                 Decoder::image(feature, m.occupancy_depth, 8, side, store, rng)
             }
             (_, Frame::Image(side)) => Decoder::image(feature, m.cnn_depth, 32, side, store, rng),
         };
-        let reward = dense_head("reward", feature, m.units, m.reward_layers, 1, store, rng);
-        let pcont = m
-            .pcont
-            .then(|| dense_head("pcont", feature, m.units, m.pcont_layers, 1, store, rng));
+        let reward = ScalarHead::new(
+            "reward",
+            (feature, m.units, m.reward_layers),
+            heads.reward,
+            heads,
+            store,
+            rng,
+        );
+        let pcont = m.pcont.then(|| {
+            let shape = (feature, m.units, m.pcont_layers, 1);
+            dense_head("pcont", shape, (heads, false), store, rng)
+        });
         WorldModel {
             encoder,
             rssm,
@@ -140,9 +152,12 @@ impl WorldModel {
             .decoder
             .log_prob(self.decoder.forward(feat), &batch.target)
             .mean();
-        let reward_mean = self.reward.forward(feat);
-        let reward =
-            -unit_normal_log_prob(reward_mean, tape.constant(batch.rewards.clone())).mean();
+        let reward_out = self.reward.forward(feat);
+        let reward_mean = self.reward.mean(reward_out);
+        let reward = -self
+            .reward
+            .log_prob(reward_out, batch.rewards.data())
+            .mean();
         let div = self.rssm.divergence_loss(&observed);
         let mut loss = image + reward + div.loss;
         let mut terms = vec![("image", image), ("reward", reward)];

@@ -18,6 +18,17 @@ pub enum LatentKind {
     Categorical,
 }
 
+/// The activation of the RSSM's hidden layers (`img1`, `img2`, `obs1`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HiddenAct {
+    /// ELU (DreamerV1, V2).
+    #[default]
+    Elu,
+    /// SiLU `x·σ(x)` (DreamerV3).
+    Silu,
+}
+
 /// A combination of settings that no RSSM has.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("invalid rssm config: {0}")]
@@ -66,6 +77,11 @@ pub struct RssmConfig {
     pub unimix: f32,
     /// Gaussian only: added to the softplus of the std head. Default 0.1.
     pub min_std: f32,
+    /// The hidden layers' activation. Default `elu`; DreamerV3 `silu`.
+    pub act: HiddenAct,
+    /// Whether a layer norm (ε = 1e-3, learnt scale and shift) sits between each hidden layer
+    /// and its activation, those layers then without bias (DreamerV3). Default false.
+    pub layer_norm: bool,
     /// Whether the cell runs its fused op (`false`: the composed reference). Default true.
     pub fused: bool,
 }
@@ -90,6 +106,8 @@ impl Default for RssmConfig {
             classes: 32,
             unimix: 0.0,
             min_std: 0.1,
+            act: HiddenAct::Elu,
+            layer_norm: false,
             fused: true,
         }
     }

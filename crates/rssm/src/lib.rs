@@ -44,6 +44,6 @@ mod imagine;
 mod model;
 mod observe;
 
-pub use config::{InvalidRssmConfig, LatentKind, RssmConfig};
+pub use config::{HiddenAct, InvalidRssmConfig, LatentKind, RssmConfig};
 pub use model::{param_table, Latent, Rssm, State};
 pub use observe::Observed;

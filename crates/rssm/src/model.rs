@@ -4,11 +4,14 @@
 use divergence::DivLoss;
 use ls3c::{AnyCell, Ls3cConfig, RecurrentCell};
 use nn::dist::{Categorical, Normal};
-use nn::layers::{Linear, LinearConfig};
+use nn::layers::{LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use nn::{concat, concat_rows, ParamId, ParamStore, Tape, Tensor, Var};
 use rand::{Rng, SeedableRng};
 
-use crate::{LatentKind, RssmConfig};
+use crate::{HiddenAct, LatentKind, RssmConfig};
+
+/// ε of the hidden layers' norms (DreamerV3's).
+const NORM_EPS: f32 = 1e-3;
 
 /// The distribution of the stochastic latent.
 #[derive(Clone, Copy)]
@@ -132,6 +135,8 @@ pub struct Rssm {
     pub obs1: Linear,
     /// hidden → posterior `(μ, σ̂)`, `2S`.
     pub obs2: Linear,
+    /// The norms after `img1`, `img2` and `obs1`, with `rssm.layer_norm`.
+    pub norms: Option<[LayerNorm; 3]>,
 }
 
 impl Rssm {
@@ -152,8 +157,16 @@ impl Rssm {
             bias: c.ls3c_bias,
             ..Ls3cConfig::new(c.hidden, c.deter)
         };
-        // Registration order follows the data flow: img1, cell, img2, img3, obs1, obs2.
-        let img1 = dense(store, name, "img1", c.stoch_dim() + c.action, c.hidden, rng);
+        // Registration order follows the data flow: img1, cell, img2, img3, obs1, obs2 (and the
+        // norms last, so that a model without them registers what it always did).
+        let bias = !c.layer_norm;
+        let img1 = dense(
+            store,
+            name,
+            "img1",
+            (c.stoch_dim() + c.action, c.hidden, bias),
+            rng,
+        );
         let cell_name = format!("{name}/cell");
         let cell = AnyCell::init(
             c.cell,
@@ -164,14 +177,46 @@ impl Rssm {
             &cell_name,
             rng,
         );
+        let img2 = dense(store, name, "img2", (c.deter, c.hidden, bias), rng);
+        let img3 = dense(
+            store,
+            name,
+            "img3",
+            (c.hidden, Self::head_dim(c), true),
+            rng,
+        );
+        let obs1 = dense(
+            store,
+            name,
+            "obs1",
+            (c.deter + c.embed, c.hidden, bias),
+            rng,
+        );
+        let obs2 = dense(
+            store,
+            name,
+            "obs2",
+            (c.hidden, Self::head_dim(c), true),
+            rng,
+        );
+        let norms = c.layer_norm.then(|| {
+            ["img1", "img2", "obs1"].map(|layer| {
+                let config = LayerNormConfig {
+                    eps: NORM_EPS,
+                    ..LayerNormConfig::new(c.hidden)
+                };
+                config.init(store, &format!("{name}/{layer}_norm"))
+            })
+        });
         Rssm {
             config: *config,
             img1,
             cell,
-            img2: dense(store, name, "img2", c.deter, c.hidden, rng),
-            img3: dense(store, name, "img3", c.hidden, Self::head_dim(c), rng),
-            obs1: dense(store, name, "obs1", c.deter + c.embed, c.hidden, rng),
-            obs2: dense(store, name, "obs2", c.hidden, Self::head_dim(c), rng),
+            img2,
+            img3,
+            obs1,
+            obs2,
+            norms,
         }
     }
 
@@ -266,9 +311,22 @@ impl Rssm {
         }
     }
 
+    /// A hidden layer's activation on its pre-activation, after its norm where there is one
+    /// (`layer`: 0 = img1, 1 = img2, 2 = obs1).
+    fn hidden<'t>(&self, pre: Var<'t>, layer: usize) -> Var<'t> {
+        let x = match &self.norms {
+            Some(norms) => norms[layer].forward(pre),
+            None => pre,
+        };
+        match self.config.act {
+            HiddenAct::Elu => x.elu(),
+            HiddenAct::Silu => x.silu(),
+        }
+    }
+
     /// One cell step on `img1([stoch, action])`.
     pub(crate) fn deter_step<'t>(&self, prev: &State<'t>, action: Var<'t>) -> Var<'t> {
-        let x = self.img1.forward(concat(&[prev.stoch, action])).elu();
+        let x = self.hidden(self.img1.forward(concat(&[prev.stoch, action])), 0);
         if self.config.fused {
             self.cell.step(x, prev.deter)
         } else {
@@ -278,7 +336,7 @@ impl Rssm {
 
     /// The prior head on a new deter.
     pub(crate) fn prior_from<'t>(&self, deter: Var<'t>, noise: &Tensor) -> State<'t> {
-        let head = self.img3.forward(self.img2.forward(deter).elu());
+        let head = self.img3.forward(self.hidden(self.img2.forward(deter), 1));
         self.latent(head, deter, noise)
     }
 
@@ -289,7 +347,7 @@ impl Rssm {
         deter: Var<'t>,
         noise: &Tensor,
     ) -> State<'t> {
-        let head = self.obs2.forward(obs1_pre.elu());
+        let head = self.obs2.forward(self.hidden(obs1_pre, 2));
         self.latent(head, deter, noise)
     }
 
@@ -331,33 +389,41 @@ impl Rssm {
         }
     }
 
-    /// The parameter count of each module, in order img1, cell, img2, img3, obs1, obs2.
+    /// The parameter count of each module, in order img1, cell, img2, img3, obs1, obs2 (a
+    /// hidden layer's norm counts with its layer).
     pub fn param_counts(&self, store: &ParamStore) -> Vec<(&'static str, usize)> {
-        let lin = |l: &Linear| {
-            let ids: Vec<ParamId> = std::iter::once(l.weight).chain(l.bias).collect();
-            ids.iter().map(|&id| store.get(id).numel()).sum::<usize>()
+        let count = |ids: &[ParamId]| ids.iter().map(|&id| store.get(id).numel()).sum::<usize>();
+        let lin = |l: &Linear, norm: Option<usize>| {
+            let mut ids: Vec<ParamId> = std::iter::once(l.weight).chain(l.bias).collect();
+            let norm_params = norm.and_then(|i| self.norms.as_ref()?[i].params);
+            ids.extend(norm_params.into_iter().flat_map(|(g, b)| [g, b]));
+            count(&ids)
         };
         vec![
-            ("img1", lin(&self.img1)),
+            ("img1", lin(&self.img1, Some(0))),
             ("cell", self.cell.n_params(store)),
-            ("img2", lin(&self.img2)),
-            ("img3", lin(&self.img3)),
-            ("obs1", lin(&self.obs1)),
-            ("obs2", lin(&self.obs2)),
+            ("img2", lin(&self.img2, Some(1))),
+            ("img3", lin(&self.img3, None)),
+            ("obs1", lin(&self.obs1, Some(2))),
+            ("obs2", lin(&self.obs2, None)),
         ]
     }
 }
 
-/// A Keras-default dense layer `{name}/{layer}` (Glorot-uniform weight, zero bias).
+/// A Keras-default dense layer `{name}/{layer}` `d_in → d_out` (Glorot-uniform weight, zero
+/// bias where it has one).
 fn dense(
     store: &mut ParamStore,
     name: &str,
     layer: &str,
-    d_in: usize,
-    d_out: usize,
+    (d_in, d_out, bias): (usize, usize, bool),
     rng: &mut impl Rng,
 ) -> Linear {
-    LinearConfig::new(d_in, d_out).init(store, &format!("{name}/{layer}"), rng)
+    let config = LinearConfig {
+        bias,
+        ..LinearConfig::new(d_in, d_out)
+    };
+    config.init(store, &format!("{name}/{layer}"), rng)
 }
 
 /// The per-module parameter counts of the RSSM that `config` describes (built on a scratch store).

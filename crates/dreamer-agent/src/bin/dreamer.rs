@@ -88,7 +88,8 @@ impl ActionArg {
 
 #[derive(Args)]
 struct TrainArgs {
-    /// A preset (paper, cpu, debug, dreamerv2, dreamerv2-cpu) or a TOML file.
+    /// A preset (paper, cpu, debug, dreamerv2, dreamerv2-cpu, dreamerv3, dreamerv3-cpu) or a TOML
+    /// file.
     #[arg(long, default_value = "cpu")]
     config: String,
     /// A shipped track's name, or a path: a racecar_gym track folder, a ROS map .yaml, or a

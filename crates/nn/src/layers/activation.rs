@@ -20,6 +20,8 @@ pub enum Activation {
     LeakyRelu(f32),
     /// `ln(1 + eˣ)`.
     Softplus,
+    /// `x·σ(x)` (DreamerV3's dense and RSSM layers).
+    Silu,
 }
 
 impl Activation {
@@ -33,6 +35,7 @@ impl Activation {
             Activation::Sigmoid => x.sigmoid(),
             Activation::LeakyRelu(s) => x.leaky_relu(s),
             Activation::Softplus => x.softplus(),
+            Activation::Silu => x.silu(),
         }
     }
 }

@@ -1,0 +1,141 @@
+//! A head that predicts one scalar per feature row (reward, value): a unit-variance Normal's
+//! mean (DreamerV1, V2) or DreamerV3's two-hot categorical over bins in symlog space.
+//!
+//! Two-hot (DreamerV3 eq. for the reward and critic): for a target `y`, the bins `bₖ ≤ symlog y
+//! < bₖ₊₁` share the weight by distance, the loss is `−Σᵢ twohot(symlog y)ᵢ·log_softmax(ℓ)ᵢ` and
+//! the prediction is `symexp(Σᵢ softmax(ℓ)ᵢ·bᵢ)`, differentiable in the logits (the actor's
+//! gradient flows through the reward and value predictions).
+
+use nn::dist::{uniform_bins, TwoHot};
+use nn::layers::Mlp;
+use nn::ops::symlog::symlog;
+use nn::{ParamStore, Tensor, Var};
+use rand::Rng;
+
+use crate::networks::{dense_head, unit_normal_log_prob};
+use crate::{HeadsConfig, ScalarDist};
+
+/// A scalar head: its network and how its output reads.
+#[derive(Clone, Debug)]
+pub struct ScalarHead {
+    /// Feature → one mean (Normal) or one logit per bin (two-hot).
+    pub net: Mlp,
+    /// The bins in symlog space (two-hot), or none (Normal).
+    pub bins: Option<Vec<f32>>,
+}
+
+impl ScalarHead {
+    /// `feature → layers × units → 1` (or `→ bins`), registered under `name/`. A two-hot head's
+    /// output layer starts at zero (DreamerV3), so it first predicts exactly 0.
+    pub fn new(
+        name: &str,
+        (feature, units, layers): (usize, usize, usize),
+        dist: ScalarDist,
+        style: &HeadsConfig,
+        store: &mut ParamStore,
+        rng: &mut impl Rng,
+    ) -> Self {
+        let bins = match dist {
+            ScalarDist::Normal => None,
+            ScalarDist::TwoHot => Some(uniform_bins(style.bins, -style.bin_range, style.bin_range)),
+        };
+        let out = bins.as_ref().map_or(1, Vec::len);
+        let zero = bins.is_some();
+        let net = dense_head(
+            name,
+            (feature, units, layers, out),
+            (style, zero),
+            store,
+            rng,
+        );
+        ScalarHead { net, bins }
+    }
+
+    /// The raw output: means `[N, 1]` or logits `[N, bins]`.
+    pub fn forward<'t>(&self, feature: Var<'t>) -> Var<'t> {
+        self.net.forward(feature)
+    }
+
+    /// The predicted value of each row `[N, 1]` from [`ScalarHead::forward`]'s output.
+    pub fn mean<'t>(&self, out: Var<'t>) -> Var<'t> {
+        match &self.bins {
+            None => out,
+            Some(bins) => TwoHot::new(out, bins).mean().symexp(),
+        }
+    }
+
+    /// `ln p(target)` of each row `[N]` under the output; `targets` has one value per row.
+    pub fn log_prob<'t>(&self, out: Var<'t>, targets: &[f32]) -> Var<'t> {
+        match &self.bins {
+            None => {
+                let n = targets.len();
+                let x = out.tape().constant(Tensor::from_slice(targets, [n, 1]));
+                unit_normal_log_prob(out, x)
+            }
+            Some(bins) => {
+                let y: Vec<f32> = targets.iter().map(|&v| symlog(v)).collect();
+                TwoHot::new(out, bins).log_prob(&y)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn head(dist: ScalarDist) -> (ParamStore, ScalarHead) {
+        let mut store = ParamStore::new();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let style = HeadsConfig::default();
+        let h = ScalarHead::new("reward", (3, 8, 1), dist, &style, &mut store, &mut rng);
+        (store, h)
+    }
+
+    #[test]
+    fn two_hot_head_starts_at_zero_and_its_target_round_trips() {
+        let (store, h) = head(ScalarDist::TwoHot);
+        let tape = nn::Tape::new(&store);
+        let x = tape.constant(Tensor::from_vec(
+            vec![0.3, -1.0, 2.0, 5.0, 0.0, 1.0],
+            [2, 3],
+        ));
+        let out = h.forward(x);
+        assert_eq!(out.dims(), vec![2, 255]);
+        let mean = h.mean(out).value();
+        assert!(mean.data().iter().all(|v| v.abs() < 1e-4), "{mean:?}");
+        // Logits equal to the log of a target's two-hot encoding predict that target back.
+        for target in [0.0f32, 0.37, -4.2, 150.0] {
+            let bins = h.bins.as_ref().unwrap();
+            let enc = nn::dist::two_hot(&[symlog(target)], bins);
+            let logits = tape.constant(enc.map(|w| w.max(1e-30).ln()));
+            let back = h.mean(logits).item();
+            assert!(
+                (back - target).abs() < 1e-3 * target.abs().max(1.0),
+                "{target} came back as {back}"
+            );
+            // ... and its loss is lowest under those logits, not under a neighbour's.
+            let other = nn::dist::two_hot(&[symlog(target + 1.0)], bins);
+            let other = tape.constant(other.map(|w| w.max(1e-30).ln()));
+            let at = h.log_prob(logits, &[target]).item();
+            let off = h.log_prob(other, &[target]).item();
+            assert!(
+                at > off,
+                "{target}: ln p {at} vs {off} under a neighbour's logits"
+            );
+        }
+    }
+
+    #[test]
+    fn normal_head_is_the_unit_normal_on_its_mean() {
+        let (store, h) = head(ScalarDist::Normal);
+        let tape = nn::Tape::new(&store);
+        let out = tape.constant(Tensor::from_vec(vec![0.5, -1.0], [2, 1]));
+        assert_eq!(h.mean(out).value().data(), &[0.5, -1.0]);
+        let lp = h.log_prob(out, &[0.5, 1.0]).value();
+        let c = -0.918_938_5;
+        assert!((lp.data()[0] - c).abs() < 1e-6);
+        assert!((lp.data()[1] - (c - 2.0)).abs() < 1e-6);
+    }
+}
