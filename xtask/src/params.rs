@@ -1,8 +1,9 @@
 //! `cargo xtask params [--cell gru|ls3c] [--latent gaussian|categorical] [--obs lidar|image]
 //! [--json]`: the parameter count of every RSSM module, beside the paper's totals: 568,320 with
-//! the GRU and 487,520 with LS3C (Section 4.2, Gaussian latents, raw-LiDAR embed), and DreamerV2's
-//! 5,379,848 (categorical latents, the `dreamerv2` preset's `[rssm]`). Without a filter, all three
-//! are listed.
+//! the GRU and 487,520 with LS3C (Section 4.2, Gaussian latents, raw-LiDAR embed), DreamerV2's
+//! 5,379,848 (categorical latents, the `dreamerv2` preset's `[rssm]`) and DreamerV3's 2,669,072,
+//! which no known configuration reproduces (docs/reference/algorithms.md §1.5): the `dreamerv3`
+//! preset's RSSM is listed beside it. Without a filter, all four are listed.
 
 use ls3c::CellKind;
 use rssm::{param_table, LatentKind, RssmConfig};
@@ -11,6 +12,22 @@ use crate::cli::Flags;
 
 /// The `dreamerv2` preset, whose `[rssm]` section sizes the DreamerV2 row.
 const DREAMERV2_PRESET: &str = include_str!("../../experiments/configs/dreamerv2.toml");
+
+/// The `dreamerv3` preset, whose `[rssm]` section sizes the DreamerV3 row.
+const DREAMERV3_PRESET: &str = include_str!("../../experiments/configs/dreamerv3.toml");
+
+/// The `[rssm]` of a preset with the given embed.
+fn preset_rssm(name: &str, text: &str, embed: usize) -> anyhow::Result<RssmConfig> {
+    let preset: toml::Table = text.parse()?;
+    let rssm = preset
+        .get("rssm")
+        .cloned()
+        .ok_or_else(|| anyhow::anyhow!("the {name} preset has no [rssm] section"))?;
+    Ok(RssmConfig {
+        embed,
+        ..rssm.try_into()?
+    })
+}
 
 /// The embed size of an observation type: the identity encoder of the 1080-beam scan, or the
 /// DreamerV1 conv encoder's `32·depth = 1024` for images.
@@ -27,6 +44,8 @@ struct Model {
     name: &'static str,
     config: RssmConfig,
     paper: usize,
+    /// Why ours differs from the paper's, where no known configuration gives its number.
+    unmatched: Option<&'static str>,
 }
 
 fn models(embed: usize) -> anyhow::Result<Vec<Model>> {
@@ -35,30 +54,34 @@ fn models(embed: usize) -> anyhow::Result<Vec<Model>> {
         embed,
         ..RssmConfig::default()
     };
-    let preset: toml::Table = DREAMERV2_PRESET.parse()?;
-    let rssm = preset
-        .get("rssm")
-        .cloned()
-        .ok_or_else(|| anyhow::anyhow!("the dreamerv2 preset has no [rssm] section"))?;
-    let v2 = RssmConfig {
-        embed,
-        ..rssm.try_into()?
-    };
     Ok(vec![
         Model {
             name: "dreamerv1",
             config: v1(CellKind::Gru),
             paper: 568_320,
+            unmatched: None,
         },
         Model {
             name: "proposed",
             config: v1(CellKind::Ls3c),
             paper: 487_520,
+            unmatched: None,
         },
         Model {
             name: "dreamerv2",
-            config: v2,
+            config: preset_rssm("dreamerv2", DREAMERV2_PRESET, embed)?,
             paper: 5_379_848,
+            unmatched: None,
+        },
+        Model {
+            name: "dreamerv3",
+            config: preset_rssm("dreamerv3", DREAMERV3_PRESET, embed)?,
+            paper: 2_669_072,
+            unmatched: Some(
+                "no known config gives the paper's count (algorithms.md §1.5); this is the 2023 \
+                 release's `small` (deter = hidden = 512) without its 512 learned-initial-state \
+                 parameters, whose count there is 4,232,704",
+            ),
         },
     ])
 }
@@ -103,6 +126,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
                     "modules": table.iter().map(|(m, n)| serde_json::json!({"module": m, "params": n})).collect::<Vec<_>>(),
                     "total": total,
                     "paper": paper,
+                    "unmatched": m.unmatched,
                 })
             })
             .collect();
@@ -126,10 +150,11 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         for (name, n) in table {
             println!("  {name:<6} {n:>9}");
         }
-        let check = match paper {
-            Some(p) if p == total => format!(" (paper: {p}, matches)"),
-            Some(p) => format!(" (paper: {p}, DIFFERS)"),
-            None => String::new(),
+        let check = match (paper, m.unmatched) {
+            (Some(p), _) if p == total => format!(" (paper: {p}, matches)"),
+            (Some(p), Some(why)) => format!(" (paper: {p}; {why})"),
+            (Some(p), None) => format!(" (paper: {p}, DIFFERS)"),
+            (None, _) => String::new(),
         };
         println!("  {:<6} {total:>9}{check}", "total");
     }
@@ -141,10 +166,14 @@ mod tests {
     use super::*;
 
     #[test]
-    fn every_listed_rssm_matches_the_papers_count() {
+    fn every_listed_rssm_matches_the_papers_count_but_the_unmatched_v3() {
         for m in models(1080).unwrap() {
             let total: usize = param_table(&m.config).iter().map(|(_, n)| n).sum();
-            assert_eq!(total, m.paper, "{}", m.name);
+            match m.unmatched {
+                None => assert_eq!(total, m.paper, "{}", m.name),
+                // 4,232,704 (algorithms.md §1.5) less the 512 of a learned initial state.
+                Some(_) => assert_eq!((m.name, total), ("dreamerv3", 4_232_704 - 512)),
+            }
         }
     }
 }

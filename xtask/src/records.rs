@@ -93,12 +93,18 @@ pub const MODEL_FREE: [&str; 4] = ["d4pg", "mpo", "ppo", "sac"];
 /// DreamerV2's rows of Table 5: categorical latents, GRU, KL (balanced), per `model.obs`.
 pub const DREAMERV2: [&str; 2] = ["dreamerv2+lidar", "dreamerv2+lidaroccupancy"];
 
+/// DreamerV3's rows of Table 5: DreamerV2's latents with two-hot critics and percentile return
+/// normalisation, per `model.obs`.
+pub const DREAMERV3: [&str; 2] = ["dreamerv3+lidar", "dreamerv3+lidaroccupancy"];
+
 /// Which binary's training records a directory holds, and so how a run's resolved config names
 /// its Table 5 method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Family {
     /// `dreamer train` runs: the [`FROM_ABLATE`] method of the config's `model.obs`, `rssm.cell`
-    /// and `rssm.divergence` for Gaussian latents, a [`DREAMERV2`] row for categorical ones.
+    /// and `rssm.divergence` for Gaussian latents; for categorical ones a [`DREAMERV3`] row with
+    /// `heads.value = "two_hot"` and `train.return_norm = "percentile"`, a [`DREAMERV2`] row with
+    /// neither, and none for a mixture.
     Dreamer,
     /// `model-free train` runs: the config's top-level `algo`, one of [`MODEL_FREE`].
     ModelFree,
@@ -115,12 +121,20 @@ impl Family {
                 // Configs resolved before the latent was a key are Gaussian (DreamerV1).
                 let latent = key("rssm", "latent").unwrap_or_else(|| "gaussian".into());
                 if latent == "categorical" {
-                    let v2 = (key("rssm", "cell")? == "gru" && key("rssm", "divergence")? == "kl")
+                    let obs = (key("rssm", "cell")? == "gru" && key("rssm", "divergence")? == "kl")
                         .then(|| key("model", "obs"))??;
-                    return DREAMERV2
+                    // Resolved before these were keys: DreamerV2's choices.
+                    let two_hot = key("heads", "value").is_some_and(|v| v == "two_hot");
+                    let normed = key("train", "return_norm").is_some_and(|v| v == "percentile");
+                    let rows = match (two_hot, normed) {
+                        (false, false) => DREAMERV2,
+                        (true, true) => DREAMERV3,
+                        _ => return None,
+                    };
+                    return rows
                         .iter()
                         .copied()
-                        .find(|m| m.ends_with(&format!("+{v2}")));
+                        .find(|m| m.ends_with(&format!("+{obs}")));
                 }
                 let prefix = format!(
                     "{}-{}-{}",
@@ -337,7 +351,7 @@ mod tests {
     }
 
     #[test]
-    fn categorical_latents_name_dreamerv2_rows_and_gaussian_ones_the_ablation_rows() {
+    fn categorical_latents_name_dreamerv2_or_v3_rows_and_gaussian_ones_the_ablation_rows() {
         let method = |text: &str| Family::Dreamer.method_of(&text.parse().unwrap());
         let cfg = |obs: &str, latent: &str, cell: &str, div: &str| {
             format!(
@@ -353,6 +367,23 @@ mod tests {
             method(&cfg("lidaroccupancy", "categorical", "gru", "kl")),
             Some("dreamerv2+lidaroccupancy")
         );
+        let v3 = |obs: &str, value: &str, norm: &str| {
+            let c = cfg(obs, "categorical", "gru", "kl");
+            format!("{c}[heads]\nvalue = \"{value}\"\n[train]\nreturn_norm = \"{norm}\"\n")
+        };
+        assert_eq!(
+            method(&v3("lidar", "two_hot", "percentile")),
+            Some("dreamerv3+lidar")
+        );
+        assert_eq!(
+            method(&v3("lidaroccupancy", "two_hot", "percentile")),
+            Some("dreamerv3+lidaroccupancy")
+        );
+        assert_eq!(
+            method(&v3("lidar", "normal", "none")),
+            Some("dreamerv2+lidar")
+        );
+        assert_eq!(method(&v3("lidar", "two_hot", "none")), None, "a mixture");
         assert_eq!(method(&cfg("lidar", "categorical", "ls3c", "kl")), None);
         assert_eq!(
             method(&cfg("polarbarchart", "categorical", "gru", "kl")),

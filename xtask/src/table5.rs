@@ -35,7 +35,7 @@ use racing_sim::{EnvParams, Track};
 use crate::classical::{driver, CONTROLLERS, TRACKS};
 use crate::cli::Flags;
 use crate::figure7::MethodCurves;
-use crate::records::{newest_seed0, Family, DREAMERV2, MODEL_FREE};
+use crate::records::{newest_seed0, Family, DREAMERV2, DREAMERV3, MODEL_FREE};
 
 /// The paper's Table 5 as data (numbers as printed, without thousands separators).
 const PAPER: &str = include_str!("../../experiments/paper/table5.csv");
@@ -69,11 +69,13 @@ struct Row {
 
 /// Dreamer methods of the paper's table that this project builds, whatever runs exist (the
 /// model-free ones, built by the `model-free` crate, are [`MODEL_FREE`]).
-const BUILT: [&str; 5] = [
+const BUILT: [&str; 7] = [
     "dreamerv1+lidar",
     "dreamerv1+lidaroccupancy",
     "dreamerv2+lidar",
     "dreamerv2+lidaroccupancy",
+    "dreamerv3+lidar",
+    "dreamerv3+lidaroccupancy",
     "proposed method",
 ];
 
@@ -272,9 +274,11 @@ struct LearnedDirs {
 /// newest seed-0 `model-free train` record. Steps are simulator steps of 0.01 s.
 fn learned_curves(dirs: &LearnedDirs, tracks: &[String]) -> anyhow::Result<Vec<MethodCurves>> {
     let mut learned = crate::figure7::from_ablate(&dirs.ablate, tracks)?;
-    // The rows no ablation run covers, filled from records only: DreamerV2's, the model-free.
+    // The rows no ablation run covers, filled from records only: DreamerV2's and V3's, the
+    // model-free.
     let record_only = DREAMERV2
         .iter()
+        .chain(&DREAMERV3)
         .map(|m| (*m, "dreamer"))
         .chain(MODEL_FREE.iter().map(|m| (*m, "model-free")));
     let first_colour = learned.len();
@@ -728,7 +732,7 @@ mod tests {
             assert_eq!(row(m).status, "not run", "{m}");
         }
         assert_eq!(row("mbpo").status, "not implemented");
-        assert_eq!(row("dreamerv3+lidar").status, "not implemented");
+        assert_eq!(row("dreamerv3+lidar").status, "not run");
         let mut found: Vec<(&str, &str)> = sources
             .iter()
             .map(|s| (s.method.as_str(), s.track.as_str()))

@@ -163,6 +163,10 @@ fn dreamerv3_presets_build_normed_two_hot_heads_and_a_return_normaliser() {
     // 2023 `small` at E = 1080 with per-layer norms: docs/dreamer-family.md sets it beside the
     // paper's 2,669,072 (algorithms.md §1.5).
     assert_eq!(rssm_params(&agent), DREAMERV3_RSSM_PARAMS);
+    let cpu = DreamerConfig::load("dreamerv3-cpu", &[]).unwrap();
+    let agent = Agent::new(&cpu, common::austria(), 0).unwrap();
+    // dreamerv2-cpu's 1,154,648 with each of three hidden layers trading H biases for 2H norms.
+    assert_eq!(rssm_params(&agent), 1_154_648 + 3 * 200);
 }
 
 /// Our DreamerV3 preset's RSSM (deter = hidden = 512, 32 × 32, E = 1080, A = 2, LayerNorm
