@@ -15,6 +15,7 @@ mod race;
 mod records;
 mod soak;
 mod table5;
+mod table5_train;
 mod tracks;
 mod tune;
 
@@ -31,7 +32,7 @@ tasks:
   params [--cell gru|ls3c] [--latent gaussian|categorical] [--obs lidar|image] [--json]
                                                 parameter count of every RSSM module
   table5 [--tracks NAME|PATH,...] [--budget STEPS] [--only classical] [--episodes N] [--out-dir DIR] [--ablate-dir DIR]
-         [--runs-dir DIR] [--model-free-dir DIR]
+         [--runs-dir DIR] [--model-free-dir DIR] [--train-dir DIR] [--jobs N] [--threads N] [--reference] [--dry-run]
                                                 Table 5: the paper's numbers beside ours
   ablate [--tracks NAME|PATH,...] [--only FILTER] [--budget STEPS] [--seeds N] [--config cpu|paper|PATH] [--jobs N]
          [--out DIR] [--dry-run] [--report] [--executor local|slurm] [--slurm-cpus N]

@@ -203,16 +203,22 @@ pub fn newest_seed0(
             curve: to_sim_steps(curve, sim_per_agent),
             started,
         };
-        match found
-            .iter_mut()
-            .find(|r| r.method == record.method && r.track == record.track)
-        {
-            Some(older) if older.started < record.started => *older = record,
-            Some(_) => {}
-            None => found.push(record),
-        }
+        keep_newest(&mut found, record);
     }
     Ok(found)
+}
+
+/// Adds `record` to `found` unless `found` has a newer run of its method and track, which it
+/// replaces otherwise.
+pub fn keep_newest(found: &mut Vec<RecordCurve>, record: RecordCurve) {
+    match found
+        .iter_mut()
+        .find(|r| r.method == record.method && r.track == record.track)
+    {
+        Some(older) if older.started < record.started => *older = record,
+        Some(_) => {}
+        None => found.push(record),
+    }
 }
 
 #[cfg(test)]

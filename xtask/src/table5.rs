@@ -11,7 +11,11 @@
 //!
 //! Flags: `--tracks NAME|PATH,...` (default the paper's three; any shipped name or user map, see
 //! `racing_track::TrackSource`, with `--start X,Y,YAW` for a ROS map; the paper's numbers appear in
-//! the columns of its tracks), `--budget STEPS` (training budget of learning methods), `--only FAMILIES` (comma list of
+//! the columns of its tracks), `--budget STEPS` (trains the Dreamer-family rows of the families
+//! run, `dreamer` and `proposed`, at that many agent steps first: [`crate::table5_train`], with
+//! `--train-dir DIR` (default `runs/table5`), `--jobs N`, `--threads N` per run (default 1 and 1),
+//! `--reference` (the reference presets instead of the `-cpu` ones) and `--dry-run` (print the
+//! runs, train nothing, write nothing)), `--only FAMILIES` (comma list of
 //! classical, dreamer, model-based, model-free, proposed: which methods to run), `--episodes N`
 //! (default 5), `--out-dir DIR` (default `experiments/results`), `--ablate-dir DIR` (default
 //! `experiments/results/ablate`: where Figure 7 finds the curves of the learning methods that are
@@ -35,7 +39,8 @@ use racing_sim::{EnvParams, Track};
 use crate::classical::{driver, CONTROLLERS, TRACKS};
 use crate::cli::Flags;
 use crate::figure7::MethodCurves;
-use crate::records::{newest_seed0, Family, DREAMERV2, DREAMERV3, MODEL_FREE};
+use crate::records::{keep_newest, newest_seed0, Family, DREAMERV2, DREAMERV3, MODEL_FREE};
+use crate::table5_train::{self as training, TrainTrack};
 
 /// The paper's Table 5 as data (numbers as printed, without thousands separators).
 const PAPER: &str = include_str!("../../experiments/paper/table5.csv");
@@ -127,6 +132,63 @@ fn paper_rows(tracks: &[String]) -> anyhow::Result<Vec<Row>> {
     Ok(rows)
 }
 
+/// With `--budget`, trains the Dreamer-family rows `only` asks for (`dreamer`, `proposed`) on
+/// `tracks` ([`crate::table5_train`]) and returns where their runs are; with `--dry-run` only
+/// prints their command lines. `None` when nothing is to be trained.
+fn train_learned_rows(
+    flags: &Flags,
+    budget: Option<u64>,
+    only: &[String],
+    tracks: &[Arc<Track>],
+) -> anyhow::Result<Option<PathBuf>> {
+    let Some(budget) = budget else {
+        return Ok(None);
+    };
+    let specs: Vec<String> = match flags.value("tracks") {
+        None => TRACKS.iter().map(|n| n.to_string()).collect(),
+        Some(list) => list.split(',').map(|s| s.trim().to_string()).collect(),
+    };
+    let train_tracks: Vec<TrainTrack> = tracks
+        .iter()
+        .zip(specs)
+        .map(|(t, arg)| TrainTrack {
+            name: t.name.clone(),
+            arg,
+            start: flags.value("start").map(str::to_string),
+        })
+        .collect();
+    let dir = PathBuf::from(flags.value("train-dir").unwrap_or("runs/table5"));
+    let planned = training::plan(only, &train_tracks, flags.switch("reference"), &dir);
+    if planned.is_empty() {
+        return Ok(None);
+    }
+    let jobs: usize = flags.parsed("jobs", 1)?;
+    let threads: usize = flags.parsed("threads", 1)?;
+    for p in &planned {
+        eprintln!(
+            "{} on {}: {}",
+            p.row.method,
+            p.job.run.track,
+            training::command_line(p, budget, threads)
+        );
+    }
+    if flags.switch("dry-run") {
+        eprintln!("{} runs (--dry-run: none started)", planned.len());
+        return Ok(Some(dir));
+    }
+    let done = training::train(&planned, budget, (jobs, threads), &dir.join("logs"))?;
+    eprintln!(
+        "trained {} runs, {} already finished, {} failed",
+        done.ran,
+        done.skipped,
+        done.failed.len()
+    );
+    for (log, why) in &done.failed {
+        eprintln!("  failed: {why} (log: {})", log.display());
+    }
+    Ok(Some(dir))
+}
+
 /// Runs the task with the arguments after `table5`.
 pub fn run(args: &[String]) -> anyhow::Result<()> {
     let flags = Flags::parse(
@@ -141,8 +203,11 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
             "ablate-dir",
             "runs-dir",
             "model-free-dir",
+            "train-dir",
+            "jobs",
+            "threads",
         ],
-        &[],
+        &["reference", "dry-run"],
     )?;
     let budget = flags
         .value("budget")
@@ -177,6 +242,10 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     };
     let names: Vec<String> = tracks.iter().map(|t| t.name.clone()).collect();
 
+    let trained = train_learned_rows(&flags, budget, &only, &tracks)?;
+    if flags.switch("dry-run") {
+        return Ok(());
+    }
     let start = Instant::now();
     let mut rows = paper_rows(&names)?;
     let mut details = Vec::new();
@@ -211,6 +280,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         details = evaluations;
     }
     let dirs = LearnedDirs {
+        trained,
         ablate: PathBuf::from(
             flags
                 .value("ablate-dir")
@@ -260,6 +330,8 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
 
 /// Where the learned rows' runs are.
 struct LearnedDirs {
+    /// `--train-dir`, when this invocation trained rows (`--budget`): newer runs there win.
+    trained: Option<PathBuf>,
     /// `--ablate-dir`: `cargo xtask ablate`'s runs.
     ablate: PathBuf,
     /// `--runs-dir`: `dreamer train` records.
@@ -294,6 +366,11 @@ fn learned_curves(dirs: &LearnedDirs, tracks: &[String]) -> anyhow::Result<Vec<M
             }),
     );
     let mut records = newest_seed0(&dirs.dreamer, tracks, Family::Dreamer)?;
+    if let Some(trained) = &dirs.trained {
+        for r in newest_seed0(trained, tracks, Family::Dreamer)? {
+            keep_newest(&mut records, r);
+        }
+    }
     records.extend(newest_seed0(&dirs.model_free, tracks, Family::ModelFree)?);
     for m in &mut learned {
         for (t, track) in tracks.iter().enumerate() {
@@ -521,8 +598,10 @@ fn markdown(
          built, but no run of it was found (see `cargo xtask ablate`, and `model-free train` for \
          the model-free rows). Only the paper's numbers \
          are shown for both; nothing is estimated in their place.\n\
-         - Training budget (`--budget`): {}; it applies to learning methods only. This command \
-         trains none: the learned rows come from existing runs, listed at the end.\n\
+         - Training budget (`--budget`): {}. With a budget, the Dreamer-family rows of the \
+         families run (dreamer, proposed) are trained first, seed 0 on each track \
+         (`--train-dir`); the other learned rows come from existing runs. All runs behind the \
+         learned cells are listed at the end.\n\
          - Families run (`--only`): {}. Wall time of the evaluations: {wall:.1} s.\n\
          - {}\n",
         protocol.episodes,
@@ -664,6 +743,7 @@ mod tests {
         let root = std::env::temp_dir().join(format!("xtask-table5-mf-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);
         let dirs = LearnedDirs {
+            trained: Some(root.join("trained")),
             ablate: root.join("ablate"),
             dreamer: root.join("dreamer"),
             model_free: root.join("model-free"),
@@ -701,6 +781,19 @@ mod tests {
             "eval.jsonl",
             "{\"step\":2000,\"progress\":0.7,\"episodes\":[]}\n",
         );
+        // A newer run of the same row that `--budget` trained replaces it; an older one would not.
+        let newer = dirs
+            .trained
+            .as_ref()
+            .unwrap()
+            .join("dreamerv2-lidar-austria-s0");
+        std::fs::create_dir_all(&newer).unwrap();
+        for name in ["config.toml", "invocations.jsonl", "eval.jsonl"] {
+            let text = std::fs::read_to_string(v2.join(name)).unwrap();
+            let text = text.replace("\"unix_time\":5", "\"unix_time\":9");
+            let text = text.replace("\"progress\":0.7", "\"progress\":0.9");
+            std::fs::write(newer.join(name), text).unwrap();
+        }
         let tracks = vec!["austria".to_string(), "columbia".to_string()];
         let learned = learned_curves(&dirs, &tracks).unwrap();
         let mut rows = paper_rows(&tracks).unwrap();
@@ -711,8 +804,13 @@ mod tests {
         let cell = dv2.ours[0].as_ref().unwrap();
         assert_eq!(
             (cell.step.as_str(), cell.progress.as_str()),
-            ("6000", "0.7000")
+            ("6000", "0.9000")
         );
+        let dv2_source = sources
+            .iter()
+            .find(|s| s.method == "dreamerv2+lidar")
+            .unwrap();
+        assert_eq!(dv2_source.dir, newer);
         assert_eq!(row("dreamerv1+lidar").status, "not run");
         let dv2_curves = learned
             .iter()

@@ -17,7 +17,7 @@
 
 mod demo;
 pub(crate) mod exec;
-mod grid;
+pub(crate) mod grid;
 mod report;
 mod slurm;
 
