@@ -84,12 +84,12 @@ impl Agent {
         let actor_ids = store.ids_with_prefix("actor/");
         let value_ids = store.ids_with_prefix("value/");
         let t = &config.train;
-        let adam = |ids: &[ParamId], lr: f32| {
+        let adam = |ids: &[ParamId], lr: f32, eps: f32| {
             Adam::new(
                 ids.to_vec(),
                 AdamConfig {
                     lr,
-                    eps: t.adam_eps,
+                    eps,
                     ..AdamConfig::default()
                 },
             )
@@ -103,9 +103,13 @@ impl Agent {
             input: vec![0.0; codec.input_frame().len()],
         };
         Ok(Agent {
-            model_opt: adam(&model_ids, t.model_lr),
-            actor_opt: adam(&actor_ids, t.actor_lr),
-            value_opt: adam(&value_ids, t.value_lr),
+            model_opt: adam(
+                &model_ids,
+                t.model_lr,
+                t.model_adam_eps.unwrap_or(t.adam_eps),
+            ),
+            actor_opt: adam(&actor_ids, t.actor_lr, t.adam_eps),
+            value_opt: adam(&value_ids, t.value_lr, t.adam_eps),
             config: config.clone(),
             store,
             world_model,
@@ -204,7 +208,8 @@ impl Agent {
     }
 
     /// One update of world model, actor and value on `batch`, each from its own loss with the
-    /// pre-update weights (as DreamerV1), each clipped to `train.grad_clip`. With
+    /// pre-update weights (as DreamerV1), each clipped to `train.grad_clip` (the world model's to
+    /// `train.model_grad_clip` where set). With
     /// `learn_behavior` false only the world model learns (no imagination is run): the
     /// `train.behavior_warmup` updates.
     ///
@@ -219,6 +224,7 @@ impl Agent {
         rng: &mut impl Rng,
     ) -> Result<Losses, AgentError> {
         let clip = self.config.train.grad_clip;
+        let model_clip = self.config.train.model_grad_clip.unwrap_or(clip);
         let mut losses = Losses::new();
         let [model_ids, actor_ids, value_ids] = &self.ids;
         let mut return_scale = None;
@@ -287,7 +293,7 @@ impl Agent {
         let mut norms = vec![(
             "model_grad_norm",
             "world model",
-            clip_grad_norm(&mut g_model, model_ids, clip),
+            clip_grad_norm(&mut g_model, model_ids, model_clip),
         )];
         if let Some((g_actor, g_value)) = &mut g_behavior {
             let actor = clip_grad_norm(g_actor, actor_ids, clip);

@@ -224,6 +224,12 @@ pub struct TrainConfig {
     pub adam_eps: f32,
     /// Global-norm gradient clip of each optimiser. Default 1.0 (racing_dreamer; DreamerV1 100).
     pub grad_clip: f32,
+    /// The world model's Adam ε where it differs from `adam_eps` (DreamerV3: 1e-8, against 1e-5
+    /// for actor and critic). Default unset: `adam_eps`.
+    pub model_adam_eps: Option<f32>,
+    /// The world model's gradient clip where it differs from `grad_clip` (DreamerV3: 1000,
+    /// against 100 for actor and critic). Default unset: `grad_clip`.
+    pub model_grad_clip: Option<f32>,
     /// Std of the Gaussian noise added to training actions. Default 0.3.
     pub expl_noise: f32,
     /// Replay capacity in agent steps; the oldest episodes go first. Default 2,000,000.
@@ -265,6 +271,8 @@ impl Default for TrainConfig {
             value_lr: 8e-5,
             adam_eps: 1e-7,
             grad_clip: 1.0,
+            model_adam_eps: None,
+            model_grad_clip: None,
             expl_noise: 0.3,
             replay_capacity: 2_000_000,
             compute: ComputeChoice::Auto,

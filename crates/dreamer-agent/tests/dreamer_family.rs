@@ -154,6 +154,11 @@ fn dreamerv3_presets_build_normed_two_hot_heads_and_a_return_normaliser() {
             2,
             "{preset}: a norm per hidden layer"
         );
+        // The release's optimisers: the world model's ε and clip apart from the behaviour's.
+        assert_eq!(agent.model_opt.config.eps, 1e-8, "{preset}");
+        assert_eq!(agent.actor_opt.config.eps, 1e-5);
+        assert_eq!(agent.value_opt.config.eps, 1e-5);
+        assert_eq!(v3.train.model_grad_clip, Some(1000.0));
         // The two-hot outputs start at zero: every value and reward prediction is 0.
         let out = b.value.net.layers.last().unwrap();
         assert!(agent.store.get(out.weight).data().iter().all(|w| *w == 0.0));

@@ -52,6 +52,14 @@ impl DreamerConfig {
             ("train.value_lr", t.value_lr),
             ("train.adam_eps", t.adam_eps),
             ("train.grad_clip", t.grad_clip),
+            (
+                "train.model_adam_eps",
+                t.model_adam_eps.unwrap_or(t.adam_eps),
+            ),
+            (
+                "train.model_grad_clip",
+                t.model_grad_clip.unwrap_or(t.grad_clip),
+            ),
             ("train.reward_scale", t.reward_scale),
             ("model.actor_init_std", m.actor_init_std),
             ("model.actor_mean_scale", m.actor_mean_scale),
