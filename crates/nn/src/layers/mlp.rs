@@ -196,6 +196,8 @@ mod tests {
         let want = h.value().data()[0];
         let want = want / (1.0 + (-want).exp());
         let y = mlp.forward(x);
-        assert!((y.value().data()[0] - want).abs() < 1e-6);
+        // The output layer's product rounds its inputs to bf16 under `NN_COMPUTE=bf16`.
+        let tol = 1e-2 * want.abs().max(1.0);
+        assert!((y.value().data()[0] - want).abs() < tol);
     }
 }
