@@ -139,26 +139,13 @@ fn train_learned_rows(
     flags: &Flags,
     budget: Option<u64>,
     only: &[String],
-    tracks: &[Arc<Track>],
+    train_tracks: &[TrainTrack],
 ) -> anyhow::Result<Option<PathBuf>> {
     let Some(budget) = budget else {
         return Ok(None);
     };
-    let specs: Vec<String> = match flags.value("tracks") {
-        None => TRACKS.iter().map(|n| n.to_string()).collect(),
-        Some(list) => list.split(',').map(|s| s.trim().to_string()).collect(),
-    };
-    let train_tracks: Vec<TrainTrack> = tracks
-        .iter()
-        .zip(specs)
-        .map(|(t, arg)| TrainTrack {
-            name: t.name.clone(),
-            arg,
-            start: flags.value("start").map(str::to_string),
-        })
-        .collect();
     let dir = PathBuf::from(flags.value("train-dir").unwrap_or("runs/table5"));
-    let planned = training::plan(only, &train_tracks, flags.switch("reference"), &dir);
+    let planned = training::plan(only, train_tracks, flags.switch("reference"), &dir);
     if planned.is_empty() {
         return Ok(None);
     }
@@ -230,19 +217,30 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         ..EvalProtocol::default()
     };
     protocol.validate()?;
-    let tracks: Vec<Arc<Track>> = match flags.value("tracks") {
-        None => TRACKS
-            .iter()
-            .map(|n| crate::cli::load_track(n, None))
-            .collect::<anyhow::Result<_>>()?,
-        Some(list) => list
-            .split(',')
-            .map(|spec| crate::cli::load_track(spec.trim(), flags.value("start")))
-            .collect::<anyhow::Result<_>>()?,
+    // The shipped tracks need no start pose; a `--start` goes with the `--tracks` it names.
+    let (specs, start): (Vec<String>, Option<&str>) = match flags.value("tracks") {
+        None => (TRACKS.iter().map(|n| n.to_string()).collect(), None),
+        Some(list) => (
+            list.split(',').map(|s| s.trim().to_string()).collect(),
+            flags.value("start"),
+        ),
     };
+    let tracks: Vec<Arc<Track>> = specs
+        .iter()
+        .map(|spec| crate::cli::load_track(spec, start))
+        .collect::<anyhow::Result<_>>()?;
     let names: Vec<String> = tracks.iter().map(|t| t.name.clone()).collect();
 
-    let trained = train_learned_rows(&flags, budget, &only, &tracks)?;
+    let train_tracks: Vec<TrainTrack> = tracks
+        .iter()
+        .zip(specs)
+        .map(|(t, arg)| TrainTrack {
+            name: t.name.clone(),
+            arg,
+            start: start.map(str::to_string),
+        })
+        .collect();
+    let trained = train_learned_rows(&flags, budget, &only, &train_tracks)?;
     if flags.switch("dry-run") {
         return Ok(());
     }

@@ -205,12 +205,12 @@ impl Behavior {
             m.map(|v| v / n as f32)
         };
         let feats = concat_rows(&states.iter().map(|s| s.feature()).collect::<Vec<_>>());
-        let reward = wm.reward.mean(wm.reward.forward(feats));
+        let reward = wm.reward.predict(feats);
         let discount = wm.discount(feats);
         // The bootstrap values: the slow critic's where it bootstraps (DreamerV2).
         let value = match &self.slow {
-            Some(slow) if self.slow_bootstrap => slow.head.mean(slow.head.forward(feats)),
-            _ => self.value.mean(self.value.forward(feats)),
+            Some(slow) if self.slow_bootstrap => slow.head.predict(feats),
+            _ => self.value.predict(feats),
         };
         let at = |v: Var<'t>, t: usize| v.slice_rows(t * n, n);
 
@@ -250,7 +250,7 @@ impl Behavior {
         let per_row = self.value.log_prob(value_out, ret_values.data());
         let mut value_loss = -(row_weights * per_row).mean();
         if let (Some(slow), true) = (&self.slow, self.slow_reg > 0.0) {
-            let slow_mean = slow.head.mean(slow.head.forward(weighted_rows)).value();
+            let slow_mean = slow.head.predict(weighted_rows).value();
             let per_row = self.value.log_prob(value_out, slow_mean.data());
             value_loss = value_loss - (row_weights * per_row).mean() * self.slow_reg;
         }

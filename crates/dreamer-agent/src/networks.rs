@@ -2,12 +2,11 @@
 //! with racing_dreamer's LiDAR and occupancy decoders).
 
 use nn::layers::{
-    Activation, Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig, Init, Linear,
-    LinearConfig, Mlp, MlpConfig,
+    Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig, Init, Linear, LinearConfig, Mlp,
+    MlpConfig,
 };
 use nn::{ParamStore, Tensor, Var};
 use rand::Rng;
-use rssm::HiddenAct;
 
 use crate::obs::Frame;
 use crate::HeadsConfig;
@@ -236,13 +235,9 @@ pub fn dense_head(
     store: &mut ParamStore,
     rng: &mut impl Rng,
 ) -> Mlp {
-    let act = match style.act {
-        HiddenAct::Elu => Activation::Elu,
-        HiddenAct::Silu => Activation::Silu,
-    };
     let mut config = MlpConfig::new(feature, out)
         .hidden(&vec![units; layers])
-        .activation(act);
+        .activation(style.act.activation());
     if style.layer_norm {
         config = config.layer_norm(NORM_EPS);
     }

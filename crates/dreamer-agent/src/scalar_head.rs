@@ -64,6 +64,12 @@ impl ScalarHead {
         }
     }
 
+    /// The predicted value of each row `[N, 1]` at `feature`: [`ScalarHead::mean`] of
+    /// [`ScalarHead::forward`].
+    pub fn predict<'t>(&self, feature: Var<'t>) -> Var<'t> {
+        self.mean(self.forward(feature))
+    }
+
     /// `ln p(target)` of each row `[N]` under the output; `targets` has one value per row.
     pub fn log_prob<'t>(&self, out: Var<'t>, targets: &[f32]) -> Var<'t> {
         match &self.bins {

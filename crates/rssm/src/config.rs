@@ -29,6 +29,16 @@ pub enum HiddenAct {
     Silu,
 }
 
+impl HiddenAct {
+    /// The `nn` activation it names.
+    pub fn activation(self) -> nn::layers::Activation {
+        match self {
+            HiddenAct::Elu => nn::layers::Activation::Elu,
+            HiddenAct::Silu => nn::layers::Activation::Silu,
+        }
+    }
+}
+
 /// A combination of settings that no RSSM has.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("invalid rssm config: {0}")]

@@ -8,7 +8,7 @@ use nn::layers::{LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use nn::{concat, concat_rows, ParamId, ParamStore, Tape, Tensor, Var};
 use rand::{Rng, SeedableRng};
 
-use crate::{HiddenAct, LatentKind, RssmConfig};
+use crate::{LatentKind, RssmConfig};
 
 /// ε of the hidden layers' norms (DreamerV3's).
 const NORM_EPS: f32 = 1e-3;
@@ -318,10 +318,7 @@ impl Rssm {
             Some(norms) => norms[layer].forward(pre),
             None => pre,
         };
-        match self.config.act {
-            HiddenAct::Elu => x.elu(),
-            HiddenAct::Silu => x.silu(),
-        }
+        self.config.act.activation().apply(x)
     }
 
     /// One cell step on `img1([stoch, action])`.

@@ -55,19 +55,6 @@ impl Default for HeadsConfig {
     }
 }
 
-impl HeadsConfig {
-    /// The bad key and why, if any.
-    pub fn check(&self) -> Option<(&'static str, &'static str)> {
-        if self.bins < 2 {
-            return Some(("heads.bins", "must be at least 2"));
-        }
-        if !(self.bin_range.is_finite() && self.bin_range > 0.0) {
-            return Some(("heads.bin_range", "must be a positive number"));
-        }
-        None
-    }
-}
-
 /// How the λ-returns are scaled before they drive the actor.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

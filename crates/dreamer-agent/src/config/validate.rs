@@ -63,6 +63,8 @@ impl DreamerConfig {
             ("train.reward_scale", t.reward_scale),
             ("model.actor_init_std", m.actor_init_std),
             ("model.actor_mean_scale", m.actor_mean_scale),
+            ("train.return_norm_limit", t.return_norm_limit),
+            ("heads.bin_range", self.heads.bin_range),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(key, "must be a positive number");
@@ -84,6 +86,7 @@ impl DreamerConfig {
         for (key, v) in [
             ("train.actor_entropy", t.actor_entropy),
             ("train.actor_mean_reg", t.actor_mean_reg),
+            ("train.slow_value_reg", t.slow_value_reg),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(key, "must be a non-negative number");
@@ -91,9 +94,6 @@ impl DreamerConfig {
         }
         if !(t.slow_value_fraction > 0.0 && t.slow_value_fraction <= 1.0) {
             return bad("train.slow_value_fraction", "must be in (0, 1]");
-        }
-        if !(t.slow_value_reg.is_finite() && t.slow_value_reg >= 0.0) {
-            return bad("train.slow_value_reg", "must be a non-negative number");
         }
         if t.slow_value_every == 0 && (t.slow_value_reg > 0.0 || !t.slow_value_bootstrap) {
             return bad(
@@ -104,11 +104,8 @@ impl DreamerConfig {
         if !(t.return_norm_decay >= 0.0 && t.return_norm_decay < 1.0) {
             return bad("train.return_norm_decay", "must be in [0, 1)");
         }
-        if !(t.return_norm_limit.is_finite() && t.return_norm_limit > 0.0) {
-            return bad("train.return_norm_limit", "must be a positive number");
-        }
-        if let Some((key, why)) = self.heads.check() {
-            return bad(key, why);
+        if self.heads.bins < 2 {
+            return bad("heads.bins", "must be at least 2");
         }
         if s.eval_actions.is_empty() {
             return bad("schedule.eval_actions", "must name at least one mode");
