@@ -278,7 +278,9 @@ impl Trainer {
                 let step = self.env.step(self.agent.to_env(a))?;
                 let done = step.terminated || step.truncated;
                 obs = self.record_step(&mut ep, a, step, progress);
-                if done {
+                // A run shorter than the first prefill episode stops where it was asked to, as
+                // an agent episode does (a run that outlasts the prefill episodes cuts none).
+                if done || self.counters.env_steps >= self.total {
                     break;
                 }
             }

@@ -261,6 +261,21 @@ fn a_nan_in_training_stops_the_run_naming_it_and_resume_continues_from_the_last_
     let _ = std::fs::remove_dir_all(&out);
 }
 
+// `--steps 300` used to run to the end of the first prefill episode (667 agent steps on the
+// `cpu` preset): the prefill finished whole episodes whatever the run's length.
+#[test]
+fn a_run_shorter_than_its_first_prefill_episode_stops_at_its_step_count() {
+    let out = common::scratch("dreamer-test", "short-run");
+    // The debug preset's prefill is 400 steps of follow-the-gap episodes of 333 steps (10 s).
+    assert!(Trainer::new(&options(out.clone(), &["train.steps=100"]))
+        .unwrap()
+        .run(None, &mut Silent)
+        .unwrap());
+    let evals = RunDir::open(&out).unwrap().read_eval().unwrap().records;
+    assert_eq!(evals.last().map(|r| r.step), Some(100));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn resuming_a_finished_run_adds_no_duplicate_final_evaluation() {
     let out = common::scratch("dreamer-test", "finished-resume");

@@ -1,0 +1,81 @@
+//! Flushing subnormal floats to zero on the threads that compute.
+//!
+//! x86 cores handle a subnormal operand or result of a multiply-add in microcode, about a hundred
+//! times slower than a normal one. Training produces them: gradients that pass through saturated
+//! `tanh` units and fifteen imagined RSSM steps shrink below `f32::MIN_POSITIVE` (1.2e-38), and
+//! the f32 products that carry them slow down with them. In one hour-long `cpu` run the update
+//! went from 0.37 s at 10k agent steps to 1.44 s at 45k, with the same shapes; resumed from the
+//! 45k checkpoint with subnormals flushed it took 0.33-0.38 s, with the same losses to the
+//! printed digits (`docs/nn.md`). PyTorch offers the same
+//! switch (`torch.set_flush_denormal(True)`), oneDNN sets it in its own threads, and DreamerV3
+//! trains in bf16, whose products on AMX tiles flush subnormals anyway.
+
+/// The MXCSR bits: flush-to-zero (results) and denormals-are-zero (inputs).
+#[cfg(target_arch = "x86_64")]
+const FTZ_DAZ: u32 = (1 << 15) | (1 << 6);
+
+/// Sets flush-to-zero and denormals-are-zero on the calling thread.
+fn set_on_this_thread() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let mut csr: u32 = 0;
+        // SAFETY: stmxcsr/ldmxcsr read and write the thread's SSE control register; setting
+        // FTZ and DAZ changes only how subnormal values are treated.
+        unsafe {
+            std::arch::asm!("stmxcsr [{p}]", p = in(reg) &mut csr, options(nostack, preserves_flags));
+            csr |= FTZ_DAZ;
+            std::arch::asm!("ldmxcsr [{p}]", p = in(reg) &csr, options(nostack, readonly, preserves_flags));
+        }
+    }
+}
+
+/// Whether subnormals are flushed on the calling thread.
+pub fn flushed_on_this_thread() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let mut csr: u32 = 0;
+        // SAFETY: stmxcsr only stores the control register.
+        unsafe {
+            std::arch::asm!("stmxcsr [{p}]", p = in(reg) &mut csr, options(nostack, preserves_flags));
+        }
+        csr & FTZ_DAZ == FTZ_DAZ
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// Flushes subnormal `f32`/`f64` values to zero (inputs and results) on the calling thread and
+/// on every thread of rayon's global pool, which the crate's parallel kernels run on. Training
+/// entry points call it; a thread started later (another rayon pool) needs its own call. Idempotent.
+/// Does nothing outside x86-64.
+pub fn flush_subnormals() {
+    set_on_this_thread();
+    rayon::broadcast(|_| set_on_this_thread());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flushed_threads_turn_subnormal_products_into_zero() {
+        // Run on a fresh thread so no other test's thread changes mode.
+        std::thread::spawn(|| {
+            let tiny = std::hint::black_box(f32::MIN_POSITIVE);
+            let half = std::hint::black_box(0.5f32);
+            assert!(tiny * half > 0.0, "a subnormal result before flushing");
+            flush_subnormals();
+            assert!(flushed_on_this_thread());
+            // Fresh operands: the compiler would reuse the product computed above.
+            let (tiny, half) = (std::hint::black_box(tiny), std::hint::black_box(half));
+            assert_eq!(tiny * half, 0.0);
+            let sub = std::hint::black_box(f32::from_bits(1));
+            assert_eq!(sub * 1.0e30, 0.0, "a subnormal input counts as zero");
+            assert!(rayon::broadcast(|_| flushed_on_this_thread())
+                .into_iter()
+                .all(|f| f));
+        })
+        .join()
+        .unwrap();
+    }
+}
