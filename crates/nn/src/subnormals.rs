@@ -6,9 +6,9 @@
 //! the f32 products that carry them slow down with them. In one hour-long `cpu` run the update
 //! went from 0.37 s at 10k agent steps to 1.44 s at 45k, with the same shapes; resumed from the
 //! 45k checkpoint with subnormals flushed it took 0.33-0.38 s, with the same losses to the
-//! printed digits (`docs/nn.md`). PyTorch offers the same
-//! switch (`torch.set_flush_denormal(True)`), oneDNN sets it in its own threads, and DreamerV3
-//! trains in bf16, whose products on AMX tiles flush subnormals anyway.
+//! printed digits (`docs/nn.md`). PyTorch offers the same switch
+//! (`torch.set_flush_denormal(True)`); the bf16 products on AMX tiles treat subnormal inputs as
+//! zero whatever this setting.
 
 /// The MXCSR bits: flush-to-zero (results) and denormals-are-zero (inputs).
 #[cfg(target_arch = "x86_64")]
