@@ -26,9 +26,7 @@ fn main() -> anyhow::Result<()> {
     if !args.iter().any(|a| a == "--no-mallopt") {
         nn::reuse_freed_memory();
     }
-    if std::env::var_os("NN_KEEP_SUBNORMALS").is_none() {
-        nn::flush_subnormals();
-    }
+    nn::flush_subnormals();
     let mut profile = false;
     let mut i = 0;
     while i < args.len() {

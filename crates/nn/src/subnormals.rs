@@ -14,16 +14,25 @@
 #[cfg(target_arch = "x86_64")]
 const FTZ_DAZ: u32 = (1 << 15) | (1 << 6);
 
+/// The calling thread's MXCSR (SSE control and status register).
+#[cfg(target_arch = "x86_64")]
+fn mxcsr() -> u32 {
+    let mut csr: u32 = 0;
+    // SAFETY: stmxcsr only stores the control register.
+    unsafe {
+        std::arch::asm!("stmxcsr [{p}]", p = in(reg) &mut csr, options(nostack, preserves_flags));
+    }
+    csr
+}
+
 /// Sets flush-to-zero and denormals-are-zero on the calling thread.
 fn set_on_this_thread() {
     #[cfg(target_arch = "x86_64")]
     {
-        let mut csr: u32 = 0;
-        // SAFETY: stmxcsr/ldmxcsr read and write the thread's SSE control register; setting
-        // FTZ and DAZ changes only how subnormal values are treated.
+        let csr = mxcsr() | FTZ_DAZ;
+        // SAFETY: ldmxcsr writes the thread's SSE control register; setting FTZ and DAZ changes
+        // only how subnormal values are treated.
         unsafe {
-            std::arch::asm!("stmxcsr [{p}]", p = in(reg) &mut csr, options(nostack, preserves_flags));
-            csr |= FTZ_DAZ;
             std::arch::asm!("ldmxcsr [{p}]", p = in(reg) &csr, options(nostack, readonly, preserves_flags));
         }
     }
@@ -32,23 +41,23 @@ fn set_on_this_thread() {
 /// Whether subnormals are flushed on the calling thread.
 pub fn flushed_on_this_thread() -> bool {
     #[cfg(target_arch = "x86_64")]
-    {
-        let mut csr: u32 = 0;
-        // SAFETY: stmxcsr only stores the control register.
-        unsafe {
-            std::arch::asm!("stmxcsr [{p}]", p = in(reg) &mut csr, options(nostack, preserves_flags));
-        }
-        csr & FTZ_DAZ == FTZ_DAZ
-    }
+    return mxcsr() & FTZ_DAZ == FTZ_DAZ;
     #[cfg(not(target_arch = "x86_64"))]
     false
 }
 
 /// Flushes subnormal `f32`/`f64` values to zero (inputs and results) on the calling thread and
-/// on every thread of rayon's global pool, which the crate's parallel kernels run on. Training
-/// entry points call it; a thread started later (another rayon pool) needs its own call. Idempotent.
-/// Does nothing outside x86-64.
+/// on every thread of rayon's global pool, which the crate's parallel kernels run on, unless
+/// `NN_KEEP_SUBNORMALS` is set. Training entry points call it; a thread started later (another
+/// rayon pool) needs its own call. Idempotent. Does nothing outside x86-64.
 pub fn flush_subnormals() {
+    if std::env::var_os("NN_KEEP_SUBNORMALS").is_none() {
+        flush_everywhere();
+    }
+}
+
+/// [`flush_subnormals`] whatever the environment says.
+fn flush_everywhere() {
     set_on_this_thread();
     rayon::broadcast(|_| set_on_this_thread());
 }
@@ -64,7 +73,7 @@ mod tests {
             let tiny = std::hint::black_box(f32::MIN_POSITIVE);
             let half = std::hint::black_box(0.5f32);
             assert!(tiny * half > 0.0, "a subnormal result before flushing");
-            flush_subnormals();
+            flush_everywhere();
             assert!(flushed_on_this_thread());
             // Fresh operands: the compiler would reuse the product computed above.
             let (tiny, half) = (std::hint::black_box(tiny), std::hint::black_box(half));

@@ -164,9 +164,7 @@ struct RecordArgs {
 fn main() -> Result<()> {
     nn::reuse_freed_memory();
     // Late in a run subnormal gradients made every update 4x slower (see `nn::flush_subnormals`).
-    if std::env::var_os("NN_KEEP_SUBNORMALS").is_none() {
-        nn::flush_subnormals();
-    }
+    nn::flush_subnormals();
     let cli = Cli::parse();
     if cli.threads > 0 {
         nn::threads::set_threads(cli.threads);

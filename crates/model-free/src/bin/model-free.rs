@@ -135,9 +135,7 @@ struct RecordArgs {
 
 fn main() -> Result<()> {
     // Subnormal gradients make f32 products microcode-slow (see `nn::flush_subnormals`).
-    if std::env::var_os("NN_KEEP_SUBNORMALS").is_none() {
-        nn::flush_subnormals();
-    }
+    nn::flush_subnormals();
     let cli = Cli::parse();
     nn::threads::set_threads(cli.threads);
     match cli.command {
