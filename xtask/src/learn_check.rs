@@ -1,9 +1,10 @@
 //! `cargo xtask learn-check`: a short controlled `dreamer train` run that says whether the agent
-//! learns, for iterating on the learning pipeline (not in CI: it takes about 8 minutes on an idle
-//! 2-core machine).
+//! learns, for iterating on the learning pipeline (not in CI: it takes about a quarter of an hour
+//! on one core of the 2-core development machine).
 //!
-//! The run is counted in agent steps, not wall time, so that it is the same run on every
-//! machine (same seed and thread count, same numbers). It passes when the best evaluation
+//! The run is counted in agent steps, not wall time, and runs on one thread by default, so that
+//! it is the same run on every machine (same seed and thread count, same numbers; a different
+//! thread count changes the last bits and so the run). It passes when the best evaluation
 //! reaches `--pass` and the last one keeps at least `--hold` of it (no collapse afterwards).
 
 use std::path::PathBuf;
@@ -18,7 +19,11 @@ use crate::cli::Flags;
 
 /// Defaults, measured on the 2-core development machine (docs/dreamer.md, "learn-check").
 const DEFAULT_TRACK: &str = "columbia";
-const DEFAULT_STEPS: u64 = 15_000;
+/// Long enough for seed 0 of the `cpu` preset, which stands still on Columbia for 15k agent
+/// steps before it laps at 25k (docs/dreamer.md); 15k could not tell it from a broken pipeline.
+const DEFAULT_STEPS: u64 = 30_000;
+/// One thread: the same run on a laptop and on a 64-core server.
+const DEFAULT_THREADS: usize = 1;
 const DEFAULT_PASS: f32 = 1.0;
 const DEFAULT_HOLD: f32 = 0.6;
 
@@ -35,7 +40,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     let seed: u64 = flags.parsed("seed", 0)?;
     let pass: f32 = flags.parsed("pass", DEFAULT_PASS)?;
     let hold: f32 = flags.parsed("hold", DEFAULT_HOLD)?;
-    let threads: usize = flags.parsed("threads", 0)?;
+    let threads: usize = flags.parsed("threads", DEFAULT_THREADS)?;
     let config = flags.value("config").unwrap_or("cpu").to_string();
     let out = PathBuf::from(flags.value("out").map_or_else(
         || {

@@ -40,7 +40,8 @@ tasks:
                                                 the paper's ablations (Figures 4-6) as dreamer runs
   learn-check [--track NAME|PATH] [--steps N] [--seed N] [--config cpu|PATH] [--set K=V]...
               [--pass P] [--hold F] [--threads N] [--out DIR]
-                                                a short dreamer run: does the agent learn? (PASS/FAIL)
+                                                a short dreamer run: does the agent learn? (PASS/FAIL;
+                                                30,000 agent steps on 1 thread by default)
   tune ppo|sac|d4pg|mpo --track NAME|PATH [--start X,Y,YAW] --trials N [--steps TOTAL] [--rungs K]
        [--evals-per-rung E] [--seed S] [--startup M] [--out DIR] [--bin PATH] [--threads N] [--dry-run]
                                                 hyperparameter search of a model-free baseline

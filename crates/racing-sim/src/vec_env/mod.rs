@@ -1,8 +1,11 @@
-//! Several environments stepped in parallel on a rayon pool, with automatic reset.
+//! Several environments stepped in parallel, one contiguous part per thread, with automatic
+//! reset.
 
-use std::sync::Arc;
+mod team;
 
-use rayon::prelude::*;
+use std::sync::{Arc, Mutex, PoisonError};
+
+use team::Team;
 
 use crate::env::{Action, Obs, RacingEnv, Step};
 use crate::params::{EnvParams, EpisodeMode};
@@ -40,15 +43,15 @@ impl VecStep {
 /// count.
 pub struct VecEnv {
     envs: Vec<RacingEnv>,
-    /// The helpers: one thread fewer than the parts a step is split into, since the calling
+    /// The helper threads: one fewer than the parts a step is split into, since the calling
     /// thread steps the first part itself.
-    pool: rayon::ThreadPool,
-    /// Parts a step is split into (the thread count asked for).
-    parts: usize,
+    team: Team,
 }
 
 impl VecEnv {
-    /// Creates `n` environments on `threads` worker threads (0 = rayon's default).
+    /// Creates `n` environments stepped by `threads` threads (0 = one per available core): the
+    /// calling thread and `threads − 1` helpers, which spin for up to
+    /// [`SPIN_BEFORE_PARK`](team::SPIN_BEFORE_PARK) between steps and then sleep.
     pub fn new(
         track: Arc<Track>,
         params: EnvParams,
@@ -78,14 +81,11 @@ impl VecEnv {
         } else {
             threads
         };
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(parts.saturating_sub(1).max(1))
-            .build()
-            .map_err(|e| SimError::InvalidParam {
-                name: "threads",
-                why: e.to_string(),
-            })?;
-        Ok(Self { envs, pool, parts })
+        let team = Team::new(parts.saturating_sub(1)).map_err(|e| SimError::InvalidParam {
+            name: "threads",
+            why: format!("could not start {} helper threads: {e}", parts - 1),
+        })?;
+        Ok(Self { envs, team })
     }
 
     /// Number of environments.
@@ -105,12 +105,9 @@ impl VecEnv {
 
     /// Resets every environment; environment `i` is reseeded with `seed + i`.
     pub fn reset(&mut self, seed: u64) -> Vec<Obs> {
-        let envs = &mut self.envs;
-        self.pool.install(|| {
-            envs.par_iter_mut()
-                .enumerate()
-                .map(|(i, env)| env.reset(Some(seed.wrapping_add(i as u64))))
-                .collect()
+        let mut unit = vec![(); self.envs.len()];
+        self.map_parts(&mut unit, |env, _, i| {
+            env.reset(Some(seed.wrapping_add(i as u64)))
         })
     }
 
@@ -145,46 +142,60 @@ impl VecEnv {
         Ok(())
     }
 
-    /// Steps environment `i` with `act(&mut inputs[i], i)`, in contiguous parts, one per thread:
-    /// the calling thread steps the first part itself while the pool's threads step the others.
+    /// Steps environment `i` with `act(&mut inputs[i], i)`, resetting it when its episode ends.
     fn step_parts<T: Send>(
         &mut self,
         inputs: &mut [T],
         act: impl Fn(&mut T, usize) -> Action + Sync,
     ) -> Result<Vec<VecStep>, SimError> {
+        self.map_parts(inputs, |env, input, i| {
+            env.step(act(input, i)).map(|step| {
+                let reset_obs = step.done().then(|| env.reset(None));
+                VecStep { step, reset_obs }
+            })
+        })
+        .into_iter()
+        .collect()
+    }
+
+    /// `f(&mut envs[i], &mut inputs[i], i)` for every environment, in contiguous parts, one per
+    /// thread: the calling thread does the first part itself while the helpers do the others.
+    fn map_parts<T: Send, O: Send>(
+        &mut self,
+        inputs: &mut [T],
+        f: impl Fn(&mut RacingEnv, &mut T, usize) -> O + Sync,
+    ) -> Vec<O> {
         let n = self.envs.len();
-        let per = n.div_ceil(self.parts.min(n));
-        let mut out: Vec<Option<Result<VecStep, SimError>>> = (0..n).map(|_| None).collect();
-        let act = &act;
-        let run = move |first: usize,
-                        envs: &mut [RacingEnv],
-                        inputs: &mut [T],
-                        outs: &mut [Option<Result<VecStep, SimError>>]| {
-            for (i, ((env, input), slot)) in envs.iter_mut().zip(inputs).zip(outs).enumerate() {
-                let action = act(input, first + i);
-                *slot = Some(env.step(action).map(|step| {
-                    let reset_obs = step.done().then(|| env.reset(None));
-                    VecStep { step, reset_obs }
-                }));
-            }
-        };
-        let (pool, envs) = (&self.pool, &mut self.envs);
-        pool.in_place_scope(|scope| {
-            let mut parts = envs
+        let per = n.div_ceil(self.team.parts().min(n));
+        let mut out: Vec<Option<O>> = (0..n).map(|_| None).collect();
+        {
+            // Each part takes its chunk out of its slot: the slots are locked once per step and
+            // never contended.
+            type Chunk<'c, T, O> = (usize, &'c mut [RacingEnv], &'c mut [T], &'c mut [Option<O>]);
+            let chunks: Vec<Mutex<Option<Chunk<'_, T, O>>>> = self
+                .envs
                 .chunks_mut(per)
                 .zip(inputs.chunks_mut(per))
                 .zip(out.chunks_mut(per))
-                .enumerate();
-            let first = parts.next();
-            for (k, ((e, x), o)) in parts {
-                scope.spawn(move |_| run(k * per, e, x, o));
-            }
-            if let Some((_, ((e, x), o))) = first {
-                run(0, e, x, o);
-            }
-        });
+                .enumerate()
+                .map(|(k, ((e, x), o))| Mutex::new(Some((k * per, e, x, o))))
+                .collect();
+            let f = &f;
+            self.team.run(&|part| {
+                let Some(slot) = chunks.get(part) else {
+                    return;
+                };
+                let taken = slot.lock().unwrap_or_else(PoisonError::into_inner).take();
+                let Some((first, envs, inputs, outs)) = taken else {
+                    return;
+                };
+                for (i, ((env, input), o)) in envs.iter_mut().zip(inputs).zip(outs).enumerate() {
+                    *o = Some(f(env, input, first + i));
+                }
+            });
+        }
         out.into_iter()
-            .map(|slot| slot.expect("every environment was stepped"))
+            .map(|o| o.expect("every environment was stepped"))
             .collect()
     }
 }
