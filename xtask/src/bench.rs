@@ -162,7 +162,9 @@ fn sim(args: &[String]) -> anyhow::Result<()> {
                 let mut drivers: Vec<FollowTheGap> = (0..n)
                     .map(|_| FollowTheGap::default().with_vehicle(&params.vehicle))
                     .collect();
-                let iters = 2000 / n;
+                // 10,000 agent steps a round: shorter rounds (2,000 steps, 50 ms) were moved by
+                // single preemptions of the VM by ±30 %.
+                let iters = 10_000 / n;
                 let mut rates = Vec::new();
                 for _ in 0..5 {
                     let t = Instant::now();
