@@ -12,6 +12,7 @@
 
 use std::sync::Arc;
 
+use racing_sim::vec_env::Team;
 use racing_sim::{Action, EnvParams, EpisodeMode, Info, Obs, Pose, RacingEnv, Track};
 
 use crate::error::PyEnvError;
@@ -71,8 +72,7 @@ pub struct Batch {
     track: Arc<Track>,
     autoreset: Autoreset,
     /// Helper threads; the calling thread steps the first part itself.
-    pool: Option<rayon::ThreadPool>,
-    parts: usize,
+    team: Team,
 }
 
 /// The info of a freshly reset environment (what the race tracker starts from).
@@ -158,22 +158,14 @@ impl Batch {
         }
         let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
         let parts = if threads == 0 { cores } else { threads }.min(n);
-        let pool = if parts > 1 {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(parts - 1)
-                .build()
-                .map_err(|e| PyEnvError::Argument(format!("num_threads: {e}")))?;
-            Some(pool)
-        } else {
-            None
-        };
+        let team =
+            Team::new(parts - 1).map_err(|e| PyEnvError::Argument(format!("num_threads: {e}")))?;
         Ok(Batch {
             members,
             encoder,
             track,
             autoreset,
-            pool,
-            parts,
+            team,
         })
     }
 
@@ -189,7 +181,7 @@ impl Batch {
 
     /// Threads a step runs on (the calling one included).
     pub fn threads(&self) -> usize {
-        self.parts
+        self.team.parts()
     }
 
     /// The observation encoder.
@@ -334,26 +326,11 @@ impl Batch {
             }));
         }
         let (encoder, track, autoreset) = (&self.encoder, &*self.track, self.autoreset);
-        let work = |part: &mut [Option<Job<'_>>]| {
+        self.team.for_each_chunk(&mut jobs, |_, part| {
             for job in part.iter_mut().flatten() {
                 job.out = Some(run_job(job, encoder, track, autoreset));
             }
-        };
-        let per = n.div_ceil(self.parts);
-        match &self.pool {
-            None => work(&mut jobs),
-            Some(pool) => pool.in_place_scope(|scope| {
-                let work = &work;
-                let mut parts = jobs.chunks_mut(per);
-                let first = parts.next();
-                for part in parts {
-                    scope.spawn(move |_| work(part));
-                }
-                if let Some(part) = first {
-                    work(part);
-                }
-            }),
-        }
+        });
         jobs.into_iter()
             .map(|job| job.and_then(|j| j.out).transpose())
             .collect()

@@ -3,9 +3,9 @@
 
 mod team;
 
-use std::sync::{Arc, Mutex, PoisonError};
+use std::sync::Arc;
 
-use team::Team;
+pub use team::{Team, SPIN_BEFORE_PARK};
 
 use crate::env::{Action, Obs, RacingEnv, Step};
 use crate::params::{EnvParams, EpisodeMode};
@@ -51,7 +51,7 @@ pub struct VecEnv {
 impl VecEnv {
     /// Creates `n` environments stepped by `threads` threads (0 = one per available core): the
     /// calling thread and `threads − 1` helpers, which spin for up to
-    /// [`SPIN_BEFORE_PARK`](team::SPIN_BEFORE_PARK) between steps and then sleep.
+    /// [`SPIN_BEFORE_PARK`] between steps and then sleep.
     pub fn new(
         track: Arc<Track>,
         params: EnvParams,
@@ -165,37 +165,19 @@ impl VecEnv {
         inputs: &mut [T],
         f: impl Fn(&mut RacingEnv, &mut T, usize) -> O + Sync,
     ) -> Vec<O> {
-        let n = self.envs.len();
-        let per = n.div_ceil(self.team.parts().min(n));
-        let mut out: Vec<Option<O>> = (0..n).map(|_| None).collect();
-        {
-            // Each part takes its chunk out of its slot: the slots are locked once per step and
-            // never contended.
-            type Chunk<'c, T, O> = (usize, &'c mut [RacingEnv], &'c mut [T], &'c mut [Option<O>]);
-            let chunks: Vec<Mutex<Option<Chunk<'_, T, O>>>> = self
-                .envs
-                .chunks_mut(per)
-                .zip(inputs.chunks_mut(per))
-                .zip(out.chunks_mut(per))
-                .enumerate()
-                .map(|(k, ((e, x), o))| Mutex::new(Some((k * per, e, x, o))))
-                .collect();
-            let f = &f;
-            self.team.run(&|part| {
-                let Some(slot) = chunks.get(part) else {
-                    return;
-                };
-                let taken = slot.lock().unwrap_or_else(PoisonError::into_inner).take();
-                let Some((first, envs, inputs, outs)) = taken else {
-                    return;
-                };
-                for (i, ((env, input), o)) in envs.iter_mut().zip(inputs).zip(outs).enumerate() {
-                    *o = Some(f(env, input, first + i));
-                }
-            });
-        }
-        out.into_iter()
-            .map(|o| o.expect("every environment was stepped"))
+        let mut jobs: Vec<(&mut RacingEnv, &mut T, Option<O>)> = self
+            .envs
+            .iter_mut()
+            .zip(inputs)
+            .map(|(env, input)| (env, input, None))
+            .collect();
+        self.team.for_each_chunk(&mut jobs, |first, chunk| {
+            for (k, (env, input, out)) in chunk.iter_mut().enumerate() {
+                *out = Some(f(env, input, first + k));
+            }
+        });
+        jobs.into_iter()
+            .map(|(_, _, out)| out.expect("every environment was stepped"))
             .collect()
     }
 }

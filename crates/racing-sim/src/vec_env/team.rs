@@ -1,4 +1,5 @@
-//! Helper threads that stay awake between vector steps.
+//! Helper threads that stay awake between vector steps (used by [`super::VecEnv`] and by the
+//! Python package's batched environments).
 //!
 //! An agent step of one environment takes about 35 µs, the same order as waking a sleeping thread
 //! on a virtual machine. A work-stealing pool (rayon) that parks its workers between steps hands
@@ -14,7 +15,7 @@
 use std::cell::UnsafeCell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -60,14 +61,17 @@ struct Shared {
 unsafe impl Sync for Shared {}
 
 /// `helpers` threads that run parts `1..=helpers` of every job while the caller runs part 0.
-pub(crate) struct Team {
+pub struct Team {
     shared: Arc<Shared>,
     threads: Vec<JoinHandle<()>>,
 }
 
 impl Team {
     /// Starts `helpers` threads (none for a team of one).
-    pub(crate) fn new(helpers: usize) -> std::io::Result<Self> {
+    ///
+    /// # Errors
+    /// When the operating system cannot start a thread.
+    pub fn new(helpers: usize) -> std::io::Result<Self> {
         let shared = Arc::new(Shared {
             generation: AtomicU64::new(0),
             stop: AtomicBool::new(false),
@@ -86,7 +90,7 @@ impl Team {
     }
 
     /// Parts a job is split into: the helpers and the caller.
-    pub(crate) fn parts(&self) -> usize {
+    pub fn parts(&self) -> usize {
         self.threads.len() + 1
     }
 
@@ -95,7 +99,7 @@ impl Team {
     ///
     /// # Panics
     /// If the job panicked, on the caller or on a helper (after every part has finished).
-    pub(crate) fn run<'a>(&mut self, job: &'a Job<'a>) {
+    pub fn run<'a>(&mut self, job: &'a Job<'a>) {
         if self.threads.is_empty() {
             job(0);
             return;
@@ -133,6 +137,32 @@ impl Team {
         {
             panic!("a VecEnv helper thread panicked while stepping its environments");
         }
+    }
+}
+
+impl Team {
+    /// Calls `f(first, chunk)` for contiguous chunks of `items`, one per part (fewer when there
+    /// are fewer items than parts), where `first` is the index of the chunk's first item.
+    ///
+    /// # Panics
+    /// As [`Team::run`].
+    pub fn for_each_chunk<T: Send>(&mut self, items: &mut [T], f: impl Fn(usize, &mut [T]) + Sync) {
+        if items.is_empty() {
+            return;
+        }
+        let per = items.len().div_ceil(self.parts().min(items.len()));
+        // Each part takes its chunk out of its slot: the slots are locked once per call and
+        // never contended.
+        let chunks: Vec<Mutex<Option<&mut [T]>>> =
+            items.chunks_mut(per).map(|c| Mutex::new(Some(c))).collect();
+        self.run(&|part| {
+            let taken = chunks
+                .get(part)
+                .and_then(|slot| slot.lock().unwrap_or_else(PoisonError::into_inner).take());
+            if let Some(chunk) = taken {
+                f(part * per, chunk);
+            }
+        });
     }
 }
 
