@@ -1,14 +1,15 @@
 //! Forward and backward time of each convolution of the world-model benchmark
 //! (`world_model_step full`), one layer at a time, with its GFLOP/s.
 //!
-//! Usage: `cargo run --release -p nn --example conv_layers -- [reps] [--threads N] [--only enc0]`
+//! Usage: `cargo run --release -p nn --example conv_layers -- [reps] [--threads N] [--only enc0]
+//! [--depth 8]`
 
 use std::time::Instant;
 
 use nn::{ConvParams, ParamStore, Tape, Tensor};
 
 struct Layer {
-    name: &'static str,
+    name: String,
     transposed: bool,
     n: usize,
     hw: usize,
@@ -30,89 +31,48 @@ fn main() {
         .iter()
         .position(|a| a == "--only")
         .map(|i| args[i + 1].clone());
+    // `--depth 8` gives the `cpu` preset's layers (its `cnn_depth`); the benchmark's is 32.
+    let depth: usize = args
+        .iter()
+        .position(|a| a == "--depth")
+        .map(|i| args[i + 1].parse().expect("--depth N"))
+        .unwrap_or(32);
     let n = 512;
-    let layers = [
-        Layer {
-            name: "enc0 1->32 k4",
-            transposed: false,
-            n,
-            hw: 64,
-            c_in: 1,
-            c_out: 32,
-            k: 4,
-            relu: true,
-        },
-        Layer {
-            name: "enc1 32->64 k4",
-            transposed: false,
-            n,
-            hw: 31,
-            c_in: 32,
-            c_out: 64,
-            k: 4,
-            relu: true,
-        },
-        Layer {
-            name: "enc2 64->128 k4",
-            transposed: false,
-            n,
-            hw: 14,
-            c_in: 64,
-            c_out: 128,
-            k: 4,
-            relu: true,
-        },
-        Layer {
-            name: "enc3 128->256 k4",
-            transposed: false,
-            n,
-            hw: 6,
-            c_in: 128,
-            c_out: 256,
-            k: 4,
-            relu: true,
-        },
-        Layer {
-            name: "dec0 1024->128 k5",
-            transposed: true,
-            n,
-            hw: 1,
-            c_in: 1024,
-            c_out: 128,
-            k: 5,
-            relu: true,
-        },
-        Layer {
-            name: "dec1 128->64 k5",
-            transposed: true,
-            n,
-            hw: 5,
-            c_in: 128,
-            c_out: 64,
-            k: 5,
-            relu: true,
-        },
-        Layer {
-            name: "dec2 64->32 k6",
-            transposed: true,
-            n,
-            hw: 13,
-            c_in: 64,
-            c_out: 32,
-            k: 6,
-            relu: true,
-        },
-        Layer {
-            name: "dec3 32->1 k6",
-            transposed: true,
-            n,
-            hw: 30,
-            c_in: 32,
-            c_out: 1,
-            k: 6,
-            relu: false,
-        },
+    let d = depth;
+    // DreamerV1's encoder (k4, 64 → 31 → 14 → 6 → 2) and decoder (1 → 5 → 13 → 30 → 64).
+    let enc = [
+        (64, 1, d, 4),
+        (31, d, 2 * d, 4),
+        (14, 2 * d, 4 * d, 4),
+        (6, 4 * d, 8 * d, 4),
     ];
+    let dec = [
+        (1, 32 * d, 4 * d, 5),
+        (5, 4 * d, 2 * d, 5),
+        (13, 2 * d, d, 6),
+        (30, d, 1, 6),
+    ];
+    let layer =
+        |name: &str, transposed: bool, (hw, c_in, c_out, k): (usize, usize, usize, usize)| Layer {
+            name: format!("{name} {c_in}->{c_out} k{k}"),
+            transposed,
+            n,
+            hw,
+            c_in,
+            c_out,
+            k,
+            relu: !name.starts_with("dec3"),
+        };
+    let layers: Vec<Layer> = enc
+        .iter()
+        .enumerate()
+        .map(|(i, &s)| layer(&format!("enc{i}"), false, s))
+        .chain(
+            dec.iter()
+                .enumerate()
+                .map(|(i, &s)| layer(&format!("dec{i}"), true, s)),
+        )
+        .collect();
     let p = ConvParams { stride: 2, pad: 0 };
     let (mut tf, mut tb) = (0.0, 0.0);
     for l in layers

@@ -4,6 +4,7 @@
 pub mod amx;
 mod bf16_pack;
 pub mod column_sums;
+pub mod direct_conv;
 pub mod gemm;
 pub(crate) mod gemm_bf16;
 pub mod im2col;

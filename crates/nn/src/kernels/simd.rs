@@ -27,6 +27,33 @@ pub fn widest<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
+/// Runs `f` compiled with FMA (and AVX-512 or AVX2), so that `f32::mul_add` is one instruction;
+/// `None` on a CPU without FMA (or with `NN_NO_SIMD` set), where `mul_add` would be a library
+/// call. For kernels whose results may depend on the CPU, as a GEMM's do.
+#[inline(always)]
+pub fn with_fma<R>(f: impl FnOnce() -> R) -> Option<R> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::sync::OnceLock;
+        static FMA: OnceLock<bool> = OnceLock::new();
+        let fma = *FMA.get_or_init(|| std::arch::is_x86_feature_detected!("fma"));
+        match level() {
+            // SAFETY: the CPU has the features each build is compiled for.
+            Level::Avx512 => return Some(unsafe { avx512(f) }),
+            Level::Avx2 if fma => return Some(unsafe { avx2_fma(f) }),
+            _ => {}
+        }
+    }
+    let _ = f;
+    None
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx,fma")]
+unsafe fn avx2_fma<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Level {
@@ -65,7 +92,7 @@ fn level() -> Level {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512bw,avx512vl,avx2,avx")]
+#[target_feature(enable = "avx512f,avx512dq,avx512bw,avx512vl,avx2,avx,fma")]
 unsafe fn avx512<R>(f: impl FnOnce() -> R) -> R {
     f()
 }

@@ -4,14 +4,18 @@
 //! With `cols = im2col(x)` (`[N·OH·OW, kh·kw·C]`) and `W` viewed as `[C_out, kh·kw·C]`, the
 //! forward pass is `y = cols·Wᵀ + b`. Derivative: `∂L/∂W = Gᵀ·cols`, `∂L/∂b = Σ_rows G`,
 //! `∂L/∂x = col2im(G·W)` (col2im is the adjoint of im2col). In bf16 mode the products whose
-//! operand is `cols` unfold the patches straight into the AMX tiles ([`super::conv_bf16`]).
+//! operand is `cols` unfold the patches straight into the AMX tiles ([`super::conv_bf16`]). With
+//! 8–64 output channels and no padding, the f32 products run on the images directly instead
+//! ([`super::conv_direct`]).
 
 use super::conv_bf16::{unfolded_times_weight_t, weight_grad};
+use super::conv_direct::{conv2d_backward, gather_images};
 use super::conv_plumbing::{
     gradients, images_per_chunk, mask_by_output, output_with_bias, per_image, relu_in_place,
     scratch, worker_par,
 };
 use crate::compute::uses_tiles;
+use crate::kernels::direct_conv;
 use crate::kernels::gemm::{gemm, Trans};
 use crate::kernels::im2col::{col2im_images, im2col_images, ConvGeom};
 use crate::kernels::par_loop::split_items;
@@ -67,6 +71,10 @@ impl Op for Conv2dOp {
         split_items(n, per, &mut y, pix * c_out, |range, y| {
             let par = worker_par(range.len(), n, 2 * n * pix * k * c_out);
             let bf16 = uses_tiles(per.min(range.len()) * pix, k, c_out);
+            if !bf16 && direct_conv::applies(&g, c_out) {
+                let images = &xd[range.start * hwc..range.end * hwc];
+                return gather_images(images, &g, wd, c_out, y, self.relu);
+            }
             let mut cols = scratch(!bf16, per.min(range.len()) * cpi);
             for i0 in range.clone().step_by(per) {
                 let m = per.min(range.end - i0);
@@ -126,6 +134,13 @@ impl Op for Conv2dOp {
             // gradient goes through the columns in both modes (folding the product's blocks
             // straight into the images measured slower).
             let bf16 = uses_tiles(per.min(range.len()) * pix, k, c_out);
+            if !bf16 && direct_conv::applies(&g, c_out) {
+                let outs = range.start * pix * c_out..range.end * pix * c_out;
+                let images = &xd[range.start * hwc..range.end * hwc];
+                let gx = (!gx.is_empty()).then_some(gx);
+                let (y, g_out) = (&yd[outs.clone()], &gd[outs]);
+                return conv2d_backward(images, &g, wd, c_out, y, g_out, self.relu, gx, need_w);
+            }
             let needs_cols = !bf16 || !gx.is_empty();
             let mut cols = scratch(needs_cols, per.min(range.len()) * cpi);
             let mut masked = scratch(self.relu, per.min(range.len()) * pix * c_out);
@@ -234,6 +249,38 @@ mod tests {
         }
     }
 
+    // 8 and 16 output channels without padding take the direct kernels (on a CPU with FMA).
+    #[test]
+    fn grad_direct_path() {
+        for (shape, k, stride, c_out) in [([2, 7, 6, 2], 3, 2, 8), ([1, 5, 5, 8], 2, 1, 16)] {
+            let x = rand_tensor(&shape, -1.0, 1.0, 11);
+            let w = rand_tensor(&[c_out, k, k, shape[3]], -0.5, 0.5, 12);
+            let b = rand_tensor(&[c_out], -0.5, 0.5, 13);
+            let p = ConvParams { stride, pad: 0 };
+            assert_grads(&[x.clone(), w.clone(), b.clone()], |v| {
+                v[0].conv2d(v[1], Some(v[2]), p)
+            });
+            // The fused ReLU's mask: the same gradients as a separate ReLU.
+            let run = |fused: bool| {
+                let t = crate::tape();
+                let (xv, wv, bv) = (t.leaf(x.clone()), t.leaf(w.clone()), t.leaf(b.clone()));
+                let y = if fused {
+                    xv.conv2d_relu(wv, Some(bv), p)
+                } else {
+                    xv.conv2d(wv, Some(bv), p).relu()
+                };
+                let yv = y.value();
+                let g = t.backward(y.square().sum()).unwrap();
+                (yv, [xv, wv, bv].map(|v| g.wrt(v).unwrap().clone()))
+            };
+            let ((y1, g1), (y2, g2)) = (run(true), run(false));
+            assert!(y1.max_abs_diff(&y2) < 1e-6 && y1.data().contains(&0.0));
+            for (a, b) in g1.iter().zip(&g2) {
+                assert!(a.max_abs_diff(b) < 1e-5);
+            }
+        }
+    }
+
     #[test]
     fn fused_relu_matches_separate_relu() {
         let x = rand_tensor(&[3, 6, 5, 2], -1.0, 1.0, 7);
@@ -263,7 +310,27 @@ mod tests {
     #[test]
     fn matches_direct_convolution_across_chunks() {
         // 40 images of 30x30x4 unfold to more than one chunk of CHUNK_VALUES.
-        let (n, h, w, c, k, s, p, co) = (40, 30, 30, 4, 3, 2, 1, 3);
+        matches_definition(40, 30, 30, 4, 3, 2, 1, 3);
+    }
+
+    #[test]
+    fn direct_kernels_match_the_definition() {
+        // The `cpu` preset's first two encoder layers (8 and 16 output channels, no padding).
+        matches_definition(6, 64, 64, 1, 4, 2, 0, 8);
+        matches_definition(6, 31, 31, 8, 4, 2, 0, 16);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn matches_definition(
+        n: usize,
+        h: usize,
+        w: usize,
+        c: usize,
+        k: usize,
+        s: usize,
+        p: usize,
+        co: usize,
+    ) {
         let x = rand_tensor(&[n, h, w, c], -1.0, 1.0, 4);
         let wt = rand_tensor(&[co, k, k, c], -0.5, 0.5, 5);
         let t = crate::tape();
@@ -283,7 +350,7 @@ mod tests {
             crate::Compute::Bf16 => 2f32.powi(-7),
             crate::Compute::F32 => 0.0,
         };
-        for img in [0, 17, 39] {
+        for img in [0, n / 2, n - 1] {
             for oy in 0..oh {
                 for ox in 0..ow {
                     for o in 0..co {

@@ -47,16 +47,28 @@ pub(crate) fn scratch(used: bool, len: usize) -> Vec<f32> {
 /// # Panics
 /// If the bias does not hold `c_out` values.
 pub(crate) fn output_with_bias(op: &str, len: usize, b: Option<&Tensor>, c_out: usize) -> Vec<f32> {
+    let Some(b) = b else {
+        return vec![0.0; len];
+    };
+    assert_eq!(
+        b.numel(),
+        c_out,
+        "op `{op}`: bias {:?} for {c_out} output channels",
+        b.shape()
+    );
+    // The bias, then the filled prefix copied onto the rest in doubling runs: a few long copies
+    // instead of one short `memcpy` call per pixel (two million of them for a one-channel
+    // 64×64 decoder output of 512 images).
     let mut y = vec![0.0; len];
-    if let Some(b) = b {
-        assert_eq!(
-            b.numel(),
-            c_out,
-            "op `{op}`: bias {:?} for {c_out} output channels",
-            b.shape()
-        );
-        y.chunks_exact_mut(c_out)
-            .for_each(|r| r.copy_from_slice(b.data()));
+    if len == 0 {
+        return y;
+    }
+    y[..c_out].copy_from_slice(b.data());
+    let mut filled = c_out;
+    while filled < len {
+        let n = filled.min(len - filled);
+        y.copy_within(..n, filled);
+        filled += n;
     }
     y
 }

@@ -3,15 +3,19 @@
 //! With `W` viewed as `[C_in, kh·kw·C_out]`, the forward pass is `y = col2im(x·W) + b`, i.e. the
 //! adjoint of a convolution of the output image. Derivative: with `D = im2col(G)` (`G = ∂L/∂y`),
 //! `∂L/∂x = D·Wᵀ`, `∂L/∂W = xᵀ·D`, `∂L/∂b = Σ_pixels G`. In bf16 mode the backward products
-//! unfold `D` straight into the AMX tiles instead of storing it ([`super::conv_bf16`]).
+//! unfold `D` straight into the AMX tiles instead of storing it ([`super::conv_bf16`]). With
+//! 8–64 input channels and no padding, the f32 products run on the images directly instead
+//! ([`super::conv_direct`]).
 
 use super::conv2d::ConvParams;
 use super::conv_bf16::{unfolded_times_weight_t, weight_grad};
+use super::conv_direct::{conv_transpose2d_backward, scatter_images};
 use super::conv_plumbing::{
     gradients, images_per_chunk, mask_by_output, output_with_bias, per_image, relu_in_place,
     scratch, worker_par,
 };
 use crate::compute::uses_tiles;
+use crate::kernels::direct_conv;
 use crate::kernels::gemm::{gemm, Trans};
 use crate::kernels::im2col::{col2im_images, im2col, ConvGeom};
 use crate::kernels::par_loop::split_items;
@@ -63,6 +67,11 @@ impl Op for ConvTranspose2dOp {
         let per = images_per_chunk(n, cpi);
         let (xd, wd) = (x[0].data(), x[1].data());
         split_items(n, per, &mut y, out_img, |range, y| {
+            let bf16 = uses_tiles(per.min(range.len()) * pix_in, c_in, k);
+            if !bf16 && direct_conv::applies(&g, c_in) {
+                let xs = &xd[range.start * pix_in * c_in..range.end * pix_in * c_in];
+                return scatter_images(xs, &g, wd, c_in, y, self.relu);
+            }
             let par = worker_par(range.len(), n, 2 * n * pix_in * k * c_in);
             let mut cols = vec![0.0; per.min(range.len()) * cpi];
             for i0 in range.clone().step_by(per) {
@@ -117,6 +126,15 @@ impl Op for ConvTranspose2dOp {
             let par = worker_par(range.len(), n, 2 * n * pix_in * k * c_in);
             let mut gw = need_w.then(|| vec![0.0; wd.len()]);
             let bf16 = uses_tiles(per.min(range.len()) * pix_in, k, c_in);
+            if !bf16 && direct_conv::applies(&g, c_in) {
+                let outs = range.start * out_img..range.end * out_img;
+                let xs = &xd[range.start * pix_in * c_in..range.end * pix_in * c_in];
+                let gx = (!gx.is_empty()).then_some(gx);
+                let (y, g_out) = (&yd[outs.clone()], &gd[outs]);
+                return conv_transpose2d_backward(
+                    xs, &g, wd, c_in, y, g_out, self.relu, gx, need_w,
+                );
+            }
             if bf16 {
                 // The unfolded gradient is generated twice (once per product) from the masked
                 // output gradient of the chunk, instead of being stored.
@@ -257,6 +275,43 @@ mod tests {
             assert_grads(&[x, w, b], |v| {
                 v[0].conv_transpose2d(v[1], Some(v[2]), p, opad)
             });
+        }
+    }
+
+    // 8 and 16 input channels without padding take the direct kernels (on a CPU with FMA),
+    // with and without output padding, and with one output channel (the decoder's last layer).
+    #[test]
+    fn grad_direct_path() {
+        for (shape, k, stride, opad, c_out) in [
+            ([2, 3, 3, 8], 4, 2, 1, 3),
+            ([1, 3, 2, 16], 3, 2, 0, 1),
+            ([2, 2, 3, 8], 2, 1, 0, 8),
+        ] {
+            let x = rand_tensor(&shape, -1.0, 1.0, 21);
+            let w = rand_tensor(&[shape[3], k, k, c_out], -0.5, 0.5, 22);
+            let b = rand_tensor(&[c_out], -0.5, 0.5, 23);
+            let p = ConvParams { stride, pad: 0 };
+            assert_grads(&[x.clone(), w.clone(), b.clone()], |v| {
+                v[0].conv_transpose2d(v[1], Some(v[2]), p, opad)
+            });
+            // The fused ReLU's mask: the same gradients as a separate ReLU.
+            let run = |fused: bool| {
+                let t = crate::tape();
+                let (xv, wv, bv) = (t.leaf(x.clone()), t.leaf(w.clone()), t.leaf(b.clone()));
+                let y = if fused {
+                    xv.conv_transpose2d_relu(wv, Some(bv), p, opad)
+                } else {
+                    xv.conv_transpose2d(wv, Some(bv), p, opad).relu()
+                };
+                let yv = y.value();
+                let g = t.backward(y.square().sum()).unwrap();
+                (yv, [xv, wv, bv].map(|v| g.wrt(v).unwrap().clone()))
+            };
+            let ((y1, g1), (y2, g2)) = (run(true), run(false));
+            assert!(y1.max_abs_diff(&y2) < 1e-6 && y1.data().contains(&0.0));
+            for (a, b) in g1.iter().zip(&g2) {
+                assert!(a.max_abs_diff(b) < 1e-5);
+            }
         }
     }
 

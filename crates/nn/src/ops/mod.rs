@@ -13,6 +13,7 @@ pub mod concat;
 pub mod concat_rows;
 pub mod conv2d;
 mod conv_bf16;
+mod conv_direct;
 mod conv_plumbing;
 pub mod conv_transpose2d;
 pub mod div;
