@@ -17,7 +17,7 @@
 //!
 //! `t = (ky, kx, c)` runs over the `K = kh·kw·c` taps in weight order, and `in(o, t)` is the input
 //! value that tap `t` of output pixel `o` reads. Only unpadded convolutions (`pad = 0`, as in
-//! every layer of the DreamerV1 encoder and decoder) with `c_o ∈ {8, 16, 32, 64}` take this path
+//! every layer of the DreamerV1 encoder and decoder) with `c_o ∈ {8, 16, 32}` take this path
 //! ([`applies`]); it needs FMA. Every output is summed in one fixed order (taps, then pixels,
 //! image by image), so results do not depend on the thread count.
 
@@ -100,18 +100,50 @@ impl V8 {
 
 /// Whether a convolution of geometry `g` with `c_o` channels on the vector side (a convolution's
 /// outputs; a transposed convolution's inputs) runs here: no padding, `c_o ∈ {8, 16, 32}`, a CPU
-/// with FMA, and `NN_CONV` not set to `gemm`. (The kernels take `c_o = 64` as well, but the
-/// `cpu` preset's last encoder layer, 32 → 64 channels on 6×6 images, measured 1.7× faster as
+/// with FMA, and [`path`] choosing it. (The kernels take `c_o = 64` as well, but the `cpu`
+/// preset's last encoder layer, 32 → 64 channels on 6×6 images, measured 1.7× faster as
 /// im2col + GEMM.)
 pub fn applies(g: &ConvGeom, c_o: usize) -> bool {
-    g.pad == 0 && matches!(c_o, 8 | 16 | 32) && enabled()
+    g.pad == 0
+        && matches!(c_o, 8 | 16 | 32)
+        && match path() {
+            Path::Direct => true,
+            Path::Gemm => false,
+            Path::Auto => crate::compute::active() == crate::Compute::F32,
+        }
 }
 
-fn enabled() -> bool {
+/// Which path the few-channel convolutions take, from `NN_CONV` (read once).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Path {
+    /// `NN_CONV` unset or `auto`: the direct kernels in f32 compute mode; in bf16 mode the
+    /// im2col + GEMM path that every committed bf16 record was made with, so that evaluating
+    /// those records reproduces them bit for bit (the direct kernels sum in another order).
+    Auto,
+    /// `NN_CONV=direct`: the direct kernels in either mode.
+    Direct,
+    /// `NN_CONV=gemm`: im2col + GEMM, as before the direct kernels existed.
+    Gemm,
+}
+
+/// The path [`applies`] follows: [`Path::Gemm`] on a CPU without FMA; otherwise as `NN_CONV`
+/// says, and [`Path::Auto`] for a value it does not know (with a notice on stderr).
+pub fn path() -> Path {
     use std::sync::OnceLock;
-    static ON: OnceLock<bool> = OnceLock::new();
-    *ON.get_or_init(|| {
-        std::env::var("NN_CONV").map_or(true, |v| v != "gemm") && with_fma(|| ()).is_some()
+    static PATH: OnceLock<Path> = OnceLock::new();
+    *PATH.get_or_init(|| {
+        if with_fma(|| ()).is_none() {
+            return Path::Gemm;
+        }
+        match std::env::var("NN_CONV").as_deref() {
+            Err(_) | Ok("auto") => Path::Auto,
+            Ok("direct") => Path::Direct,
+            Ok("gemm") => Path::Gemm,
+            Ok(other) => {
+                eprintln!("NOTICE: nn: NN_CONV={other:?} is not auto, direct or gemm; using auto");
+                Path::Auto
+            }
+        }
     })
 }
 
