@@ -9,9 +9,9 @@
 //! - [`gather`], `y[o, :] += Σ_t x[in(o, t)] · Wᵀ[t, :]`: the forward pass of a convolution (and
 //!   the input gradient of a transposed one), vectorised over the `c_o` output channels, for a
 //!   block of `64 / c_o` output pixels at once;
-//! - [`scatter`], `x[in(o, ky), run] += Σ_co g[o, co] · W[co, ky, run]`: the input gradient of a
+//! - [`Scatter`], `x[in(o, ky), run] += Σ_co g[o, co] · W[co, ky, run]`: the input gradient of a
 //!   convolution (the forward pass of a transposed one), vectorised along a kernel row's
-//!   contiguous run of `kw·c` values, eight vectors of runs at once;
+//!   contiguous run of `kw·c` values, four vectors of two neighbouring pixels at once;
 //! - [`correlate`], `∂Wᵀ[t, :] += Σ_o x[in(o, t)] · g[o, :]`: the weight gradient of both,
 //!   vectorised over `c_o`, for a block of `64 / c_o` taps at once.
 //!
