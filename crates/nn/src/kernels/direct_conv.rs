@@ -250,17 +250,24 @@ fn gather_co<const NV: usize, const P: usize>(
         for (p, a) in acc.iter().enumerate() {
             let o = first + p;
             if o >= done && o < pixels {
-                let dst = y[o * co..][..co].as_mut_ptr();
-                for (v, a) in a.iter().enumerate() {
-                    // SAFETY: `dst` holds the pixel's `co` values.
-                    unsafe {
-                        let d = dst.add(v * LANES);
-                        V8::load(d).add(*a).store(d);
-                    }
-                }
+                add_vectors(&mut y[o * co..][..co], a);
             }
         }
         done = (first + P).min(pixels);
+    }
+}
+
+/// `dst += acc`, `dst` holding the `NV` vectors' `NV·8` values.
+#[inline(always)]
+fn add_vectors<const NV: usize>(dst: &mut [f32], acc: &[V8; NV]) {
+    assert_eq!(dst.len(), NV * LANES);
+    let dst = dst.as_mut_ptr();
+    for (v, a) in acc.iter().enumerate() {
+        // SAFETY: `dst` holds `NV` vectors (asserted above).
+        unsafe {
+            let d = dst.add(v * LANES);
+            V8::load(d).add(*a).store(d);
+        }
     }
 }
 
@@ -273,7 +280,7 @@ fn run_vectors(g: &ConvGeom) -> (usize, usize) {
     (per_row, (g.kh * per_row).next_multiple_of(GROUP))
 }
 
-/// The weight of [`scatter_runs`]: `w [c_o, kh, kw·c]` with each kernel row's run of `kw·c` values
+/// The weight of [`Scatter`]: `w [c_o, kh, kw·c]` with each kernel row's run of `kw·c` values
 /// zero-padded to whole vectors and each `c_o` row to whole groups of them.
 fn pad_runs(w: &[f32], g: &ConvGeom, c_o: usize) -> Vec<f32> {
     let run = g.kw * g.c;
@@ -304,7 +311,12 @@ fn pad_runs(w: &[f32], g: &ConvGeom, c_o: usize) -> Vec<f32> {
 pub struct Scatter {
     g: ConvGeom,
     c_o: usize,
+    /// The weight from [`pad_runs`].
     wp: Vec<f32>,
+    /// Where each kernel-row vector lands relative to its pixel's first input value, and how
+    /// many of its lanes are real (the padding vectors of the last group have none).
+    x_off: Vec<usize>,
+    lanes: Vec<usize>,
 }
 
 impl Scatter {
@@ -315,88 +327,89 @@ impl Scatter {
     pub fn new(w: &[f32], g: &ConvGeom, c_o: usize) -> Self {
         check_geometry(g, c_o);
         assert_eq!(w.len(), c_o * g.row_len(), "direct_conv: weight size");
+        let run = g.kw * g.c;
+        let (per_row, vectors) = run_vectors(g);
+        let (mut x_off, mut lanes) = (vec![0; vectors], vec![0; vectors]);
+        for ky in 0..g.kh {
+            for v in 0..per_row {
+                x_off[ky * per_row + v] = ky * g.w * g.c + v * LANES;
+                lanes[ky * per_row + v] = LANES.min(run - v * LANES);
+            }
+        }
         Scatter {
             g: *g,
             c_o,
             wp: pad_runs(w, g, c_o),
+            x_off,
+            lanes,
         }
     }
 
-    /// `x [h, w, c] += convᵀ(gy)` for one image's output gradient `gy [oh·ow, c_o]`.
+    /// `x [h, w, c] += convᵀ(gy)` for one image's output gradient `gy [oh·ow, c_o]`, group by
+    /// group of [`PAIR_GROUP`] vectors of the kernel rows.
     ///
     /// # Panics
     /// If the slices do not fit the geometry.
     pub fn add(&self, gy: &[f32], x: &mut [f32]) {
-        scatter_runs(gy, &self.g, &self.wp, self.c_o, x);
-    }
-}
-
-/// [`Scatter::add`] with the weight from [`pad_runs`], group by group of [`PAIR_GROUP`] vectors
-/// of the kernel rows.
-fn scatter_runs(gy: &[f32], g: &ConvGeom, wp: &[f32], c_o: usize, x: &mut [f32]) {
-    check(x, g, c_o, &tap_offsets(g));
-    let run = g.kw * g.c;
-    let (per_row, vectors) = run_vectors(g);
-    let w_row = vectors * LANES;
-    assert!(gy.len() == g.oh * g.ow * c_o && wp.len() == c_o * w_row);
-    // Where each vector lands relative to its pixel's first input value, and how many of its
-    // lanes are real (the padding vectors of the last group have none).
-    let (mut x_off, mut lanes) = (vec![0; vectors], vec![0; vectors]);
-    for ky in 0..g.kh {
-        for v in 0..per_row {
-            x_off[ky * per_row + v] = ky * g.w * g.c + v * LANES;
-            lanes[ky * per_row + v] = LANES.min(run - v * LANES);
-        }
-    }
-    with_fma(
-        #[inline(always)]
-        || {
-            let row_step = g.stride * g.w * g.c;
-            let col_step = g.stride * g.c;
-            for group in 0..vectors / PAIR_GROUP {
-                let units = group * PAIR_GROUP..(group + 1) * PAIR_GROUP;
-                let x_off: &[usize; PAIR_GROUP] = x_off[units.clone()].try_into().unwrap();
-                let lanes: &[usize; PAIR_GROUP] = lanes[units].try_into().unwrap();
-                let w = wp[group * PAIR_GROUP * LANES..].as_ptr();
-                for oy in 0..g.oh {
-                    let mut ox = 0;
-                    // Two neighbouring pixels share each weight vector they load.
-                    while ox < g.ow {
-                        let o = oy * g.ow + ox;
-                        let base = oy * row_step + ox * col_step;
-                        if ox + 1 < g.ow {
-                            let go = &gy[o * c_o..][..2 * c_o];
-                            scatter_group::<2>(
-                                go,
-                                c_o,
-                                w,
-                                w_row,
-                                x_off,
-                                lanes,
-                                col_step,
-                                &mut x[base..],
-                            );
-                            ox += 2;
-                        } else {
-                            let go = &gy[o * c_o..][..c_o];
-                            scatter_group::<1>(
-                                go,
-                                c_o,
-                                w,
-                                w_row,
-                                x_off,
-                                lanes,
-                                col_step,
-                                &mut x[base..],
-                            );
-                            ox += 1;
+        let (g, c_o, wp) = (&self.g, self.c_o, &self.wp);
+        assert_eq!(x.len(), g.h * g.w * g.c, "direct_conv: image size");
+        assert_eq!(
+            gy.len(),
+            g.oh * g.ow * c_o,
+            "direct_conv: output gradient size"
+        );
+        let vectors = self.x_off.len();
+        let w_row = vectors * LANES;
+        with_fma(
+            #[inline(always)]
+            || {
+                let row_step = g.stride * g.w * g.c;
+                let col_step = g.stride * g.c;
+                for group in 0..vectors / PAIR_GROUP {
+                    let units = group * PAIR_GROUP..(group + 1) * PAIR_GROUP;
+                    let x_off: &[usize; PAIR_GROUP] = self.x_off[units.clone()].try_into().unwrap();
+                    let lanes: &[usize; PAIR_GROUP] = self.lanes[units].try_into().unwrap();
+                    let w = wp[group * PAIR_GROUP * LANES..].as_ptr();
+                    for oy in 0..g.oh {
+                        let mut ox = 0;
+                        // Two neighbouring pixels share each weight vector they load.
+                        while ox < g.ow {
+                            let o = oy * g.ow + ox;
+                            let base = oy * row_step + ox * col_step;
+                            if ox + 1 < g.ow {
+                                let go = &gy[o * c_o..][..2 * c_o];
+                                scatter_group::<2>(
+                                    go,
+                                    c_o,
+                                    w,
+                                    w_row,
+                                    x_off,
+                                    lanes,
+                                    col_step,
+                                    &mut x[base..],
+                                );
+                                ox += 2;
+                            } else {
+                                let go = &gy[o * c_o..][..c_o];
+                                scatter_group::<1>(
+                                    go,
+                                    c_o,
+                                    w,
+                                    w_row,
+                                    x_off,
+                                    lanes,
+                                    col_step,
+                                    &mut x[base..],
+                                );
+                                ox += 1;
+                            }
                         }
                     }
                 }
-            }
-        },
-    )
-    .expect("direct convolution without FMA");
+            },
+        )
+        .expect("direct convolution without FMA");
+    }
 }
 
 /// Vectors of kernel rows one [`scatter_group`] accumulates for each of its pixels.
@@ -423,7 +436,7 @@ fn scatter_group<const P: usize>(
         #[allow(clippy::needless_range_loop)] // `u` indexes the accumulators of every pixel
         for u in 0..PAIR_GROUP {
             // SAFETY: `w` points at the group's vectors in the first of `c_o` rows of `w_row`
-            // values (`scatter_runs` asserts the weight's size).
+            // values (`Scatter::new` builds the weight in that size).
             let wv = unsafe { V8::load(wr.add(u * LANES)) };
             for p in 0..P {
                 acc[p][u] = acc[p][u].mul_add(b[p], wv);
@@ -514,14 +527,7 @@ fn correlate_co<const NV: usize, const Q: usize>(
         for (q, a) in acc.iter().enumerate() {
             let t = first + q;
             if t >= done && t < taps {
-                let dst = gwt[t * co..][..co].as_mut_ptr();
-                for (v, a) in a.iter().enumerate() {
-                    // SAFETY: `dst` holds the tap's `co` values.
-                    unsafe {
-                        let d = dst.add(v * LANES);
-                        V8::load(d).add(*a).store(d);
-                    }
-                }
+                add_vectors(&mut gwt[t * co..][..co], a);
             }
         }
         done = (first + Q).min(taps);

@@ -233,6 +233,7 @@ impl<'t> Var<'t> {
 mod tests {
     use super::ConvParams;
     use crate::gradcheck::*;
+    use crate::ops::conv_plumbing::assert_fused_relu_agrees;
 
     #[test]
     fn grad_strided_and_padded() {
@@ -261,23 +262,11 @@ mod tests {
                 v[0].conv2d(v[1], Some(v[2]), p)
             });
             // The fused ReLU's mask: the same gradients as a separate ReLU.
-            let run = |fused: bool| {
-                let t = crate::tape();
-                let (xv, wv, bv) = (t.leaf(x.clone()), t.leaf(w.clone()), t.leaf(b.clone()));
-                let y = if fused {
-                    xv.conv2d_relu(wv, Some(bv), p)
-                } else {
-                    xv.conv2d(wv, Some(bv), p).relu()
-                };
-                let yv = y.value();
-                let g = t.backward(y.square().sum()).unwrap();
-                (yv, [xv, wv, bv].map(|v| g.wrt(v).unwrap().clone()))
-            };
-            let ((y1, g1), (y2, g2)) = (run(true), run(false));
-            assert!(y1.max_abs_diff(&y2) < 1e-6 && y1.data().contains(&0.0));
-            for (a, b) in g1.iter().zip(&g2) {
-                assert!(a.max_abs_diff(b) < 1e-5);
-            }
+            assert_fused_relu_agrees(
+                [&x, &w, &b],
+                |x, w, b| x.conv2d(w, Some(b), p),
+                |x, w, b| x.conv2d_relu(w, Some(b), p),
+            );
         }
     }
 
@@ -287,24 +276,11 @@ mod tests {
         let w = rand_tensor(&[4, 3, 3, 2], -0.5, 0.5, 8);
         let b = rand_tensor(&[4], -0.2, 0.2, 9);
         let p = ConvParams { stride: 2, pad: 1 };
-        let run = |fused: bool| {
-            let t = crate::tape();
-            let (xv, wv, bv) = (t.leaf(x.clone()), t.leaf(w.clone()), t.leaf(b.clone()));
-            let y = if fused {
-                xv.conv2d_relu(wv, Some(bv), p)
-            } else {
-                xv.conv2d(wv, Some(bv), p).relu()
-            };
-            let yv = y.value();
-            let g = t.backward(y.square().sum()).unwrap();
-            (yv, [xv, wv, bv].map(|v| g.wrt(v).unwrap().clone()))
-        };
-        let ((y1, g1), (y2, g2)) = (run(true), run(false));
-        assert!(y1.max_abs_diff(&y2) < 1e-6);
-        assert!(y1.data().contains(&0.0) && y1.data().iter().any(|&v| v > 0.0));
-        for (a, b) in g1.iter().zip(&g2) {
-            assert!(a.max_abs_diff(b) < 1e-5);
-        }
+        assert_fused_relu_agrees(
+            [&x, &w, &b],
+            |x, w, b| x.conv2d(w, Some(b), p),
+            |x, w, b| x.conv2d_relu(w, Some(b), p),
+        );
     }
 
     #[test]

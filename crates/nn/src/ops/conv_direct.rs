@@ -75,14 +75,7 @@ pub(crate) fn conv2d_backward(
     let offs = tap_offsets(g);
     let scatter = gx.is_some().then(|| Scatter::new(w, g, c_o));
     let mut gwt = need_w.then(|| vec![0.0; offs.len() * c_o]);
-    let mut masked = vec![0.0; if relu { out } else { 0 }];
-    for (i, (gy, y)) in gy.chunks_exact(out).zip(y.chunks_exact(out)).enumerate() {
-        let gy = if relu {
-            mask_by_output(&mut masked, gy, y);
-            &masked
-        } else {
-            gy
-        };
+    for_each_masked(gy, y, out, relu, |i, gy| {
         let xi = &x[i * hwc..][..hwc];
         if let Some(gwt) = gwt.as_mut() {
             correlate(xi, g, gy, c_o, &offs, gwt);
@@ -90,7 +83,7 @@ pub(crate) fn conv2d_backward(
         if let (Some(gx), Some(scatter)) = (gx.as_mut(), scatter.as_ref()) {
             scatter.add(gy, &mut gx[i * hwc..][..hwc]);
         }
-    }
+    });
     gwt.map(|t| transpose_weight(&t, offs.len()))
 }
 
@@ -114,20 +107,33 @@ pub(crate) fn conv_transpose2d_backward(
     let offs = tap_offsets(g);
     let wt = gx.is_some().then(|| transpose_weight(w, c_o));
     let mut gwt = need_w.then(|| vec![0.0; offs.len() * c_o]);
-    let mut masked = vec![0.0; if relu { hwc } else { 0 }];
-    for (i, (gy, y)) in gy.chunks_exact(hwc).zip(y.chunks_exact(hwc)).enumerate() {
-        let gy = if relu {
-            mask_by_output(&mut masked, gy, y);
-            &masked
-        } else {
-            gy
-        };
+    for_each_masked(gy, y, hwc, relu, |i, gy| {
         if let Some(gwt) = gwt.as_mut() {
             correlate(gy, g, &x[i * out..][..out], c_o, &offs, gwt);
         }
         if let (Some(gx), Some(wt)) = (gx.as_mut(), wt.as_ref()) {
             gather(gy, g, wt, c_o, &offs, &mut gx[i * out..][..out]);
         }
-    }
+    });
     gwt.map(|t| transpose_weight(&t, offs.len()))
+}
+
+/// `f(i, gy_i)` for each image's output gradient `gy_i` (`len` values), masked by its output
+/// `y_i > 0` first when `relu` (into one image-sized buffer).
+fn for_each_masked(
+    gy: &[f32],
+    y: &[f32],
+    len: usize,
+    relu: bool,
+    mut f: impl FnMut(usize, &[f32]),
+) {
+    let mut masked = vec![0.0; if relu { len } else { 0 }];
+    for (i, (gy, y)) in gy.chunks_exact(len).zip(y.chunks_exact(len)).enumerate() {
+        if relu {
+            mask_by_output(&mut masked, gy, y);
+            f(i, &masked);
+        } else {
+            f(i, gy);
+        }
+    }
 }

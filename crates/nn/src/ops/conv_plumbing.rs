@@ -152,3 +152,32 @@ impl<'t> Var<'t> {
         }
     }
 }
+
+/// Asserts that a fused-ReLU convolution (`fused`) gives the output and the gradients of the
+/// plain one followed by a separate ReLU (`plain`), on inputs where the ReLU cuts some outputs
+/// and keeps others.
+#[cfg(test)]
+pub(crate) fn assert_fused_relu_agrees(
+    [x, w, b]: [&Tensor; 3],
+    plain: impl for<'t> Fn(Var<'t>, Var<'t>, Var<'t>) -> Var<'t>,
+    fused: impl for<'t> Fn(Var<'t>, Var<'t>, Var<'t>) -> Var<'t>,
+) {
+    let run = |is_fused: bool| {
+        let t = crate::tape();
+        let (xv, wv, bv) = (t.leaf(x.clone()), t.leaf(w.clone()), t.leaf(b.clone()));
+        let y = if is_fused {
+            fused(xv, wv, bv)
+        } else {
+            plain(xv, wv, bv).relu()
+        };
+        let yv = y.value();
+        let g = t.backward(y.square().sum()).unwrap();
+        (yv, [xv, wv, bv].map(|v| g.wrt(v).unwrap().clone()))
+    };
+    let ((y1, g1), (y2, g2)) = (run(true), run(false));
+    assert!(y1.max_abs_diff(&y2) < 1e-6);
+    assert!(y1.data().contains(&0.0) && y1.data().iter().any(|&v| v > 0.0));
+    for (a, b) in g1.iter().zip(&g2) {
+        assert!(a.max_abs_diff(b) < 1e-5);
+    }
+}

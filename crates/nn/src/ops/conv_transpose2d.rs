@@ -260,6 +260,7 @@ impl<'t> Var<'t> {
 mod tests {
     use super::ConvParams;
     use crate::gradcheck::*;
+    use crate::ops::conv_plumbing::assert_fused_relu_agrees;
 
     #[test]
     fn grad_strided_padded_and_output_padded() {
@@ -295,23 +296,11 @@ mod tests {
                 v[0].conv_transpose2d(v[1], Some(v[2]), p, opad)
             });
             // The fused ReLU's mask: the same gradients as a separate ReLU.
-            let run = |fused: bool| {
-                let t = crate::tape();
-                let (xv, wv, bv) = (t.leaf(x.clone()), t.leaf(w.clone()), t.leaf(b.clone()));
-                let y = if fused {
-                    xv.conv_transpose2d_relu(wv, Some(bv), p, opad)
-                } else {
-                    xv.conv_transpose2d(wv, Some(bv), p, opad).relu()
-                };
-                let yv = y.value();
-                let g = t.backward(y.square().sum()).unwrap();
-                (yv, [xv, wv, bv].map(|v| g.wrt(v).unwrap().clone()))
-            };
-            let ((y1, g1), (y2, g2)) = (run(true), run(false));
-            assert!(y1.max_abs_diff(&y2) < 1e-6 && y1.data().contains(&0.0));
-            for (a, b) in g1.iter().zip(&g2) {
-                assert!(a.max_abs_diff(b) < 1e-5);
-            }
+            assert_fused_relu_agrees(
+                [&x, &w, &b],
+                |x, w, b| x.conv_transpose2d(w, Some(b), p, opad),
+                |x, w, b| x.conv_transpose2d_relu(w, Some(b), p, opad),
+            );
         }
     }
 
@@ -321,24 +310,11 @@ mod tests {
         let w = rand_tensor(&[3, 4, 4, 2], -0.5, 0.5, 8);
         let b = rand_tensor(&[2], -0.2, 0.2, 9);
         let p = ConvParams { stride: 2, pad: 1 };
-        let run = |fused: bool| {
-            let t = crate::tape();
-            let (xv, wv, bv) = (t.leaf(x.clone()), t.leaf(w.clone()), t.leaf(b.clone()));
-            let y = if fused {
-                xv.conv_transpose2d_relu(wv, Some(bv), p, 1)
-            } else {
-                xv.conv_transpose2d(wv, Some(bv), p, 1).relu()
-            };
-            let yv = y.value();
-            let g = t.backward(y.square().sum()).unwrap();
-            (yv, [xv, wv, bv].map(|v| g.wrt(v).unwrap().clone()))
-        };
-        let ((y1, g1), (y2, g2)) = (run(true), run(false));
-        assert!(y1.max_abs_diff(&y2) < 1e-6);
-        assert!(y1.data().contains(&0.0) && y1.data().iter().any(|&v| v > 0.0));
-        for (a, b) in g1.iter().zip(&g2) {
-            assert!(a.max_abs_diff(b) < 1e-5);
-        }
+        assert_fused_relu_agrees(
+            [&x, &w, &b],
+            |x, w, b| x.conv_transpose2d(w, Some(b), p, 1),
+            |x, w, b| x.conv_transpose2d_relu(w, Some(b), p, 1),
+        );
     }
 
     #[test]
