@@ -1,8 +1,9 @@
 //! `dreamer eval` of a committed record of a GRU agent reproduces it to every digit the record
 //! holds, on a CPU with the recording machine's vector kernels: the DreamerV1 policy (raw LiDAR,
-//! GRU, KL) trained on Austria, whose weights carry the GRU's saved parameter names and whose products ran in f32 (so no AMX is needed). In a test
-//! binary of its own: the arithmetic of the products is process-wide (`nn::set_compute`), and an
-//! agent built by a test running beside it could switch it mid-episode.
+//! GRU, KL) trained on Austria, whose weights carry the GRU's saved parameter names and whose
+//! products ran in f32 (so no AMX is needed). In a test binary of its own: the arithmetic of the
+//! products is process-wide (`nn::set_compute`), and an agent built by a test running beside it
+//! could switch it mid-episode.
 
 mod common;
 
