@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use baselines::classical::FollowTheGap;
 use racing_sim::lidar::{CastScratch, LidarParams, ParryCaster, SegmentCaster};
-use racing_sim::{EnvParams, EpisodeMode, Policy, RacingEnv, VecEnv, VecStep};
+use racing_sim::{EnvParams, EpisodeMode, Policy, RacingEnv, VecEnv, VecOutcome, VecStep};
 
 use crate::cli::Flags;
 
@@ -129,11 +129,12 @@ fn sim(args: &[String]) -> anyhow::Result<()> {
     let steps_per_s = median(rounds);
 
     // The same with the driver's time counted: the work one agent step is when the policy runs.
-    let mut rounds = Vec::new();
+    // 10,000 agent steps a round: shorter rounds (2,000 steps, 50 ms) were moved by single
+    // preemptions of the VM by ±30 %.
     let mut obs = env.reset(Some(0));
-    for _ in 0..5 {
+    let mut one_core_round = || -> anyhow::Result<f64> {
         let t = Instant::now();
-        for _ in 0..2000 {
+        for _ in 0..10_000 {
             let step = env.step(driver.act(&obs))?;
             obs = if step.done() {
                 env.reset(None)
@@ -141,16 +142,19 @@ fn sim(args: &[String]) -> anyhow::Result<()> {
                 step.obs
             };
         }
-        rounds.push(2000.0 / t.elapsed().as_secs_f64());
-    }
-    let with_driver_per_s = median(rounds);
+        Ok(10_000.0 / t.elapsed().as_secs_f64())
+    };
+    let with_driver_per_s = median((0..5).map(|_| one_core_round()).collect::<Result<_, _>>()?);
 
     // VecEnv throughput, follow-the-gap driving: `step` (actions chosen on the calling thread,
-    // then stepped in parallel) and `step_with` (each driver acts on its environment's thread).
+    // then stepped in parallel), `step_with` (each driver acts on its environment's thread) and
+    // `step_with_into` (the same, the observations written into the caller's buffers). The
+    // host's speed drifts over minutes, so each round runs the one-core reference right before
+    // it and the ratio is the median of the per-round ratios.
     let mut vec_rows = Vec::new();
     for threads in [1usize, 2] {
         for n in [2usize, 8] {
-            for mode in ["step", "step_with"] {
+            for mode in ["step", "step_with", "step_with_into"] {
                 let mut venv = VecEnv::new(
                     track.clone(),
                     params.clone(),
@@ -159,34 +163,41 @@ fn sim(args: &[String]) -> anyhow::Result<()> {
                     threads,
                 )?;
                 let mut obs = venv.reset(0);
+                let mut out = vec![VecOutcome::default(); n];
                 let mut drivers: Vec<FollowTheGap> = (0..n)
                     .map(|_| FollowTheGap::default().with_vehicle(&params.vehicle))
                     .collect();
-                // 10,000 agent steps a round: shorter rounds (2,000 steps, 50 ms) were moved by
-                // single preemptions of the VM by ±30 %.
                 let iters = 10_000 / n;
-                let mut rates = Vec::new();
+                let (mut rates, mut ratios) = (Vec::new(), Vec::new());
                 for _ in 0..5 {
+                    let one = one_core_round()?;
                     let t = Instant::now();
                     for _ in 0..iters {
-                        let steps = if mode == "step" {
-                            let actions: Vec<_> = drivers
-                                .iter_mut()
-                                .zip(&obs)
-                                .map(|(d, o)| d.act(o))
-                                .collect();
-                            venv.step(&actions)?
-                        } else {
-                            venv.step_with(&mut drivers, &obs)?
-                        };
-                        obs = steps.into_iter().map(VecStep::into_next_obs).collect();
+                        match mode {
+                            "step" => {
+                                let actions: Vec<_> = drivers
+                                    .iter_mut()
+                                    .zip(&obs)
+                                    .map(|(d, o)| d.act(o))
+                                    .collect();
+                                let steps = venv.step(&actions)?;
+                                obs = steps.into_iter().map(VecStep::into_next_obs).collect();
+                            }
+                            "step_with" => {
+                                let steps = venv.step_with(&mut drivers, &obs)?;
+                                obs = steps.into_iter().map(VecStep::into_next_obs).collect();
+                            }
+                            _ => venv.step_with_into(&mut drivers, &mut obs, &mut out)?,
+                        }
                     }
-                    rates.push((iters * n) as f64 / t.elapsed().as_secs_f64());
+                    let rate = (iters * n) as f64 / t.elapsed().as_secs_f64();
+                    rates.push(rate);
+                    ratios.push(rate / one);
                 }
                 let sps = median(rates);
                 vec_rows.push(serde_json::json!({
                     "envs": n, "threads": threads, "method": mode, "steps_per_s": sps,
-                    "vs_one_core_with_driver": sps / with_driver_per_s,
+                    "vs_one_core_with_driver": median(ratios),
                 }));
             }
         }

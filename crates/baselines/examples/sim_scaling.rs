@@ -7,11 +7,14 @@
 //! steps its element there, as `VecEnv` does), `sync` (as `inplace`, with the threads meeting
 //! at a spinning barrier after every step, as a vector step does), `vecenv` (`VecEnv::step_with`,
 //! one environment per thread) and `team` (two environments, the second on a spinning helper;
-//! its observations are allocated there and freed by the caller, as with `VecEnv`). Prints agent
-//! steps/s, medians of 5 rounds (docs/racing-sim.md, "`VecEnv` on two threads").
+//! its observations are allocated there and freed by the caller, as with `VecEnv::step_with`),
+//! and `into` (`VecEnv::step_with_into`: the observations stay in the caller's buffers). Every
+//! round runs the reference (`own`, one thread) right before each configuration; prints agent
+//! steps/s and the ratio to the reference, medians of `ROUNDS` (5) rounds (docs/racing-sim.md, "`VecEnv` on
+//! two threads").
 //!
 //! ```sh
-//! cargo run --release -p baselines --example sim_scaling -- [TRACK] [VARIANT,...]
+//! cargo run --release -p baselines --example sim_scaling -- [TRACK] [VARIANT,...] [ROUNDS]
 //! ```
 
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -19,7 +22,7 @@ use std::sync::{Arc, Barrier};
 use std::time::Instant;
 
 use baselines::classical::FollowTheGap;
-use racing_sim::{EnvParams, EpisodeMode, Policy, RacingEnv, Track, VecEnv, VecStep};
+use racing_sim::{EnvParams, EpisodeMode, Policy, RacingEnv, Track, VecEnv, VecOutcome, VecStep};
 
 const STEPS: usize = 10_000;
 
@@ -112,8 +115,9 @@ fn round(variant: &str, threads: usize, track_name: &str, track: &Arc<Track>) ->
     (threads * STEPS) as f64 / t.elapsed().as_secs_f64()
 }
 
-/// The same work through `VecEnv::step_with`: one environment per thread.
-fn vec_env_round(threads: usize, track: &Arc<Track>) -> f64 {
+/// The same work through `VecEnv::step_with` (one environment per thread), or with `in_place`
+/// through `VecEnv::step_with_into`, the observations staying in the caller's buffers.
+fn vec_env_round(threads: usize, track: &Arc<Track>, in_place: bool) -> f64 {
     let params = EnvParams::default();
     let mut venv = VecEnv::new(
         track.clone(),
@@ -127,16 +131,21 @@ fn vec_env_round(threads: usize, track: &Arc<Track>) -> f64 {
         .map(|_| FollowTheGap::default().with_vehicle(&params.vehicle))
         .collect();
     let mut obs = venv.reset(0);
-    let mut step = |obs: &[racing_sim::Obs]| -> Vec<racing_sim::Obs> {
-        let steps = venv.step_with(&mut drivers, obs).unwrap();
-        steps.into_iter().map(VecStep::into_next_obs).collect()
+    let mut out = vec![VecOutcome::default(); threads];
+    let mut step = |obs: &mut Vec<racing_sim::Obs>| {
+        if in_place {
+            venv.step_with_into(&mut drivers, obs, &mut out).unwrap();
+        } else {
+            let steps = venv.step_with(&mut drivers, obs).unwrap();
+            *obs = steps.into_iter().map(VecStep::into_next_obs).collect();
+        }
     };
     for _ in 0..200 {
-        obs = step(&obs);
+        step(&mut obs);
     }
     let t = Instant::now();
     for _ in 0..STEPS {
-        obs = step(&obs);
+        step(&mut obs);
     }
     (threads * STEPS) as f64 / t.elapsed().as_secs_f64()
 }
@@ -202,9 +211,9 @@ fn team_round(track: &Arc<Track>) -> f64 {
 fn main() {
     let name = std::env::args().nth(1).unwrap_or_else(|| "austria".into());
     let track = Arc::new(Track::load(&name).unwrap());
-    let mut one = 0.0;
     let only = std::env::args().nth(2);
-    for variant in ["own", "shared", "inplace", "sync", "vecenv", "team"] {
+    let mut configs = Vec::new();
+    for variant in ["own", "shared", "inplace", "sync", "vecenv", "into", "team"] {
         if only
             .as_deref()
             .is_some_and(|o| !o.split(',').any(|v| v == variant))
@@ -212,30 +221,47 @@ fn main() {
             continue;
         }
         for threads in [1, 2] {
-            if variant == "team" && threads == 1 {
-                continue;
+            // `own` on one thread is the reference; `team` needs two.
+            let reference_or_single_team = threads == 1 && (variant == "team" || variant == "own");
+            if !reference_or_single_team {
+                configs.push((variant, threads));
             }
-            let mut r: Vec<f64> = (0..5)
-                .map(|_| {
-                    if variant == "team" {
-                        team_round(&track)
-                    } else if variant == "vecenv" {
-                        vec_env_round(threads, &track)
-                    } else {
-                        round(variant, threads, &name, &track)
-                    }
-                })
-                .collect();
-            r.sort_by(f64::total_cmp);
-            let med = r[2];
-            if variant == "own" && threads == 1 {
-                one = med;
-            }
-            println!(
-                "{variant:>6} {threads} thread(s): {med:>7.0} agent steps/s ({:.2}x one thread), rounds {:?}",
-                med / one,
-                r.iter().map(|v| v.round()).collect::<Vec<_>>()
-            );
         }
+    }
+    let run = |variant: &str, threads: usize| match variant {
+        "team" => team_round(&track),
+        "vecenv" => vec_env_round(threads, &track, false),
+        "into" => vec_env_round(threads, &track, true),
+        _ => round(variant, threads, &name, &track),
+    };
+    // The host's speed drifts by up to 2x over minutes, so every round measures the reference
+    // (`own`, one thread) right before each configuration and the ratio is taken per round.
+    let mut rates = vec![Vec::new(); configs.len()];
+    let mut ratios = vec![Vec::new(); configs.len()];
+    let rounds: usize = std::env::args()
+        .nth(3)
+        .map_or(5, |r| r.parse().expect("ROUNDS"));
+    for _ in 0..rounds {
+        for (k, &(variant, threads)) in configs.iter().enumerate() {
+            let one = run("own", 1);
+            let r = run(variant, threads);
+            rates[k].push(r);
+            ratios[k].push(r / one);
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    for (k, &(variant, threads)) in configs.iter().enumerate() {
+        let rounds: Vec<f64> = ratios[k]
+            .iter()
+            .map(|v| (v * 100.0).round() / 100.0)
+            .collect();
+        println!(
+            "{variant:>7} {threads} thread(s): {:>7.0} agent steps/s, {:.2}x one thread (per-round ratios {rounds:?})",
+            median(&mut rates[k]),
+            median(&mut ratios[k]),
+        );
     }
 }

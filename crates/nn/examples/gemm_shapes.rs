@@ -77,6 +77,13 @@ fn main() {
         (512, 400, 1024, "linear ∂x = G·W", Trans::No, Trans::No),
         (400, 512, 1024, "linear ∂W = Gᵀ·x", Trans::Yes, Trans::No),
         (16, 200, 600, "GRU step x·W_ihᵀ", Trans::No, Trans::Yes),
+        // The `cpu` preset's dense layers (units 200): an RSSM step of the batch (16 rows), an
+        // imagination step (256 starts) and a head over the imagined states (256 × 15).
+        (16, 200, 200, "cpu RSSM step", Trans::No, Trans::No),
+        (256, 200, 200, "cpu imagination step", Trans::No, Trans::Yes),
+        (3840, 230, 200, "cpu head fwd", Trans::No, Trans::Yes),
+        (3840, 200, 230, "cpu head ∂x", Trans::No, Trans::No),
+        (200, 3840, 230, "cpu head ∂W", Trans::Yes, Trans::No),
         (
             600,
             512,

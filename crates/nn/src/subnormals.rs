@@ -38,6 +38,30 @@ fn set_on_this_thread() {
     }
 }
 
+/// The calling thread's floating-point environment (the MXCSR on x86-64, 0 elsewhere), for
+/// [`set_fp_environment`] on a helper thread that computes for it.
+pub(crate) fn fp_environment() -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    return mxcsr();
+    #[cfg(not(target_arch = "x86_64"))]
+    0
+}
+
+/// Makes the calling thread's floating-point environment `env` (from [`fp_environment`]); a
+/// no-op where it already is.
+#[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
+pub(crate) fn set_fp_environment(env: u32) {
+    #[cfg(target_arch = "x86_64")]
+    if mxcsr() != env {
+        // SAFETY: ldmxcsr writes the thread's SSE control register with a value another thread
+        // of this process had; only rounding and subnormal handling follow from it (the status
+        // flags in it are sticky records, not traps).
+        unsafe {
+            std::arch::asm!("ldmxcsr [{p}]", p = in(reg) &env, options(nostack, readonly, preserves_flags));
+        }
+    }
+}
+
 /// Whether subnormals are flushed on the calling thread.
 pub fn flushed_on_this_thread() -> bool {
     #[cfg(target_arch = "x86_64")]
@@ -47,8 +71,9 @@ pub fn flushed_on_this_thread() -> bool {
 }
 
 /// Flushes subnormal `f32`/`f64` values to zero (inputs and results) on the calling thread and
-/// on every thread of rayon's global pool, which the crate's parallel kernels run on, unless
-/// `NN_KEEP_SUBNORMALS` is set. Training entry points call it; a thread started later (another
+/// on every thread of rayon's global pool, where the tape sums parameter gradients, unless
+/// `NN_KEEP_SUBNORMALS` is set (the helpers of [`crate::threads`] take the calling thread's
+/// setting with every job). Training entry points call it; a thread started later (another
 /// rayon pool) needs its own call. Idempotent. Does nothing outside x86-64.
 pub fn flush_subnormals() {
     if std::env::var_os("NN_KEEP_SUBNORMALS").is_none() {

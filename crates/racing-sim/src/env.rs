@@ -21,7 +21,7 @@ use crate::SimError;
 pub type Action = [f32; 2];
 
 /// What the car senses after a step.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Obs {
     /// LiDAR ranges (m), `n_rays` values in ROS order (right to left), noise applied.
     pub scan: Vec<f32>,
@@ -34,7 +34,7 @@ pub struct Obs {
 }
 
 /// Everything else about a step.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Info {
     /// The car's pose.
     pub pose: Pose,
@@ -78,6 +78,27 @@ pub struct Step {
 }
 
 impl Step {
+    /// Whether the episode is over either way.
+    pub fn done(&self) -> bool {
+        self.terminated || self.truncated
+    }
+}
+
+/// A step without its observation: what [`RacingEnv::step_into`] writes beside the observation
+/// it writes into the caller's buffer.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Outcome {
+    /// Reward of the step.
+    pub reward: f32,
+    /// The episode ended inside the MDP (wall hit, or wrong way when enabled).
+    pub terminated: bool,
+    /// The episode hit its time limit.
+    pub truncated: bool,
+    /// Diagnostics.
+    pub info: Info,
+}
+
+impl Outcome {
     /// Whether the episode is over either way.
     pub fn done(&self) -> bool {
         self.terminated || self.truncated
@@ -213,6 +234,33 @@ impl RacingEnv {
 
     /// Applies `action` for one control period.
     pub fn step(&mut self, action: Action) -> Result<Step, SimError> {
+        let mut obs = Obs::default();
+        let mut outcome = Outcome::default();
+        self.step_into(action, &mut obs, &mut outcome)?;
+        let Outcome {
+            reward,
+            terminated,
+            truncated,
+            info,
+        } = outcome;
+        Ok(Step {
+            obs,
+            reward,
+            terminated,
+            truncated,
+            info,
+        })
+    }
+
+    /// [`RacingEnv::step`] writing into the caller's buffers: the observation into `obs` and
+    /// the rest into `outcome`, reusing their allocations (the scan, the lap times). The same
+    /// numbers as `step`. On an error neither is touched.
+    pub fn step_into(
+        &mut self,
+        action: Action,
+        obs: &mut Obs,
+        outcome: &mut Outcome,
+    ) -> Result<(), SimError> {
         for (index, &value) in action.iter().enumerate() {
             if !value.is_finite() {
                 return Err(SimError::NonFiniteAction {
@@ -271,27 +319,25 @@ impl RacingEnv {
         let truncated = !terminated && self.steps >= limit_steps;
         self.done = terminated || truncated;
 
-        let info = Info {
-            pose,
-            speed: velocity.speed(),
-            progress: state.progress,
-            laps: state.laps,
-            lap_progress: state.lap_progress,
-            best_lap_progress: state.best_lap_progress,
-            collision,
-            wrong_way,
-            lap_times: race.lap_times().to_vec(),
-            time: self.time,
-            steps: self.steps,
-            clamped_actions: self.clamped,
-        };
-        Ok(Step {
-            obs: self.observe(),
-            reward,
-            terminated,
-            truncated,
-            info,
-        })
+        let info = &mut outcome.info;
+        info.lap_times.clear();
+        info.lap_times.extend_from_slice(race.lap_times());
+        info.pose = pose;
+        info.speed = velocity.speed();
+        info.progress = state.progress;
+        info.laps = state.laps;
+        info.lap_progress = state.lap_progress;
+        info.best_lap_progress = state.best_lap_progress;
+        info.collision = collision;
+        info.wrong_way = wrong_way;
+        info.time = self.time;
+        info.steps = self.steps;
+        info.clamped_actions = self.clamped;
+        outcome.reward = reward;
+        outcome.terminated = terminated;
+        outcome.truncated = truncated;
+        self.observe_into(obs);
+        Ok(())
     }
 
     /// Whether the current episode is over (or none was started).
@@ -313,14 +359,22 @@ impl RacingEnv {
     }
 
     fn observe(&mut self) -> Obs {
-        let mut scan = vec![0.0; self.params.lidar.n_rays];
+        let mut obs = Obs::default();
+        self.observe_into(&mut obs);
+        obs
+    }
+
+    /// The current observation into `obs`, reusing its scan's allocation.
+    fn observe_into(&mut self, obs: &mut Obs) {
+        let mut scan = std::mem::take(&mut obs.scan);
+        scan.resize(self.params.lidar.n_rays, 0.0);
         self.exact_scan(&mut scan);
         self.params.lidar.apply_noise(&mut scan, &mut self.rng);
-        Obs {
+        *obs = Obs {
             scan,
             pose: self.vehicle.pose(),
             velocity: self.vehicle.body_velocity(),
             steer: self.vehicle.actuators().steer,
-        }
+        };
     }
 }

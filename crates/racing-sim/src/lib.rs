@@ -34,9 +34,9 @@ pub use racing_track as track;
 /// The 2D math crate of the public API (positions are `glam::Vec2`).
 pub use glam;
 
-pub use env::{Action, Info, Obs, RacingEnv, Step};
+pub use env::{Action, Info, Obs, Outcome, RacingEnv, Step};
 pub use error::SimError;
 pub use params::{EnvParams, EpisodeMode, RewardParams};
 pub use policy::{run_episode, EpisodeSummary, Policy};
 pub use track::{Pose, Track};
-pub use vec_env::{VecEnv, VecStep};
+pub use vec_env::{VecEnv, VecOutcome, VecStep};

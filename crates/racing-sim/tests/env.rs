@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use racing_sim::{
     run_episode, EnvParams, EpisodeMode, Obs, Policy, Pose, RacingEnv, SimError, Track, VecEnv,
+    VecOutcome, VecStep,
 };
 
 use common::{ring_track, CentrelineFollower};
@@ -81,30 +82,36 @@ impl Policy for Weave {
     }
 }
 
+/// `n` training environments on `track`, stepped by `threads` threads.
+fn training_envs(track: &Arc<Track>, n: usize, threads: usize) -> VecEnv {
+    VecEnv::new(
+        track.clone(),
+        EnvParams::default(),
+        EpisodeMode::Train,
+        n,
+        threads,
+    )
+    .unwrap()
+}
+
+/// `n` weaving drivers, the `i`-th offset by `i · spacing`.
+fn weavers(n: usize, spacing: f32) -> Vec<Weave> {
+    (0..n)
+        .map(|i| Weave {
+            k: 0,
+            offset: spacing * i as f32,
+        })
+        .collect()
+}
+
 // Policies acting on their environments' threads give what the same actions chosen on the
 // caller give, on any thread count; a policy or observation count that does not match is an
 // error.
 #[test]
 fn step_with_policies_matches_step_with_their_actions() {
     let track = ring_track(8.0, 3.0);
-    let make = |threads| {
-        VecEnv::new(
-            track.clone(),
-            EnvParams::default(),
-            EpisodeMode::Train,
-            5,
-            threads,
-        )
-        .unwrap()
-    };
-    let policies = || -> Vec<Weave> {
-        (0..5)
-            .map(|i| Weave {
-                k: 0,
-                offset: i as f32,
-            })
-            .collect()
-    };
+    let make = |threads| training_envs(&track, 5, threads);
+    let policies = || weavers(5, 1.0);
     let mut reference = make(1);
     let mut obs = reference.reset(3);
     let mut drivers = policies();
@@ -142,6 +149,79 @@ fn step_with_policies_matches_step_with_their_actions() {
             Err(SimError::ActionCount {
                 expected: 5,
                 got: 4
+            })
+        ));
+    }
+}
+
+/// Whether an in-place step reported what the allocating step returned.
+fn same_step(step: &VecStep, obs: &Obs, out: &VecOutcome) -> bool {
+    let (s, o) = (&step.step, &out.outcome);
+    s.reward == o.reward
+        && s.terminated == o.terminated
+        && s.truncated == o.truncated
+        && s.info == o.info
+        && step.next_obs() == obs
+        && out.final_obs.as_ref() == step.reset_obs.as_ref().map(|_| &s.obs)
+}
+
+// Stepping into the caller's buffers gives the numbers the allocating steps give, ended
+// episodes included (their final observation in `final_obs`, the reset one in the buffer), on
+// any thread count.
+#[test]
+fn stepping_in_place_matches_stepping_with_new_observations() {
+    let track = ring_track(8.0, 3.0);
+    let make = |threads| training_envs(&track, 3, threads);
+    let weave = || weavers(3, 2.0);
+    for threads in [1, 2] {
+        let (mut a, mut b) = (make(threads), make(threads));
+        let (mut pa, mut pb) = (weave(), weave());
+        let mut obs_a = a.reset(5);
+        let mut obs_b = b.reset(5);
+        let mut out = vec![VecOutcome::default(); 3];
+        let mut ended = 0;
+        for k in 0..300 {
+            let steps = if k % 2 == 0 {
+                b.step_with_into(&mut pb, &mut obs_b, &mut out).unwrap();
+                a.step_with(&mut pa, &obs_a).unwrap()
+            } else {
+                // The same actions chosen on the caller, through `step` and `step_into`.
+                let actions: Vec<_> = pa.iter_mut().zip(&obs_a).map(|(p, o)| p.act(o)).collect();
+                for p in &mut pb {
+                    p.k += 1;
+                }
+                b.step_into(&actions, &mut obs_b, &mut out).unwrap();
+                a.step(&actions).unwrap()
+            };
+            for (i, step) in steps.iter().enumerate() {
+                assert!(same_step(step, &obs_b[i], &out[i]), "step {k}, env {i}");
+                ended += usize::from(step.step.done());
+            }
+            obs_a = steps.into_iter().map(VecStep::into_next_obs).collect();
+        }
+        assert!(
+            ended >= 2,
+            "{ended} episodes ended: the reset path is not exercised"
+        );
+        // A non-finite action is that environment's error; the others have stepped.
+        let before = obs_b.clone();
+        let e = b.step_into(
+            &[[0.5, 0.0], [f32::NAN, 0.0], [0.5, 0.0]],
+            &mut obs_b,
+            &mut out,
+        );
+        assert!(
+            matches!(e, Err(SimError::NonFiniteAction { index: 0, .. })),
+            "{e:?}"
+        );
+        assert_eq!(obs_b[1], before[1]);
+        assert_ne!(obs_b[0], before[0]);
+        assert_ne!(obs_b[2], before[2]);
+        assert!(matches!(
+            b.step_with_into(&mut pb, &mut obs_b, &mut out[..2]),
+            Err(SimError::ActionCount {
+                expected: 3,
+                got: 2
             })
         ));
     }

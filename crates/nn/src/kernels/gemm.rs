@@ -79,8 +79,60 @@ pub fn gemm(
     } else {
         Accum::Replace
     };
-    matmul(cm, beta, am, bm, 1.0f32, par);
+    split_product(cm, beta, am, bm, par.degree());
     super::vzeroupper::clear_upper_state();
+}
+
+/// Rows (or columns) of `C` per part are a multiple of this: whole register blocks of faer's
+/// micro-kernels.
+const SPLIT_ALIGN: usize = 16;
+
+/// `C = [C +] A·B` with `C` split into `parts` blocks of rows (or of columns, when it is wider
+/// than tall), each a sequential faer product on [`crate::threads::run_parts`]'s helpers. The
+/// blocks depend only on the shape and `parts`, so the result does too.
+fn split_product(
+    c: MatMut<'_, f32>,
+    beta: Accum,
+    a: MatRef<'_, f32>,
+    b: MatRef<'_, f32>,
+    parts: usize,
+) {
+    let (m, n) = (c.nrows(), c.ncols());
+    let by_rows = m >= n;
+    let len = if by_rows { m } else { n };
+    let per = len.div_ceil(parts.max(1)).next_multiple_of(SPLIT_ALIGN);
+    if parts <= 1 || per >= len {
+        matmul(c, beta, a, b, 1.0f32, Par::Seq);
+        return;
+    }
+    let mut blocks = Vec::with_capacity(len.div_ceil(per));
+    let mut rest = c;
+    let mut start = 0;
+    while start < len {
+        let size = per.min(len - start);
+        let (head, tail) = if by_rows {
+            rest.split_at_row_mut(size)
+        } else {
+            rest.split_at_col_mut(size)
+        };
+        let (a, b) = if by_rows {
+            (a.subrows(start, size), b)
+        } else {
+            (a, b.subcols(start, size))
+        };
+        blocks.push(std::sync::Mutex::new(Some((head, a, b))));
+        rest = tail;
+        start += size;
+    }
+    crate::threads::run_parts(blocks.len(), &|part| {
+        let taken = blocks[part]
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .take();
+        if let Some((c, a, b)) = taken {
+            matmul(c, beta, a, b, 1.0f32, Par::Seq);
+        }
+    });
 }
 
 /// `c[j] (+)= Σ_p a[p]·b[j·k + p]` for `j < c.len()`: `n` dot products. Returns false (and
@@ -235,6 +287,40 @@ mod tests {
                         (x - base - w).abs() < 1e-4 * w.abs().max(1.0),
                         "k {k} n {n}"
                     );
+                }
+            }
+        }
+    }
+
+    // Products split over the helpers: tall ones by rows, wide ones by columns, with parts that
+    // do not divide the size (and more parts than blocks), every transpose, both accumulations.
+    #[test]
+    fn split_products_match_naive() {
+        crate::compute::with_compute(crate::Compute::F32, split_products_f32);
+    }
+
+    fn split_products_f32() {
+        for (m, k, n) in [(70, 9, 5), (5, 9, 70), (33, 17, 33), (17, 3, 16)] {
+            let a: Vec<f32> = (0..m * k).map(|i| (i as f32 * 0.37).sin()).collect();
+            let b: Vec<f32> = (0..k * n).map(|i| (i as f32 * 0.11).cos()).collect();
+            let want = naive(&a, &b, m, k, n);
+            let (at, bt) = (transpose(&a, m, k), transpose(&b, k, n));
+            for parts in [2, 3, 8] {
+                for (aa, ta) in [(&a, Trans::No), (&at, Trans::Yes)] {
+                    for (bb, tb) in [(&b, Trans::No), (&bt, Trans::Yes)] {
+                        for accumulate in [false, true] {
+                            let mut c = vec![1.0; m * n];
+                            let par = Par::rayon(parts);
+                            gemm(&mut c, aa, ta, bb, tb, m, k, n, accumulate, par);
+                            let base = if accumulate { 1.0 } else { 0.0 };
+                            for (x, w) in c.iter().zip(&want) {
+                                assert!(
+                                    (x - base - w).abs() < 1e-5,
+                                    "{m}x{k}x{n} in {parts} parts, {ta:?} {tb:?}"
+                                );
+                            }
+                        }
+                    }
                 }
             }
         }

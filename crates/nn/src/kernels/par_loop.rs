@@ -4,9 +4,9 @@
 //! whatever the scheduling; with element-independent work the result is identical for any thread
 //! count.
 
+use std::sync::{Mutex, PoisonError};
+
 use super::simd::widest;
-use super::vzeroupper::clear_upper_state;
-use rayon::prelude::*;
 
 /// Below this many elements loops run on the calling thread.
 pub const PAR_MIN: usize = 1 << 16;
@@ -21,15 +21,26 @@ pub fn fill_indexed(out: &mut [f32], f: impl Fn(usize, &mut [f32]) + Sync) {
             || f(0, out),
         );
     } else {
-        out.par_chunks_mut(CHUNK)
-            .enumerate()
-            .for_each(|(c, chunk)| {
-                clear_upper_state();
-                widest(
-                    #[inline(always)]
-                    || f(c * CHUNK, chunk),
-                )
-            });
+        // Whole chunks per part: each element is computed by the same code on any split.
+        let n = out.len();
+        let parts = crate::threads::threads().min(n.div_ceil(CHUNK));
+        let per = n.div_ceil(CHUNK).div_ceil(parts) * CHUNK;
+        let slots: Vec<Mutex<Option<&mut [f32]>>> =
+            out.chunks_mut(per).map(|c| Mutex::new(Some(c))).collect();
+        crate::threads::run_parts(slots.len(), &|part| {
+            let taken = slots[part]
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .take();
+            if let Some(part_out) = taken {
+                for (c, chunk) in part_out.chunks_mut(CHUNK).enumerate() {
+                    widest(
+                        #[inline(always)]
+                        || f(part * per + c * CHUNK, chunk),
+                    )
+                }
+            }
+        });
     }
 }
 
@@ -106,11 +117,24 @@ pub fn split_items<R: Send>(
         rest = tail;
         start = end;
     }
-    parts
-        .into_par_iter()
-        .map(|(r, o)| {
-            clear_upper_state();
-            crate::compute::with_compute(mode, || f(r, o))
+    let slots: Vec<_> = parts.into_iter().map(|p| Mutex::new(Some(p))).collect();
+    let results: Vec<Mutex<Option<R>>> = slots.iter().map(|_| Mutex::new(None)).collect();
+    crate::threads::run_parts(slots.len(), &|part| {
+        let taken = slots[part]
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take();
+        if let Some((r, o)) = taken {
+            let result = crate::compute::with_compute(mode, || f(r, o));
+            *results[part].lock().unwrap_or_else(PoisonError::into_inner) = Some(result);
+        }
+    });
+    results
+        .into_iter()
+        .map(|r| {
+            r.into_inner()
+                .unwrap_or_else(PoisonError::into_inner)
+                .expect("every part ran")
         })
         .collect()
 }

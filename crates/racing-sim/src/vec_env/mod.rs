@@ -1,13 +1,11 @@
 //! Several environments stepped in parallel, one contiguous part per thread, with automatic
 //! reset.
 
-mod team;
-
 use std::sync::Arc;
 
-pub use team::{Team, SPIN_BEFORE_PARK};
+pub use spin_team::{Team, SPIN_BEFORE_PARK};
 
-use crate::env::{Action, Obs, RacingEnv, Step};
+use crate::env::{Action, Obs, Outcome, RacingEnv, Step};
 use crate::params::{EnvParams, EpisodeMode};
 use crate::policy::Policy;
 use crate::track::Track;
@@ -34,6 +32,16 @@ impl VecStep {
     pub fn into_next_obs(self) -> Obs {
         self.reset_obs.unwrap_or(self.step.obs)
     }
+}
+
+/// The result of stepping one member of a [`VecEnv`] in place ([`VecEnv::step_with_into`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VecOutcome {
+    /// The step without its observation.
+    pub outcome: Outcome,
+    /// When the step ended the episode, that episode's final observation; the caller's
+    /// observation buffer then holds the first observation of the next one.
+    pub final_obs: Option<Obs>,
 }
 
 /// `n` environments on one track sharing the wall geometry, stepped in parallel.
@@ -132,6 +140,43 @@ impl VecEnv {
         self.step_parts(policies, |p, i| p.act(&obs[i]))
     }
 
+    /// [`VecEnv::step`] in place: environment `i` steps with `actions[i]`, `obs[i]` is
+    /// overwritten with the observation to act on next and `out[i]` gets the rest of the step,
+    /// as [`VecEnv::step_with_into`] describes.
+    ///
+    /// # Errors
+    /// As [`VecEnv::step_with_into`].
+    pub fn step_into(
+        &mut self,
+        actions: &[Action],
+        obs: &mut [Obs],
+        out: &mut [VecOutcome],
+    ) -> Result<(), SimError> {
+        self.check_len(actions.len())?;
+        let mut actions = actions.to_vec();
+        self.step_parts_into(&mut actions, obs, out, |&mut a, _| a)
+    }
+
+    /// [`VecEnv::step_with`] in place: policy `i` acts on `obs[i]`, which is then overwritten
+    /// with the observation to act on next (the reset observation when the episode ended, whose
+    /// final observation goes to `out[i].final_obs`), and `out[i]` gets the rest of the step.
+    /// The scans stay in the caller's buffers instead of being allocated on the environments'
+    /// threads and freed on the caller's, which is what keeps two threads near twice one
+    /// (docs/racing-sim.md, "`VecEnv` on two threads"). The same numbers as `step_with`.
+    ///
+    /// # Errors
+    /// [`SimError::ActionCount`] when a slice's length is not [`VecEnv::len`]; otherwise the
+    /// first environment's error (a non-finite action), after every environment has stepped.
+    pub fn step_with_into<P: Policy + Send>(
+        &mut self,
+        policies: &mut [P],
+        obs: &mut [Obs],
+        out: &mut [VecOutcome],
+    ) -> Result<(), SimError> {
+        self.check_len(policies.len())?;
+        self.step_parts_into(policies, obs, out, |p, obs| p.act(obs))
+    }
+
     fn check_len(&self, got: usize) -> Result<(), SimError> {
         if got != self.envs.len() {
             return Err(SimError::ActionCount {
@@ -156,6 +201,40 @@ impl VecEnv {
         })
         .into_iter()
         .collect()
+    }
+
+    /// Steps environment `i` with `act(&mut inputs[i], &obs[i])` into `obs[i]` and `out[i]`,
+    /// resetting it when its episode ends.
+    fn step_parts_into<T: Send>(
+        &mut self,
+        inputs: &mut [T],
+        obs: &mut [Obs],
+        out: &mut [VecOutcome],
+        act: impl Fn(&mut T, &Obs) -> Action + Sync,
+    ) -> Result<(), SimError> {
+        self.check_len(obs.len())?;
+        self.check_len(out.len())?;
+        let mut jobs: Vec<_> = self
+            .envs
+            .iter_mut()
+            .zip(inputs)
+            .zip(obs)
+            .zip(out)
+            .map(|(((env, input), obs), out)| (env, input, obs, out, Ok(())))
+            .collect();
+        self.team.for_each_chunk(&mut jobs, |_, chunk| {
+            for (env, input, obs, out, result) in chunk.iter_mut() {
+                let action = act(input, obs);
+                *result = env.step_into(action, obs, &mut out.outcome);
+                if result.is_ok() {
+                    out.final_obs = out
+                        .outcome
+                        .done()
+                        .then(|| std::mem::replace(*obs, env.reset(None)));
+                }
+            }
+        });
+        jobs.into_iter().try_for_each(|job| job.4)
     }
 
     /// `f(&mut envs[i], &mut inputs[i], i)` for every environment, in contiguous parts, one per

@@ -1,12 +1,16 @@
-//! Helper threads that stay awake between vector steps (used by [`super::VecEnv`] and by the
-//! Python package's batched environments).
+//! Helper threads that stay awake between jobs: used by racing-sim's `VecEnv`, the Python
+//! package's batched environments and the parallel kernels of `nn`.
 //!
 //! An agent step of one environment takes about 35 µs, the same order as waking a sleeping thread
-//! on a virtual machine. A work-stealing pool (rayon) that parks its workers between steps hands
+//! on a virtual machine (a `rayon::join` after 1–5 ms of idling took 55–90 µs on the 2-core
+//! development VM). A work-stealing pool (rayon) that parks its workers between steps hands
 //! the second half of a step to a thread that is still waking up, and the caller, done with its
-//! own half, steals it back: two threads stepped 2 environments at 0.8× one thread. Each helper
-//! here owns a fixed part of every step and spins for the next one for [`SPIN_BEFORE_PARK`]
-//! before it parks, so back-to-back steps never wait for a wake-up.
+//! own half, steals it back: two threads stepped 2 environments at 0.8× one thread, and faer's
+//! rayon-parallel GEMM ran a 256×200×200 product of an imagination step at 1.1–1.2× the time of
+//! one thread. Each helper here owns a fixed part of every job and spins for the next one (for
+//! [`SPIN_BEFORE_PARK`] unless [`Team::with_spin`] says otherwise) before it parks, so
+//! back-to-back jobs never wait for a wake-up. While it spins it yields its core every 64 spins,
+//! so that a thread with real work (more runnable threads than cores) is not held up by it.
 //!
 //! A job is the caller's closure, called with the part index (0 on the caller, `k` on helper
 //! `k − 1`). It is shared with the helpers as a lifetime-erased reference; [`Team::run`] does not
@@ -19,8 +23,8 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-/// How long an idle helper spins for the next step before it parks. Longer than the gap between
-/// the steps of a tight loop (the caller collecting observations, a small policy), short enough
+/// How long an idle helper spins for the next job before it parks, by default. Longer than the
+/// gap between the steps of a tight loop (the caller collecting observations, a small policy), short enough
 /// that a caller busy with something else (a gradient update) loses little of the helper's core.
 pub const SPIN_BEFORE_PARK: Duration = Duration::from_micros(200);
 
@@ -46,6 +50,8 @@ struct HelperState {
 }
 
 struct Shared {
+    /// How long an idle helper spins before it parks.
+    spin: Duration,
     /// Incremented once per published job.
     generation: AtomicU64,
     stop: AtomicBool,
@@ -67,12 +73,23 @@ pub struct Team {
 }
 
 impl Team {
-    /// Starts `helpers` threads (none for a team of one).
+    /// Starts `helpers` threads (none for a team of one) named `vec-env-1`, `vec-env-2`, …,
+    /// which spin for [`SPIN_BEFORE_PARK`] between jobs.
     ///
     /// # Errors
     /// When the operating system cannot start a thread.
     pub fn new(helpers: usize) -> std::io::Result<Self> {
+        Self::with_spin(helpers, SPIN_BEFORE_PARK, "vec-env")
+    }
+
+    /// Starts `helpers` threads named `{name}-1`, `{name}-2`, … that spin for `spin` between jobs
+    /// before they park.
+    ///
+    /// # Errors
+    /// When the operating system cannot start a thread.
+    pub fn with_spin(helpers: usize, spin: Duration, name: &str) -> std::io::Result<Self> {
         let shared = Arc::new(Shared {
+            spin,
             generation: AtomicU64::new(0),
             stop: AtomicBool::new(false),
             job: UnsafeCell::new(None),
@@ -82,7 +99,7 @@ impl Team {
             .map(|index| {
                 let shared = shared.clone();
                 std::thread::Builder::new()
-                    .name(format!("vec-env-{}", index + 1))
+                    .name(format!("{name}-{}", index + 1))
                     .spawn(move || helper_loop(&shared, index))
             })
             .collect::<std::io::Result<Vec<_>>>()?;
@@ -135,7 +152,7 @@ impl Team {
             .iter()
             .any(|h| h.panicked.swap(false, Ordering::Relaxed))
         {
-            panic!("a VecEnv helper thread panicked while stepping its environments");
+            panic!("a helper thread of a spin_team::Team panicked while running its part of a job");
         }
     }
 }
@@ -236,7 +253,12 @@ fn wait_for_work(shared: &Shared, me: &HelperState, seen: u64) -> u64 {
             return generation;
         }
         spins = spins.wrapping_add(1);
-        if spins.is_multiple_of(SPINS_PER_CLOCK_READ) && start.elapsed() > SPIN_BEFORE_PARK {
+        if spins.is_multiple_of(SPINS_PER_CLOCK_READ) {
+            // A thread with real work waiting for this core (more runnable threads than cores)
+            // gets it; with none, this returns at once.
+            std::thread::yield_now();
+        }
+        if spins.is_multiple_of(SPINS_PER_CLOCK_READ) && start.elapsed() > shared.spin {
             me.sleeping.store(true, Ordering::SeqCst);
             while shared.generation.load(Ordering::SeqCst) == seen {
                 std::thread::park();
