@@ -13,7 +13,7 @@
 //! threads").
 
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Mutex, TryLockError};
+use std::sync::{Mutex, PoisonError, TryLockError};
 use std::time::Duration;
 
 use faer::Par;
@@ -113,6 +113,39 @@ pub(crate) fn run_parts(parts: usize, f: &(dyn Fn(usize) + Sync)) {
             crate::compute::with_compute(mode, || f(part));
         }
     });
+}
+
+/// `f(k, items[k])` for every item, each on its own part of [`run_parts`] (so `items` holds at
+/// most one item per thread), returning the results in item order.
+///
+/// # Panics
+/// As [`run_parts`].
+pub(crate) fn map_parts<T: Send, R: Send>(
+    items: Vec<T>,
+    f: impl Fn(usize, T) -> R + Sync,
+) -> Vec<R> {
+    // Each part takes its item out of its slot and puts its result into another: every slot is
+    // locked once, never contended.
+    let slots: Vec<Mutex<Option<T>>> = items.into_iter().map(|t| Mutex::new(Some(t))).collect();
+    let results: Vec<Mutex<Option<R>>> = slots.iter().map(|_| Mutex::new(None)).collect();
+    run_parts(slots.len(), &|part| {
+        let item = slots[part]
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take();
+        if let Some(item) = item {
+            let result = f(part, item);
+            *results[part].lock().unwrap_or_else(PoisonError::into_inner) = Some(result);
+        }
+    });
+    results
+        .into_iter()
+        .map(|r| {
+            r.into_inner()
+                .unwrap_or_else(PoisonError::into_inner)
+                .expect("every part ran")
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -120,18 +120,12 @@ fn split_product(
         } else {
             (a, b.subcols(start, size))
         };
-        blocks.push(std::sync::Mutex::new(Some((head, a, b))));
+        blocks.push((head, a, b));
         rest = tail;
         start += size;
     }
-    crate::threads::run_parts(blocks.len(), &|part| {
-        let taken = blocks[part]
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .take();
-        if let Some((c, a, b)) = taken {
-            matmul(c, beta, a, b, 1.0f32, Par::Seq);
-        }
+    crate::threads::map_parts(blocks, |_, (c, a, b)| {
+        matmul(c, beta, a, b, 1.0f32, Par::Seq)
     });
 }
 

@@ -4,8 +4,6 @@
 //! whatever the scheduling; with element-independent work the result is identical for any thread
 //! count.
 
-use std::sync::{Mutex, PoisonError};
-
 use super::simd::widest;
 
 /// Below this many elements loops run on the calling thread.
@@ -25,20 +23,12 @@ pub fn fill_indexed(out: &mut [f32], f: impl Fn(usize, &mut [f32]) + Sync) {
         let n = out.len();
         let parts = crate::threads::threads().min(n.div_ceil(CHUNK));
         let per = n.div_ceil(CHUNK).div_ceil(parts) * CHUNK;
-        let slots: Vec<Mutex<Option<&mut [f32]>>> =
-            out.chunks_mut(per).map(|c| Mutex::new(Some(c))).collect();
-        crate::threads::run_parts(slots.len(), &|part| {
-            let taken = slots[part]
-                .lock()
-                .unwrap_or_else(PoisonError::into_inner)
-                .take();
-            if let Some(part_out) = taken {
-                for (c, chunk) in part_out.chunks_mut(CHUNK).enumerate() {
-                    widest(
-                        #[inline(always)]
-                        || f(part * per + c * CHUNK, chunk),
-                    )
-                }
+        crate::threads::map_parts(out.chunks_mut(per).collect(), |part, part_out| {
+            for (c, chunk) in part_out.chunks_mut(CHUNK).enumerate() {
+                widest(
+                    #[inline(always)]
+                    || f(part * per + c * CHUNK, chunk),
+                )
             }
         });
     }
@@ -100,8 +90,6 @@ pub fn split_items<R: Send>(
     if workers == 1 {
         return vec![f(0..n_items, out)];
     }
-    // Workers run their products in the caller's compute mode.
-    let mode = crate::compute::requested();
     let mut parts: Vec<(std::ops::Range<usize>, &mut [f32])> = Vec::with_capacity(workers);
     let mut rest = out;
     let mut start = 0;
@@ -117,24 +105,6 @@ pub fn split_items<R: Send>(
         rest = tail;
         start = end;
     }
-    let slots: Vec<_> = parts.into_iter().map(|p| Mutex::new(Some(p))).collect();
-    let results: Vec<Mutex<Option<R>>> = slots.iter().map(|_| Mutex::new(None)).collect();
-    crate::threads::run_parts(slots.len(), &|part| {
-        let taken = slots[part]
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .take();
-        if let Some((r, o)) = taken {
-            let result = crate::compute::with_compute(mode, || f(r, o));
-            *results[part].lock().unwrap_or_else(PoisonError::into_inner) = Some(result);
-        }
-    });
-    results
-        .into_iter()
-        .map(|r| {
-            r.into_inner()
-                .unwrap_or_else(PoisonError::into_inner)
-                .expect("every part ran")
-        })
-        .collect()
+    // The helpers run their parts in the caller's compute mode (`run_parts`).
+    crate::threads::map_parts(parts, |_, (r, o)| f(r, o))
 }
