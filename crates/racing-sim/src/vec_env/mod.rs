@@ -214,27 +214,17 @@ impl VecEnv {
     ) -> Result<(), SimError> {
         self.check_len(obs.len())?;
         self.check_len(out.len())?;
-        let mut jobs: Vec<_> = self
-            .envs
-            .iter_mut()
-            .zip(inputs)
-            .zip(obs)
-            .zip(out)
-            .map(|(((env, input), obs), out)| (env, input, obs, out, Ok(())))
-            .collect();
-        self.team.for_each_chunk(&mut jobs, |_, chunk| {
-            for (env, input, obs, out, result) in chunk.iter_mut() {
-                let action = act(input, obs);
-                *result = env.step_into(action, obs, &mut out.outcome);
-                if result.is_ok() {
-                    out.final_obs = out
-                        .outcome
-                        .done()
-                        .then(|| std::mem::replace(*obs, env.reset(None)));
-                }
-            }
-        });
-        jobs.into_iter().try_for_each(|job| job.4)
+        let mut buffers: Vec<_> = inputs.iter_mut().zip(obs).zip(out).collect();
+        self.map_parts(&mut buffers, |env, ((input, obs), out), _| {
+            env.step_into(act(input, obs), obs, &mut out.outcome)?;
+            out.final_obs = out
+                .outcome
+                .done()
+                .then(|| std::mem::replace(&mut **obs, env.reset(None)));
+            Ok(())
+        })
+        .into_iter()
+        .collect()
     }
 
     /// `f(&mut envs[i], &mut inputs[i], i)` for every environment, in contiguous parts, one per
