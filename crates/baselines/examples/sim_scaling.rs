@@ -10,8 +10,8 @@
 //! its observations are allocated there and freed by the caller, as with `VecEnv::step_with`),
 //! and `into` (`VecEnv::step_with_into`: the observations stay in the caller's buffers). Every
 //! round runs the reference (`own`, one thread) right before each configuration; prints agent
-//! steps/s and the ratio to the reference, medians of `ROUNDS` (5) rounds (docs/racing-sim.md, "`VecEnv` on
-//! two threads").
+//! steps/s and the ratio to the reference, medians of `ROUNDS` (5) rounds (docs/racing-sim.md,
+//! "`VecEnv` on two threads").
 //!
 //! ```sh
 //! cargo run --release -p baselines --example sim_scaling -- [TRACK] [VARIANT,...] [ROUNDS]

@@ -28,14 +28,7 @@ fn mxcsr() -> u32 {
 /// Sets flush-to-zero and denormals-are-zero on the calling thread.
 fn set_on_this_thread() {
     #[cfg(target_arch = "x86_64")]
-    {
-        let csr = mxcsr() | FTZ_DAZ;
-        // SAFETY: ldmxcsr writes the thread's SSE control register; setting FTZ and DAZ changes
-        // only how subnormal values are treated.
-        unsafe {
-            std::arch::asm!("ldmxcsr [{p}]", p = in(reg) &csr, options(nostack, readonly, preserves_flags));
-        }
-    }
+    set_fp_environment(mxcsr() | FTZ_DAZ);
 }
 
 /// The calling thread's floating-point environment (the MXCSR on x86-64, 0 elsewhere), for
@@ -53,9 +46,10 @@ pub(crate) fn fp_environment() -> u32 {
 pub(crate) fn set_fp_environment(env: u32) {
     #[cfg(target_arch = "x86_64")]
     if mxcsr() != env {
-        // SAFETY: ldmxcsr writes the thread's SSE control register with a value another thread
-        // of this process had; only rounding and subnormal handling follow from it (the status
-        // flags in it are sticky records, not traps).
+        // SAFETY: ldmxcsr writes the thread's SSE control register. `env` is a value read from
+        // a thread's MXCSR (another thread of this process, or this one's with FTZ and DAZ
+        // added), so no reserved bit is set; only rounding and subnormal handling follow from
+        // it (its status flags are sticky records, not traps).
         unsafe {
             std::arch::asm!("ldmxcsr [{p}]", p = in(reg) &env, options(nostack, readonly, preserves_flags));
         }

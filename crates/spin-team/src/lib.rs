@@ -24,8 +24,9 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// How long an idle helper spins for the next job before it parks, by default. Longer than the
-/// gap between the steps of a tight loop (the caller collecting observations, a small policy), short enough
-/// that a caller busy with something else (a gradient update) loses little of the helper's core.
+/// gap between the steps of a tight loop (the caller collecting observations, a small policy),
+/// short enough that a caller busy with something else (a gradient update) loses little of the
+/// helper's core.
 pub const SPIN_BEFORE_PARK: Duration = Duration::from_micros(200);
 
 /// How long the caller spins for a helper to finish before it yields its core between checks
