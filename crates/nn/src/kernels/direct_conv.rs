@@ -376,33 +376,15 @@ impl Scatter {
                         while ox < g.ow {
                             let o = oy * g.ow + ox;
                             let base = oy * row_step + ox * col_step;
-                            if ox + 1 < g.ow {
-                                let go = &gy[o * c_o..][..2 * c_o];
-                                scatter_group::<2>(
-                                    go,
-                                    c_o,
-                                    w,
-                                    w_row,
-                                    x_off,
-                                    lanes,
-                                    col_step,
-                                    &mut x[base..],
-                                );
-                                ox += 2;
+                            let pixels = if ox + 1 < g.ow { 2 } else { 1 };
+                            let go = &gy[o * c_o..][..pixels * c_o];
+                            let xs = &mut x[base..];
+                            if pixels == 2 {
+                                scatter_group::<2>(go, c_o, w, w_row, x_off, lanes, col_step, xs);
                             } else {
-                                let go = &gy[o * c_o..][..c_o];
-                                scatter_group::<1>(
-                                    go,
-                                    c_o,
-                                    w,
-                                    w_row,
-                                    x_off,
-                                    lanes,
-                                    col_step,
-                                    &mut x[base..],
-                                );
-                                ox += 1;
+                                scatter_group::<1>(go, c_o, w, w_row, x_off, lanes, col_step, xs);
                             }
+                            ox += pixels;
                         }
                     }
                 }
