@@ -173,22 +173,21 @@ fn sim(args: &[String]) -> anyhow::Result<()> {
                     let one = one_core_round()?;
                     let t = Instant::now();
                     for _ in 0..iters {
-                        match mode {
-                            "step" => {
-                                let actions: Vec<_> = drivers
-                                    .iter_mut()
-                                    .zip(&obs)
-                                    .map(|(d, o)| d.act(o))
-                                    .collect();
-                                let steps = venv.step(&actions)?;
-                                obs = steps.into_iter().map(VecStep::into_next_obs).collect();
-                            }
-                            "step_with" => {
-                                let steps = venv.step_with(&mut drivers, &obs)?;
-                                obs = steps.into_iter().map(VecStep::into_next_obs).collect();
-                            }
-                            _ => venv.step_with_into(&mut drivers, &mut obs, &mut out)?,
+                        if mode == "step_with_into" {
+                            venv.step_with_into(&mut drivers, &mut obs, &mut out)?;
+                            continue;
                         }
+                        let steps = if mode == "step" {
+                            let actions: Vec<_> = drivers
+                                .iter_mut()
+                                .zip(&obs)
+                                .map(|(d, o)| d.act(o))
+                                .collect();
+                            venv.step(&actions)?
+                        } else {
+                            venv.step_with(&mut drivers, &obs)?
+                        };
+                        obs = steps.into_iter().map(VecStep::into_next_obs).collect();
                     }
                     let rate = (iters * n) as f64 / t.elapsed().as_secs_f64();
                     rates.push(rate);
