@@ -210,12 +210,13 @@ impl Decoder {
     /// # Shapes
     /// `output: [N, L]`, `target: [N, L]` → `[N]`.
     pub fn log_prob<'t>(&self, output: Var<'t>, target: &Tensor) -> Var<'t> {
-        let x = output.tape().constant(target.clone());
+        let x = || output.tape().constant(target.clone());
         match self {
-            Decoder::Vector { symlog: false, .. } => unit_normal_log_prob(output, x),
-            Decoder::Vector { symlog: true, .. } => -(output - x.symlog()).square().sum_axis(1),
-            // x·l − softplus(l): the Bernoulli log-likelihood, also for soft targets in [0, 1].
-            Decoder::Image { .. } => (x * output - output.softplus()).sum_axis(1),
+            Decoder::Vector { symlog: false, .. } => unit_normal_log_prob(output, x()),
+            Decoder::Vector { symlog: true, .. } => -(output - x().symlog()).square().sum_axis(1),
+            // Σ x·l − softplus(l): the Bernoulli log-likelihood, also for soft targets in
+            // [0, 1], as one op (the frame is the update's largest tensor).
+            Decoder::Image { .. } => output.bernoulli_row_log_prob(target),
         }
     }
 }

@@ -7,6 +7,7 @@ use std::time::Instant;
 use nn::{tape, Tensor};
 
 fn main() {
+    nn::reuse_freed_memory();
     for n in [7_680, 1 << 20] {
         let x = Tensor::from_vec(
             (0..n).map(|i| ((i % 1000) as f32 - 500.0) * 0.01).collect(),

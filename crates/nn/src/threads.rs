@@ -23,8 +23,10 @@ static THREADS: AtomicUsize = AtomicUsize::new(0);
 
 /// Sets the number of threads used by the crate's kernels; `0` means "all rayon threads".
 ///
-/// Kernels run on the current rayon pool (the global one unless the caller is inside
-/// `ThreadPool::install`), so a count above that pool's size gives no extra speed.
+/// The f32 products and the parallel loops split into that many parts on [`run_parts`]'s
+/// helpers; the bf16 products, Adam and the tape's parameter-gradient sums run on the current
+/// rayon pool (the global one unless the caller is inside `ThreadPool::install`), where a count
+/// above that pool's size gives them no extra speed.
 pub fn set_threads(n: usize) {
     THREADS.store(n, Ordering::Relaxed);
 }

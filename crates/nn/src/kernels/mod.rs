@@ -9,6 +9,7 @@ pub mod gemm;
 pub(crate) mod gemm_bf16;
 pub mod im2col;
 pub mod par_loop;
+pub mod row_sums;
 pub mod simd;
 #[cfg(test)]
 mod test_support;

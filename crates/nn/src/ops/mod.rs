@@ -8,6 +8,7 @@ pub mod unary;
 pub mod abs;
 pub mod add;
 pub mod affine;
+pub mod bernoulli_rows;
 pub mod clamp;
 pub mod concat;
 pub mod concat_rows;

@@ -21,6 +21,10 @@ pub(crate) fn split_at_axis(op: &str, s: Shape, axis: usize) -> (usize, usize, u
 
 /// Sums `x` along `axis` of its `[outer, d, inner]` view.
 pub(crate) fn sum_axis_data(x: &[f32], outer: usize, d: usize, inner: usize) -> Vec<f32> {
+    if inner == 1 {
+        // The same additions in the same order, several rows side by side.
+        return crate::kernels::row_sums::row_sums(x, outer, d);
+    }
     let mut out = vec![0.0f32; outer * inner];
     for o in 0..outer {
         let dst = &mut out[o * inner..(o + 1) * inner];
