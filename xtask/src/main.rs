@@ -31,7 +31,7 @@ tasks:
                                                 every classical controller on the three tracks (40 s, grid start)
   params [--cell gru|ls3c] [--latent gaussian|categorical] [--obs lidar|image] [--json]
                                                 parameter count of every RSSM module
-  table5 [--tracks NAME|PATH,...] [--budget STEPS] [--only classical] [--episodes N] [--out-dir DIR] [--ablate-dir DIR]
+  table5 [--tracks NAME|PATH,...] [--budget STEPS] [--only FAMILIES] [--episodes N] [--out-dir DIR] [--ablate-dir DIR]
          [--runs-dir DIR] [--model-free-dir DIR] [--train-dir DIR] [--jobs N] [--threads N] [--reference] [--dry-run]
                                                 Table 5: the paper's numbers beside ours
   ablate [--tracks NAME|PATH,...] [--only FILTER] [--budget STEPS] [--seeds N] [--config cpu|paper|PATH] [--jobs N]

@@ -11,8 +11,9 @@
 //!
 //! Flags: `--tracks NAME|PATH,...` (default the paper's three; any shipped name or user map, see
 //! `racing_track::TrackSource`, with `--start X,Y,YAW` for a ROS map; the paper's numbers appear in
-//! the columns of its tracks), `--budget STEPS` (trains the Dreamer-family rows of the families
-//! run, `dreamer` and `proposed`, at that many agent steps first: [`crate::table5_train`], with
+//! the columns of its tracks), `--budget STEPS` (trains the learned rows of the families run,
+//! `dreamer`, `proposed` and `model-free`, at that many agent steps first:
+//! [`crate::table5_train`], with
 //! `--train-dir DIR` (default `runs/table5`), `--jobs N`, `--threads N` per run (default 1 and 1),
 //! `--reference` (the reference presets instead of the `-cpu` ones) and `--dry-run` (print the
 //! runs, train nothing, write nothing)), `--only FAMILIES` (comma list of
@@ -132,8 +133,9 @@ fn paper_rows(tracks: &[String]) -> anyhow::Result<Vec<Row>> {
     Ok(rows)
 }
 
-/// With `--budget`, trains the Dreamer-family rows `only` asks for (`dreamer`, `proposed`) on
-/// `tracks` ([`crate::table5_train`]) and returns where their runs are; with `--dry-run` only
+/// With `--budget`, trains the learned rows `only` asks for (`dreamer`, `proposed`,
+/// `model-free`) on `tracks` ([`crate::table5_train`]) and returns where their runs are; with
+/// `--dry-run` only
 /// prints their command lines. `None` when nothing is to be trained.
 fn train_learned_rows(
     flags: &Flags,
@@ -341,7 +343,8 @@ struct LearnedDirs {
 /// The learned methods' curves on `tracks`: the Dreamer rows that are ablation grid points from
 /// the runs `cargo xtask ablate` made, and where no ablate run covers a cell, the newest seed-0
 /// `dreamer train` record of the method and track; the model-free rows (no ablate runs) from the
-/// newest seed-0 `model-free train` record. Steps are simulator steps of 0.01 s.
+/// newest seed-0 `model-free train` record. Records under `--train-dir` (this invocation's
+/// `--budget` runs) compete with the others by start time. Steps are simulator steps of 0.01 s.
 fn learned_curves(dirs: &LearnedDirs, tracks: &[String]) -> anyhow::Result<Vec<MethodCurves>> {
     let mut learned = crate::figure7::from_ablate(&dirs.ablate, tracks)?;
     // The rows no ablation run covers, filled from records only: DreamerV2's and V3's, the
@@ -363,13 +366,19 @@ fn learned_curves(dirs: &LearnedDirs, tracks: &[String]) -> anyhow::Result<Vec<M
                 synthetic: false,
             }),
     );
-    let mut records = newest_seed0(&dirs.dreamer, tracks, Family::Dreamer)?;
-    if let Some(trained) = &dirs.trained {
-        for r in newest_seed0(trained, tracks, Family::Dreamer)? {
-            keep_newest(&mut records, r);
+    // Each family's records directory, then the runs `--budget` trained: the newest run of a
+    // method and track wins.
+    let mut records = Vec::new();
+    for (root, family) in [
+        (&dirs.dreamer, Family::Dreamer),
+        (&dirs.model_free, Family::ModelFree),
+    ] {
+        for dir in std::iter::once(root).chain(dirs.trained.as_ref()) {
+            for r in newest_seed0(dir, tracks, family)? {
+                keep_newest(&mut records, r);
+            }
         }
     }
-    records.extend(newest_seed0(&dirs.model_free, tracks, Family::ModelFree)?);
     for m in &mut learned {
         for (t, track) in tracks.iter().enumerate() {
             if !m.curves[t].is_empty() {
@@ -596,8 +605,8 @@ fn markdown(
          built, but no run of it was found (see `cargo xtask ablate`, and `model-free train` for \
          the model-free rows). Only the paper's numbers \
          are shown for both; nothing is estimated in their place.\n\
-         - Training budget (`--budget`): {}. With a budget, the Dreamer-family rows of the \
-         families run (dreamer, proposed) are trained first, seed 0 on each track \
+         - Training budget (`--budget`): {}. With a budget, the learned rows of the families \
+         run (dreamer, proposed, model-free) are trained first, seed 0 on each track \
          (`--train-dir`); the other learned rows come from existing runs. All runs behind the \
          learned cells are listed at the end.\n\
          - Families run (`--only`): {}. Wall time of the evaluations: {wall:.1} s.\n\
@@ -792,18 +801,36 @@ mod tests {
             let text = text.replace("\"progress\":0.7", "\"progress\":0.9");
             std::fs::write(newer.join(name), text).unwrap();
         }
+        // Model-free runs that `--budget` trained compete the same way: a newer SAC run fills its
+        // row, an older PPO run does not replace the record above.
+        let trained = dirs.trained.as_ref().unwrap();
+        for (name, algo, time, progress) in [
+            ("sac-columbia-s0", "sac", 9, 0.8),
+            ("ppo-columbia-s0", "ppo", 0, 1.9),
+        ] {
+            let dir = trained.join(name);
+            std::fs::create_dir_all(&dir).unwrap();
+            for file in ["config.toml", "invocations.jsonl", "eval.jsonl"] {
+                let text = std::fs::read_to_string(run.join(file)).unwrap();
+                let text = text
+                    .replace("\"ppo\"", &format!("\"{algo}\""))
+                    .replace("\"unix_time\":1", &format!("\"unix_time\":{time}"))
+                    .replace("\"progress\":1.2", &format!("\"progress\":{progress}"));
+                std::fs::write(dir.join(file), text).unwrap();
+            }
+        }
         let tracks = vec!["austria".to_string(), "columbia".to_string()];
         let learned = learned_curves(&dirs, &tracks).unwrap();
         let mut rows = paper_rows(&tracks).unwrap();
         let sources = fill_learned(&mut rows, &learned, &tracks);
         let row = |m: &str| rows.iter().find(|r| r.method == m).unwrap();
-        let dv2 = row("dreamerv2+lidar");
-        assert_eq!(dv2.status, "trained (seed 0)");
-        let cell = dv2.ours[0].as_ref().unwrap();
-        assert_eq!(
-            (cell.step.as_str(), cell.progress.as_str()),
-            ("6000", "0.9000")
-        );
+        // "step at peak / progress at peak" of method `m` on track `t`.
+        let cell = |m: &str, t: usize| {
+            let c = row(m).ours[t].as_ref().unwrap();
+            format!("{} / {}", c.step, c.progress)
+        };
+        assert_eq!(row("dreamerv2+lidar").status, "trained (seed 0)");
+        assert_eq!(cell("dreamerv2+lidar", 0), "6000 / 0.9000");
         let dv2_source = sources
             .iter()
             .find(|s| s.method == "dreamerv2+lidar")
@@ -819,12 +846,10 @@ mod tests {
         assert_eq!(ppo.status, "trained (seed 0)");
         assert!(ppo.ours[0].is_none());
         // Action repeat 4 at 0.01 s: the peak at 1000 agent steps is 4000 simulator steps.
-        let cell = ppo.ours[1].as_ref().unwrap();
-        assert_eq!(
-            (cell.step.as_str(), cell.progress.as_str()),
-            ("4000", "1.2000")
-        );
-        for m in ["sac", "d4pg", "mpo", "proposed method"] {
+        assert_eq!(cell("ppo", 1), "4000 / 1.2000");
+        assert_eq!(row("sac").status, "trained (seed 0)");
+        assert_eq!(cell("sac", 1), "4000 / 0.8000");
+        for m in ["d4pg", "mpo", "proposed method"] {
             assert_eq!(row(m).status, "not run", "{m}");
         }
         assert_eq!(row("mbpo").status, "not implemented");
@@ -834,7 +859,17 @@ mod tests {
             .map(|s| (s.method.as_str(), s.track.as_str()))
             .collect();
         found.sort();
-        assert_eq!(found, [("dreamerv2+lidar", "austria"), ("ppo", "columbia")]);
+        assert_eq!(
+            found,
+            [
+                ("dreamerv2+lidar", "austria"),
+                ("ppo", "columbia"),
+                ("sac", "columbia")
+            ]
+        );
+        let source = |m: &str| &sources.iter().find(|s| s.method == m).unwrap().dir;
+        assert_eq!(source("ppo"), &run);
+        assert_eq!(source("sac"), &trained.join("sac-columbia-s0"));
         assert!(sources_markdown(&sources).contains("ppo-columbia-s0"));
         let ppo_curves = learned.iter().find(|m| m.method == "ppo").unwrap();
         assert_eq!(ppo_curves.style.dash, eval::plot::Dash::Dotted);

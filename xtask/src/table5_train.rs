@@ -1,37 +1,61 @@
-//! `cargo xtask table5 --budget STEPS`: trains the Dreamer-family rows of Table 5 that `--only`
-//! asks for (`dreamer`: DreamerV1, V2, V3 on lidar and lidaroccupancy; `proposed`: the proposed
-//! method) at that budget, seed 0, on each track, before the table is filled from the runs.
+//! `cargo xtask table5 --budget STEPS`: trains the learned rows of Table 5 that `--only` asks
+//! for (`dreamer`: DreamerV1, V2, V3 on lidar and lidaroccupancy; `proposed`: the proposed
+//! method; `model-free`: PPO, SAC, D4PG, MPO) at that budget, seed 0, on each track, before the
+//! table is filled from the runs.
 //!
-//! Each row is a preset plus the `--set` keys of its input, cell and divergence: the `-cpu`
-//! presets by default (an hour-scale run per row on a laptop), the reference presets (`paper`,
-//! `dreamerv2`, `dreamerv3`) with `--reference`. Runs go to `--train-dir/<row>-<track>-s0`; a
-//! finished one is skipped and an interrupted one resumed, so rerunning the command continues
-//! where it stopped. The runs are processes of the `dreamer` binary on `--jobs` workers, the
-//! local pool of `cargo xtask ablate`.
+//! A Dreamer-family row is a preset plus the `--set` keys of its input, cell and divergence: the
+//! `-cpu` presets by default (an hour-scale run per row on a laptop), the reference presets
+//! (`paper`, `dreamerv2`, `dreamerv3`) with `--reference`. A model-free row is its algorithm's
+//! preset (`ppo`, `sac`, `d4pg`, `mpo`: the paper's or the tuned hyperparameters, one size for
+//! both). Runs go to `--train-dir/<row>-<track>-s0`; a finished one is skipped and an
+//! interrupted one resumed, so rerunning the command continues where it stopped. The runs are
+//! processes of the `dreamer` or `model-free` binary on `--jobs` workers, the local pool of
+//! `cargo xtask ablate`.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 
-use crate::ablate::exec::{self, Job, Settings, State};
+use crate::ablate::exec::{self, Job, Settings, State, WorkspaceBin};
 use crate::ablate::grid::Run;
 
-/// One learned row of Table 5 as a `dreamer train` configuration.
+/// The binary that trains a row.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Trainer {
+    /// `dreamer train`, the preset plus the row's input, cell and divergence as `--set` keys.
+    Dreamer,
+    /// `model-free train`, the preset alone.
+    ModelFree,
+}
+
+impl Trainer {
+    /// The workspace binary.
+    fn bin(self) -> WorkspaceBin {
+        match self {
+            Trainer::Dreamer => exec::DREAMER,
+            Trainer::ModelFree => exec::MODEL_FREE,
+        }
+    }
+}
+
+/// One learned row of Table 5 as a training configuration.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RowRun {
     /// The Table 5 method.
     pub method: &'static str,
     /// The `--only` family that trains it.
     pub family: &'static str,
+    /// The binary that trains it.
+    pub trainer: Trainer,
     /// The laptop-sized preset.
     pub cpu_preset: &'static str,
     /// The reference-sized preset.
     pub reference_preset: &'static str,
-    /// `model.obs`.
+    /// `model.obs` (a model-free row: the LiDAR scan it observes; not passed).
     pub obs: &'static str,
-    /// `rssm.cell`.
+    /// `rssm.cell` (a model-free row: `mlp`, its networks; not passed).
     pub cell: &'static str,
-    /// `rssm.divergence`.
+    /// `rssm.divergence` (a model-free row: `none`; not passed).
     pub divergence: &'static str,
 }
 
@@ -44,6 +68,7 @@ const fn row(
     RowRun {
         method,
         family,
+        trainer: Trainer::Dreamer,
         cpu_preset,
         reference_preset,
         obs,
@@ -52,8 +77,22 @@ const fn row(
     }
 }
 
-/// Every learned Dreamer-family row of the table, in the paper's order.
-pub const ROWS: [RowRun; 7] = [
+/// A model-free row: `algo` is the method's name and its preset.
+const fn model_free(algo: &'static str) -> RowRun {
+    RowRun {
+        method: algo,
+        family: "model-free",
+        trainer: Trainer::ModelFree,
+        cpu_preset: algo,
+        reference_preset: algo,
+        obs: "lidar",
+        cell: "mlp",
+        divergence: "none",
+    }
+}
+
+/// Every learned row of the table this project builds, in the paper's order.
+pub const ROWS: [RowRun; 11] = [
     row(
         "dreamerv1+lidar",
         "dreamer",
@@ -90,6 +129,10 @@ pub const ROWS: [RowRun; 7] = [
         ("dreamerv3-cpu", "dreamerv3"),
         ("lidaroccupancy", "gru", "kl"),
     ),
+    model_free("d4pg"),
+    model_free("mpo"),
+    model_free("ppo"),
+    model_free("sac"),
     row(
         "proposed method",
         "proposed",
@@ -174,7 +217,7 @@ pub struct Trained {
 /// `threads` compute threads each. A failing run is reported and does not stop the others.
 ///
 /// # Errors
-/// When the `dreamer` binary cannot be found or built.
+/// When a binary the runs need (`dreamer`, `model-free`) cannot be found or built.
 pub fn train(
     planned: &[Planned],
     budget: u64,
@@ -184,35 +227,40 @@ pub fn train(
     if budget == 0 {
         bail!("--budget 0: a training budget must be at least one agent step");
     }
-    let bin = exec::dreamer_bin(true)?;
     let mut done = Trained {
         ran: 0,
         skipped: 0,
         failed: Vec::new(),
     };
-    let mut presets: Vec<&str> = Vec::new();
+    let mut groups: Vec<(Trainer, &str)> = Vec::new();
     for p in planned {
-        if !presets.contains(&p.preset) {
-            presets.push(p.preset);
+        if !groups.contains(&(p.row.trainer, p.preset)) {
+            groups.push((p.row.trainer, p.preset));
         }
     }
-    for preset in presets {
+    let mut bins: Vec<(Trainer, PathBuf)> = Vec::new();
+    for (trainer, preset) in groups {
+        let of_group = |p: &&Planned| p.row.trainer == trainer && p.preset == preset;
         let todo: Vec<Job> = planned
             .iter()
-            .filter(|p| p.preset == preset)
+            .filter(of_group)
             .filter(|p| exec::state(&p.job.dir) != State::Done)
             .map(|p| p.job.clone())
             .collect();
-        done.skipped += planned.iter().filter(|p| p.preset == preset).count() - todo.len();
+        done.skipped += planned.iter().filter(of_group).count() - todo.len();
         if todo.is_empty() {
             continue;
         }
-        let settings = Settings {
-            bin: bin.clone(),
-            config: PathBuf::from(preset),
-            budget: Some(budget),
-            threads,
+        // Each binary is located (and built) once, and only when a run needs it.
+        let bin = match bins.iter().find(|(t, _)| *t == trainer) {
+            Some((_, bin)) => bin.clone(),
+            None => {
+                let bin = exec::workspace_bin(trainer.bin(), true)?;
+                bins.push((trainer, bin.clone()));
+                bin
+            }
         };
+        let settings = settings(trainer, bin, preset, budget, threads);
         // One log folder per preset: the live logs are named by grid point, which two presets
         // share.
         let out = logs.join(preset);
@@ -226,15 +274,28 @@ pub fn train(
     Ok(done)
 }
 
-/// The `dreamer` command line of a planned run, for `--dry-run`.
-pub fn command_line(p: &Planned, budget: u64, threads: usize) -> String {
-    let settings = Settings {
-        bin: PathBuf::from("dreamer"),
-        config: PathBuf::from(p.preset),
+/// What the runs of one trainer and preset share.
+fn settings(trainer: Trainer, bin: PathBuf, preset: &str, budget: u64, threads: usize) -> Settings {
+    Settings {
+        bin,
+        config: PathBuf::from(preset),
         budget: Some(budget),
         threads,
-    };
-    let mut words = vec!["dreamer".to_string()];
+        grid_keys: trainer == Trainer::Dreamer,
+    }
+}
+
+/// The command line of a planned run, for `--dry-run`.
+pub fn command_line(p: &Planned, budget: u64, threads: usize) -> String {
+    let name = p.row.trainer.bin().bin;
+    let settings = settings(
+        p.row.trainer,
+        PathBuf::from(name),
+        p.preset,
+        budget,
+        threads,
+    );
+    let mut words = vec![name.to_string()];
     words.extend(exec::args(&p.job, &settings));
     words.join(" ")
 }
@@ -281,5 +342,72 @@ mod tests {
         assert_eq!(reference[0].preset, "paper");
         assert!(command_line(&reference[0], 5, 2).contains("--set rssm.divergence=dcd"));
         assert!(plan(&["classical".into()], &austria(), false, dir).is_empty());
+    }
+
+    #[test]
+    fn the_model_free_family_plans_its_four_algorithms_without_grid_keys() {
+        let dir = Path::new("/nonexistent/table5-runs");
+        let mut tracks = austria();
+        tracks.push(TrainTrack {
+            name: "my_lab".into(),
+            arg: "maps/my_lab.yaml".into(),
+            start: Some("1,2,0.5".into()),
+        });
+        for reference in [false, true] {
+            let planned = plan(&["model-free".into()], &tracks, reference, dir);
+            let methods: Vec<&str> = planned.iter().map(|p| p.row.method).collect();
+            assert_eq!(
+                methods,
+                ["d4pg", "d4pg", "mpo", "mpo", "ppo", "ppo", "sac", "sac"]
+            );
+            for p in &planned {
+                assert_eq!(p.row.trainer, Trainer::ModelFree);
+                assert_eq!(p.preset, p.row.method, "one preset per algorithm");
+            }
+        }
+        let planned = plan(&["model-free".into()], &tracks, false, dir);
+        let sac = planned
+            .iter()
+            .find(|p| p.row.method == "sac" && p.job.run.track == "my_lab")
+            .unwrap();
+        assert_eq!(sac.job.dir, dir.join("sac-my_lab-s0"));
+        let line = command_line(sac, 5_000, 2);
+        assert!(
+            line.starts_with("model-free train --config sac --track maps/my_lab.yaml --seed 0"),
+            "{line}"
+        );
+        for part in ["--start 1,2,0.5", "--steps 5000", "--threads 2"] {
+            assert!(line.contains(part), "{line}");
+        }
+        // The model-free binary has no model.obs / rssm keys: passing them would fail the run.
+        assert!(!line.contains("--set"), "{line}");
+        // Families mix: the Dreamer rows keep their keys beside the model-free ones.
+        let both = plan(
+            &["proposed".into(), "model-free".into()],
+            &austria(),
+            false,
+            dir,
+        );
+        assert_eq!(both.len(), 5);
+        let proposed = both
+            .iter()
+            .find(|p| p.row.method == "proposed method")
+            .unwrap();
+        assert!(command_line(proposed, 5, 1).starts_with("dreamer train --config cpu"));
+        assert!(command_line(proposed, 5, 1).contains("--set rssm.cell=ls3c"));
+    }
+
+    #[test]
+    fn a_zero_budget_is_refused_before_any_binary_is_built() {
+        let planned = plan(
+            &["model-free".into()],
+            &austria(),
+            false,
+            Path::new("/nonexistent"),
+        );
+        let err = train(&planned, 0, (1, 1), Path::new("/nonexistent/logs"))
+            .err()
+            .unwrap();
+        assert!(err.to_string().contains("--budget 0"), "{err}");
     }
 }

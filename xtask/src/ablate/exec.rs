@@ -56,9 +56,14 @@ pub struct Settings {
     pub budget: Option<u64>,
     /// `--threads` of each run.
     pub threads: usize,
+    /// Whether each run's grid point goes to the binary as `--set` keys (`model.obs`,
+    /// `rssm.cell`, `rssm.divergence`): true for `dreamer`; the `model-free` binary has none of
+    /// those keys, its configuration is the preset alone.
+    pub grid_keys: bool,
 }
 
-/// The arguments of `dreamer` for `job` (without the binary itself).
+/// The arguments of `dreamer` (or `model-free`, which takes the same ones) for `job`, without
+/// the binary itself.
 pub fn args(job: &Job, s: &Settings) -> Vec<String> {
     let mut a = vec![
         "train".to_string(),
@@ -77,8 +82,10 @@ pub fn args(job: &Job, s: &Settings) -> Vec<String> {
     if let Some(steps) = s.budget {
         a.extend(["--steps".to_string(), steps.to_string()]);
     }
-    for set in job.run.sets() {
-        a.extend(["--set".to_string(), set]);
+    if s.grid_keys {
+        for set in job.run.sets() {
+            a.extend(["--set".to_string(), set]);
+        }
     }
     a.extend(["--threads".to_string(), s.threads.to_string()]);
     if job.resume {

@@ -202,6 +202,7 @@ fn run_with(args: &[String], cwd: &Path, bin: Option<&Path>) -> anyhow::Result<(
                 config,
                 budget,
                 threads,
+                grid_keys: true,
             };
             print!("{}", slurm::script(&jobs, &settings, &res, &out));
         }
@@ -216,6 +217,7 @@ fn run_with(args: &[String], cwd: &Path, bin: Option<&Path>) -> anyhow::Result<(
         config,
         budget,
         threads,
+        grid_keys: true,
     };
     let mut failed = Vec::new();
     if executor == "local" {

@@ -160,6 +160,7 @@ mod tests {
             config: PathBuf::from("/repo/experiments/configs/cpu.toml"),
             budget: Some(2000),
             threads: 4,
+            grid_keys: true,
         };
         let res = Resources {
             partition: Some("gpu".into()),

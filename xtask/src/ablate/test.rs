@@ -323,6 +323,7 @@ fn user_tracks_run_under_their_file_name_with_an_absolute_path() {
         config: "tiny.toml".into(),
         budget: None,
         threads: 1,
+        grid_keys: true,
     };
     let a = exec::args(&job, &settings);
     let k = a.iter().position(|x| x == "--track").unwrap();
