@@ -62,6 +62,12 @@ fn main() -> anyhow::Result<()> {
         return Ok(());
     };
     let rest = &args[1..];
+    if rest.iter().any(|a| a == "--help" || a == "-h") {
+        if let Some(lines) = task_usage(task) {
+            print!("usage: cargo xtask\n{lines}");
+            return Ok(());
+        }
+    }
     match task.as_str() {
         "tracks" => tracks::run(rest),
         "race" => race::run(rest),
@@ -79,5 +85,40 @@ fn main() -> anyhow::Result<()> {
             Ok(())
         }
         other => anyhow::bail!("unknown task `{other}`\n\n{USAGE}"),
+    }
+}
+
+/// The lines of [`USAGE`] that describe `task` (every entry of it, e.g. all `bench` ones), or
+/// `None` for a name that is not a task.
+fn task_usage(task: &str) -> Option<String> {
+    let mut out = String::new();
+    let mut inside = false;
+    for line in USAGE.lines().skip_while(|l| *l != "tasks:").skip(1) {
+        let entry = line.strip_prefix("  ").filter(|l| !l.starts_with(' '));
+        if let Some(entry) = entry {
+            inside = entry.split_whitespace().next() == Some(task);
+        }
+        if inside {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    (!out.is_empty()).then_some(out)
+}
+
+#[cfg(test)]
+mod test {
+    use super::task_usage;
+
+    #[test]
+    fn help_of_a_task_is_its_usage_entries_with_their_continuation_lines() {
+        let table5 = task_usage("table5").unwrap();
+        assert!(table5.starts_with("  table5 [--tracks"), "{table5}");
+        assert!(table5.contains("--dry-run"));
+        assert!(table5.contains("Table 5: the paper's numbers beside ours"));
+        assert!(!table5.contains("  ablate ["), "{table5}");
+        let bench = task_usage("bench").unwrap();
+        assert_eq!(bench.lines().count(), 5, "{bench}");
+        assert!(task_usage("no-such-task").is_none());
     }
 }
