@@ -4,6 +4,7 @@
 //!
 //! (DreamerV1, with the divergence `D` chosen in `[rssm]`; docs/reference/algorithms.md §2).
 
+use nn::dist::Bernoulli;
 use nn::layers::Mlp;
 use nn::{ParamStore, Tape, Tensor, Var};
 use rand::Rng;
@@ -163,9 +164,10 @@ impl WorldModel {
         let mut terms = vec![("image", image), ("reward", reward)];
         let mut pcont_logits = None;
         if let Some(head) = &self.pcont {
-            let target = tape.constant(batch.discounts.map(|d| d * self.gamma));
+            // DreamerV1's soft target: the discount γ where the episode goes on, 0 where it ends.
+            let target = batch.discounts.map(|d| d * self.gamma);
             let logits = head.forward(feat);
-            let pcont = -(target * logits - logits.softplus()).mean();
+            let pcont = -Bernoulli::new(logits).log_prob(&target).mean();
             loss = loss + pcont * self.pcont_scale;
             terms.push(("pcont", pcont));
             pcont_logits = Some(logits);

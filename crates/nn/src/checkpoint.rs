@@ -3,7 +3,8 @@
 //! `{optimiser}/steps`. PyTorch users can open them with `safetensors.torch.load_file`.
 //!
 //! Files are written atomically: to a temporary file in the same folder, synced, then renamed over
-//! the target, so a crash never leaves a half-written checkpoint.
+//! the target, so a crash never leaves a half-written checkpoint. The same contents give the same
+//! bytes: the header is written with its keys sorted.
 
 use std::collections::{BTreeMap, HashMap};
 use std::io::Write;
@@ -64,7 +65,40 @@ pub fn save(path: &Path, store: &ParamStore, optimisers: &[(&str, &Adam)]) -> Re
         .collect::<Result<_>>()?;
     let bytes =
         safetensors::serialize(views, Some(meta)).map_err(|e| ck_err(path, e.to_string()))?;
+    let bytes = with_sorted_header(&bytes).map_err(|e| ck_err(path, e))?;
     write_atomic(path, &bytes)
+}
+
+/// The same safetensors file with its JSON header's keys in sorted order, so that equal contents
+/// give equal bytes: `safetensors::serialize` takes the metadata as a `HashMap`, whose order
+/// changes from one map to the next, and with several optimisers the file would too.
+///
+/// The tensors' data offsets count from the end of the header, so they stay valid when the header
+/// is written again; it is padded with spaces to a multiple of 8 bytes, as the format asks.
+fn with_sorted_header(bytes: &[u8]) -> std::result::Result<Vec<u8>, String> {
+    let len_bytes: [u8; 8] = bytes
+        .get(..8)
+        .and_then(|b| b.try_into().ok())
+        .ok_or("file shorter than its header length")?;
+    let header_end = usize::try_from(u64::from_le_bytes(len_bytes))
+        .ok()
+        .and_then(|n| n.checked_add(8))
+        .filter(|&end| end <= bytes.len())
+        .ok_or("header length beyond the end of the file")?;
+    let mut header: BTreeMap<String, serde_json::Value> =
+        serde_json::from_slice(&bytes[8..header_end]).map_err(|e| e.to_string())?;
+    if let Some(meta) = header.get_mut("__metadata__") {
+        let sorted: BTreeMap<String, String> =
+            serde_json::from_value(meta.take()).map_err(|e| e.to_string())?;
+        *meta = serde_json::to_value(sorted).map_err(|e| e.to_string())?;
+    }
+    let mut json = serde_json::to_vec(&header).map_err(|e| e.to_string())?;
+    json.resize(json.len().next_multiple_of(8), b' ');
+    let mut out = Vec::with_capacity(8 + json.len() + bytes.len() - header_end);
+    out.extend_from_slice(&(json.len() as u64).to_le_bytes());
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&bytes[header_end..]);
+    Ok(out)
 }
 
 /// Writes `bytes` to `path` through a temporary file and a rename.
@@ -199,6 +233,69 @@ mod tests {
     use super::*;
     use crate::optim::AdamConfig;
     use crate::Tape;
+
+    #[test]
+    fn checkpoints_with_several_optimisers_are_byte_identical_from_save_to_save() {
+        let dir = std::env::temp_dir().join(format!("nn-ckpt-bytes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("model.safetensors");
+        let mut store = ParamStore::new();
+        let ids = [
+            store.add("actor/w", Tensor::from_vec(vec![1.0, -2.0], [2])),
+            store.add("critic/w", Tensor::from_vec(vec![0.5, 3.0], [2])),
+            store.add("model/w", Tensor::from_vec(vec![-1.5, 4.0], [2])),
+        ];
+        let mut opts: Vec<Adam> = ids
+            .iter()
+            .map(|&id| Adam::new(vec![id], AdamConfig::default()))
+            .collect();
+        let g = {
+            let t = Tape::new(&store);
+            let loss = ids.iter().map(|&id| t.param(id).square().sum());
+            let loss = loss.reduce(|a, b| a + b).unwrap();
+            t.backward(loss).unwrap()
+        };
+        for opt in &mut opts {
+            opt.step(&mut store, &g);
+        }
+        let named: Vec<(&str, &Adam)> = ["actor_opt", "critic_opt", "model_opt"]
+            .into_iter()
+            .zip(&opts)
+            .collect();
+        save(&path, &store, &named).unwrap();
+        let first = std::fs::read(&path).unwrap();
+        // Each save builds a new metadata map; three keys in a HashMap would come out in one of
+        // six orders, so eight saves in a row would differ with near certainty if order leaked.
+        for _ in 0..8 {
+            save(&path, &store, &named).unwrap();
+            assert_eq!(std::fs::read(&path).unwrap(), first);
+        }
+        assert_eq!(first[8..].iter().position(|&b| b == b'{'), Some(0));
+        let header_len = u64::from_le_bytes(first[..8].try_into().unwrap()) as usize;
+        assert_eq!(header_len % 8, 0);
+        let mut store2 = ParamStore::new();
+        for id in ids {
+            store2.add(store.name(id), Tensor::zeros([2]));
+        }
+        let mut opts2: Vec<Adam> = store2
+            .ids()
+            .into_iter()
+            .map(|id| Adam::new(vec![id], AdamConfig::default()))
+            .collect();
+        let [a, c, m] = &mut opts2[..] else { panic!() };
+        load(
+            &path,
+            &mut store2,
+            &mut [("actor_opt", a), ("critic_opt", c), ("model_opt", m)],
+        )
+        .unwrap();
+        for id in store2.ids() {
+            let orig = store.id(store2.name(id)).unwrap();
+            assert_eq!(store2.get(id).data(), store.get(orig).data());
+        }
+        assert_eq!(opts2[2].step_count(store2.ids()[2]), 1);
+        std::fs::remove_dir_all(&dir).ok();
+    }
 
     #[test]
     fn round_trip_restores_weights_and_adam_state() {

@@ -153,6 +153,12 @@ pub fn assert_resume_matches_uninterrupted(tag: &str, extra: &[&str]) {
     let other = |run: &RunDir| std::fs::read_to_string(run.path().join("eval_mean.jsonl")).unwrap();
     assert_eq!(other(&ra).lines().count(), evals(&ra).len());
     assert_eq!(other(&ra), other(&rb));
+    // The last checkpoints are the same bytes: weights, the three optimisers' moments and steps.
+    let last_weights = |run: &RunDir| {
+        let last = dreamer_agent::checkpoint::list(&run.checkpoints_dir()).unwrap();
+        std::fs::read(last.last().unwrap().join("weights.safetensors")).unwrap()
+    };
+    assert!(last_weights(&ra) == last_weights(&rb), "weights differ");
     for d in [a, b] {
         let _ = std::fs::remove_dir_all(d);
     }

@@ -98,7 +98,8 @@ pub fn assert_resume_is_exact(
         assert!(x == y, "`{name}` differs after resuming");
     }
     let file = |dir: &Path, f: &str| std::fs::read(dir.join(&last).join(f)).unwrap();
-    for f in files {
+    // Equal tensors, and equal files too (nn writes the header with its keys sorted).
+    for f in ["weights.safetensors"].iter().chain(files) {
         assert!(
             file(&whole, f) == file(&parts, f),
             "{f} differs after resuming"

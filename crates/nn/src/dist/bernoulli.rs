@@ -15,7 +15,8 @@ impl<'t> Bernoulli<'t> {
         Bernoulli { logits }
     }
 
-    /// `x·l − softplus(l)` elementwise (minus the binary cross-entropy), for `x ∈ {0, 1}`.
+    /// `x·l − softplus(l)` elementwise (minus the binary cross-entropy), for `x ∈ {0, 1}` and
+    /// for soft targets `x ∈ [0, 1]` (the cross-entropy against Bernoulli(x)).
     pub fn log_prob(&self, x: &Tensor) -> Var<'t> {
         let xv = self.logits.tape().constant(x.clone());
         xv * self.logits - self.logits.softplus()
