@@ -76,15 +76,9 @@ pub fn save(path: &Path, store: &ParamStore, optimisers: &[(&str, &Adam)]) -> Re
 /// The tensors' data offsets count from the end of the header, so they stay valid when the header
 /// is written again; it is padded with spaces to a multiple of 8 bytes, as the format asks.
 fn with_sorted_header(bytes: &[u8]) -> std::result::Result<Vec<u8>, String> {
-    let len_bytes: [u8; 8] = bytes
-        .get(..8)
-        .and_then(|b| b.try_into().ok())
-        .ok_or("file shorter than its header length")?;
-    let header_end = usize::try_from(u64::from_le_bytes(len_bytes))
-        .ok()
-        .and_then(|n| n.checked_add(8))
-        .filter(|&end| end <= bytes.len())
-        .ok_or("header length beyond the end of the file")?;
+    // The library's own reading of the header length (checked against the file's size).
+    let (header_len, _) = SafeTensors::read_metadata(bytes).map_err(|e| e.to_string())?;
+    let header_end = 8 + header_len;
     let mut header: BTreeMap<String, serde_json::Value> =
         serde_json::from_slice(&bytes[8..header_end]).map_err(|e| e.to_string())?;
     if let Some(meta) = header.get_mut("__metadata__") {
