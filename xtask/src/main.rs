@@ -7,6 +7,7 @@ mod bench;
 mod classical;
 mod cli;
 mod encode;
+mod fidelity;
 mod figure7;
 mod image;
 mod learn_check;
@@ -48,6 +49,9 @@ tasks:
                                                 (random search, median pruning; resumable)
   soak [--kills N] [--steps N] [--config debug|PATH] [--out DIR]
                                                 SIGKILL a training run N times, resume, compare (crash safety)
+  fidelity fit|responses|scans [--data FILE] [--preset racecar_gym|f1tenth_gym] [--set KEY=VALUE]...
+                                                the car against racecar_gym's recorded responses
+                                                (fit: identify the racecar_gym preset; docs/fidelity.md)
   bench sim [--json]                            simulator speed (steps/s, scan cost, VecEnv)
   bench encode [--json]                         LiDAR encoding speed (runs lidar-encode's bench)
   bench nn [full|rssm] [--json]                 world-model step speed beside PyTorch's workload (nn's bench)
@@ -79,6 +83,7 @@ fn main() -> anyhow::Result<()> {
         "ablate" => ablate::run(rest),
         "learn-check" => learn_check::run(rest),
         "soak" => soak::run(rest),
+        "fidelity" => fidelity::run(rest),
         "tune" => tune::run(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");

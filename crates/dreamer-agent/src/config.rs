@@ -412,6 +412,7 @@ impl DreamerConfig {
     /// [`AgentError::Config`] naming `origin` and the problem.
     pub fn from_resolved_toml(text: &str, origin: &str) -> Result<Self, AgentError> {
         let mut table = parse_table(text, origin)?;
+        racing_sim::legacy::upgrade_resolved_env(&mut table);
         for key in DERIVED_KEYS {
             let (section, name) = key.split_once('.').expect("a dotted key");
             if let Some(toml::Value::Table(t)) = table.get_mut(section) {

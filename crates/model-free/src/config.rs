@@ -211,6 +211,21 @@ impl MfConfig {
         Ok(config)
     }
 
+    /// Reads a resolved config (a run's or a checkpoint's `config.toml`): keys added to `[env]`
+    /// after the file was written take the values the run had
+    /// ([`racing_sim::legacy::upgrade_resolved_env`]).
+    ///
+    /// # Errors
+    /// As [`MfConfig::load`].
+    pub fn from_resolved_toml(text: &str, origin: &str) -> Result<Self, MfError> {
+        let mut table: toml::Table = text
+            .parse()
+            .map_err(|e| MfError::Config(format!("{origin}: {e}")))?;
+        racing_sim::legacy::upgrade_resolved_env(&mut table);
+        let text = toml::to_string(&table).expect("a parsed table serialises");
+        Self::from_toml(&text, origin, &[])
+    }
+
     /// The resolved config as TOML (a run's `config.toml`).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a config always serialises")

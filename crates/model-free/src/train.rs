@@ -360,7 +360,7 @@ impl Loaded {
         let ckpt = checkpoint::resolve(path)?;
         let config_path = ckpt.join("config.toml");
         let text = std::fs::read_to_string(&config_path).map_err(MfError::io(&config_path))?;
-        let config = MfConfig::from_toml(&text, &config_path.display().to_string(), &[])?;
+        let config = MfConfig::from_resolved_toml(&text, &config_path.display().to_string())?;
         let state: RunState = checkpoint::load_json(&ckpt, "run.json")?;
         let dim = crate::obs::ObsEncoder::new(&config.env, &config.obs)?.dim();
         let mut algo = build(&config, dim, 0)?;

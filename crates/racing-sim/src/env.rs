@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::lidar::{CastScratch, SegmentCaster};
 use crate::params::{EnvParams, EpisodeMode};
 use crate::race::{is_wrong_way, RaceTracker};
-use crate::track::{Pose, Track};
+use crate::track::{Pose, Track, WallSource};
 use crate::vehicle::{BodyVelocity, Vehicle};
 use crate::SimError;
 
@@ -23,7 +23,8 @@ pub type Action = [f32; 2];
 /// What the car senses after a step.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Obs {
-    /// LiDAR ranges (m), `n_rays` values in ROS order (right to left), noise applied.
+    /// LiDAR ranges (m), `n_rays` values, noise applied, in the order of `LidarParams::layout`:
+    /// ROS (right to left) by default, clockwise from the left in the racecar_gym layouts.
     pub scan: Vec<f32>,
     /// The car's pose (centre of gravity). State-based controllers use it; LiDAR agents do not.
     pub pose: Pose,
@@ -127,12 +128,16 @@ impl RacingEnv {
     /// Creates an environment on `track`.
     pub fn new(track: Arc<Track>, params: EnvParams, mode: EpisodeMode) -> Result<Self, SimError> {
         params.validate()?;
-        let caster = Arc::new(SegmentCaster::new(
-            params.lidar.clone(),
-            &track.walls,
-            Some(&track.drivable),
-        ));
-        Ok(Self::with_caster(track, caster, params, mode))
+        let walls = track.walls_for(params.walls);
+        // Mesh walls stand off the raster's edge, so the raster cannot tell their sides apart;
+        // their loops are oriented by construction. Raster walls keep the raster probe, which
+        // gives the scans of the simulator before mesh walls bit for bit.
+        let caster = if params.walls == WallSource::Mesh && track.has_mesh_walls() {
+            SegmentCaster::from_oriented_loops(params.lidar.clone(), walls)
+        } else {
+            SegmentCaster::new(params.lidar.clone(), walls, Some(&track.drivable))
+        };
+        Ok(Self::with_caster(track, Arc::new(caster), params, mode))
     }
 
     /// Creates an environment sharing a prepared caster (cheap: used by [`crate::VecEnv`]).
@@ -145,7 +150,7 @@ impl RacingEnv {
         let start = track.grid_starts.first().copied().unwrap_or_default();
         let vehicle = Vehicle::new(
             params.vehicle.clone(),
-            &track.walls,
+            track.walls_for(params.walls),
             params.physics_dt,
             start,
         );
@@ -214,7 +219,9 @@ impl RacingEnv {
                     .copied()
                     .unwrap_or_default()
             }
-            EpisodeMode::Train => self.track.random_start(&mut self.rng),
+            EpisodeMode::Train => self
+                .track
+                .random_start_for(self.params.walls, &mut self.rng),
         };
         self.reset_to(start)
     }
@@ -345,7 +352,8 @@ impl RacingEnv {
         self.done
     }
 
-    /// An exact (noise-free) scan from the car's current LiDAR position into `out`.
+    /// An exact (noise-free, unclipped) scan from the car's current LiDAR position into `out`, in
+    /// the layout's order; up to `LidarParams::no_hit_range` (15.25 m in the racecar_gym layouts).
     pub fn exact_scan(&mut self, out: &mut [f32]) {
         let (origin, yaw) = self.lidar_pose();
         self.caster.scan(origin, yaw, out, &mut self.scratch);
@@ -376,5 +384,62 @@ impl RacingEnv {
             velocity: self.vehicle.body_velocity(),
             steer: self.vehicle.actuators().steer,
         };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A copy of a shipped track folder without its wall mesh: the track as it loaded before
+    /// mesh walls existed.
+    fn without_mesh(name: &str) -> Track {
+        let dir = std::env::temp_dir()
+            .join(format!("racing-sim-env-{}", std::process::id()))
+            .join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        let src = crate::track::tracks_dir().join(name);
+        for f in [&format!("{name}.yml"), "drivable_area.png", "starts.csv"] {
+            std::fs::copy(src.join(f), dir.join(f)).unwrap();
+        }
+        Track::from_dir(&dir).unwrap()
+    }
+
+    fn episode(track: Track, walls: WallSource) -> Vec<Step> {
+        let params = EnvParams {
+            walls,
+            ..EnvParams::default()
+        };
+        let mut env = RacingEnv::new(Arc::new(track), params, EpisodeMode::Train).unwrap();
+        env.reset(Some(11));
+        (0..150)
+            .map(|k| {
+                let step = env.step([0.7, 0.5 * (k as f32 * 0.07).sin()]).unwrap();
+                if step.done() {
+                    env.reset(None);
+                }
+                step
+            })
+            .collect()
+    }
+
+    #[test]
+    fn raster_walls_drive_as_the_track_without_its_mesh() {
+        let shipped = Track::load("austria").unwrap();
+        let old = episode(without_mesh("austria"), WallSource::Mesh);
+        assert_eq!(episode(shipped.clone(), WallSource::Raster), old);
+        // The mesh walls are other walls: other scans from the first step on.
+        assert_ne!(
+            episode(shipped, WallSource::Mesh)[0].obs.scan,
+            old[0].obs.scan
+        );
+    }
+
+    #[test]
+    fn walls_are_configured_in_snake_case() {
+        let p: EnvParams = serde_json::from_str(r#"{"walls": "raster"}"#).unwrap();
+        assert_eq!(p.walls, WallSource::Raster);
+        let json = serde_json::to_value(EnvParams::default()).unwrap();
+        assert_eq!(json["walls"], "mesh");
     }
 }

@@ -45,4 +45,12 @@ pub enum SimError {
         /// What went wrong.
         why: String,
     },
+    /// A data file (recorded reference responses) could not be read.
+    #[error("{path}: {why}")]
+    Data {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong with it.
+        why: String,
+    },
 }

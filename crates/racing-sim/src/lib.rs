@@ -20,6 +20,8 @@
 
 pub mod env;
 mod error;
+pub mod fidelity;
+pub mod legacy;
 pub mod lidar;
 pub mod params;
 pub mod policy;

@@ -1,6 +1,7 @@
 //! Every knob of an environment in one place, with racecar_gym-compatible defaults.
 
 use crate::lidar::LidarParams;
+use crate::track::WallSource;
 use crate::vehicle::VehicleParams;
 
 /// How an episode starts and how long it may last.
@@ -64,6 +65,12 @@ pub struct EnvParams {
     pub eval_time_limit: f32,
     /// Which grid slot evaluation episodes start from (0 = pole position). Default 0.
     pub grid_slot: usize,
+    /// Which walls the car collides with, the LiDAR sees and random starts keep clear of:
+    /// `mesh`, racecar_gym's wall mesh (the walls its PyBullet car hits; on Austria they stand
+    /// 7–10 cm inside the drivable raster's edge), falling back to the raster walls on tracks
+    /// without a mesh (ROS maps, centreline CSVs); or `raster`, the contour of the drivable
+    /// raster, the walls of this simulator before it read meshes. Default `mesh`.
+    pub walls: WallSource,
     /// The LiDAR.
     pub lidar: LidarParams,
     /// The car.
@@ -80,6 +87,7 @@ impl Default for EnvParams {
             train_time_limit: 20.0,
             eval_time_limit: 40.0,
             grid_slot: 0,
+            walls: WallSource::default(),
             lidar: LidarParams::default(),
             vehicle: VehicleParams::default(),
             reward: RewardParams::default(),

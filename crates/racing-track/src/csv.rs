@@ -112,6 +112,7 @@ impl Track {
             grid_starts: vec![start],
             start,
             wall_index,
+            raster: None,
         })
     }
 }

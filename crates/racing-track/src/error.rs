@@ -72,6 +72,25 @@ pub enum TrackError {
         /// What is wrong with the line.
         message: String,
     },
+    /// A line of a Wavefront OBJ wall mesh could not be parsed.
+    #[error("{}: line {line}: {message}", path.display())]
+    Obj {
+        /// The OBJ file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong with the line.
+        message: String,
+    },
+    /// A wall mesh whose horizontal section does not make walls around the track (open or
+    /// branching outlines, no outline around the start, a start or the centreline outside it).
+    #[error("{}: {message}", path.display())]
+    MeshWalls {
+        /// The OBJ file.
+        path: PathBuf,
+        /// What is wrong, with the place where there is one.
+        message: String,
+    },
     /// Too few points to form a closed track.
     #[error("{}: {found} points, a closed track needs at least 3", path.display())]
     TooFewPoints {

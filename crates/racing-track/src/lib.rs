@@ -16,6 +16,11 @@
 //! comes from a wavefront run from the start line, refined to the mid-line between the walls
 //! (see the `wavefront` module); widths are rays along the centreline normals against the walls.
 //!
+//! A track folder with racecar_gym's wall mesh (`walls.obj`, or a package's `meshes/Walls.obj`)
+//! takes its walls from the mesh instead, cut at [`WALL_SECTION_HEIGHT_M`] (see the
+//! `mesh_walls` module): those are the walls racecar_gym's car hits and its LiDAR sees. The raster
+//! walls stay available through [`Track::walls_for`] with [`WallSource::Raster`].
+//!
 //! ```no_run
 //! use racing_track::Track;
 //! let track = Track::load("austria")?;
@@ -31,6 +36,8 @@ mod edt;
 mod error;
 mod grid_map;
 mod load;
+mod mesh_walls;
+mod obj;
 mod ring;
 mod ros_map;
 mod source;
@@ -46,6 +53,7 @@ pub use centreline::{Centreline, Projection, CURVATURE_WINDOW_M, SPACING_M};
 pub use error::TrackError;
 pub use grid_map::GridMap;
 pub use load::tracks_dir;
+pub use mesh_walls::{MESH_POINT_QUANTUM_M, MESH_WALL_TOLERANCE_M, WALL_SECTION_HEIGHT_M};
 pub use ring::RING_WALL_TOLERANCE_M;
 pub use source::{parse_pose, resolve_track, TrackSource, CSV_RESOLUTION_M};
 pub use stats::{PaperTrackRow, TrackStats, PAPER_TABLE4};
@@ -74,6 +82,22 @@ impl Pose {
     }
 }
 
+/// Which walls the simulated car hits and its LiDAR sees. Serialised in snake_case (`mesh`,
+/// `raster`).
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum WallSource {
+    /// racecar_gym's wall mesh, the walls PyBullet collides with and casts against; on a track
+    /// without a mesh (ROS maps, centreline CSVs, the ring) the same as [`WallSource::Raster`].
+    #[default]
+    Mesh,
+    /// The contour of the drivable raster: the walls of this simulator before it read wall
+    /// meshes, kept so that old runs replay as they were.
+    Raster,
+}
+
 /// A loaded track.
 #[derive(Clone, Debug)]
 pub struct Track {
@@ -83,6 +107,10 @@ pub struct Track {
     ///
     /// Loops are oriented with the drivable area on their left: the outer wall counter-clockwise,
     /// the inner wall (and any obstacle) clockwise.
+    ///
+    /// These are the walls of [`WallSource::Mesh`], the default: the wall mesh's section where the
+    /// track has a mesh, else the raster walls. [`Track::wall_index`] and the centreline's widths
+    /// are measured against them.
     pub walls: Vec<Vec<Vec2>>,
     /// The drivable area raster.
     pub drivable: GridMap,
@@ -95,18 +123,33 @@ pub struct Track {
     pub start: Pose,
     /// A BVH over [`Track::walls`] for ray casts and wall distances.
     pub wall_index: WallIndex,
+    /// The raster walls with their index and a centreline measured against them, when
+    /// [`Track::walls`] come from a mesh; `None` when they are the raster walls themselves.
+    raster: Option<Box<RasterWalls>>,
+}
+
+/// What [`WallSource::Raster`] needs on a track with mesh walls to behave exactly as before mesh
+/// walls existed: the walls, and the wall distances and widths that random starts test.
+#[derive(Clone, Debug)]
+struct RasterWalls {
+    loops: Vec<Vec<Vec2>>,
+    index: WallIndex,
+    centreline: Centreline,
 }
 
 impl Track {
     /// Builds the geometry of a raster track: walls, centreline, widths.
     ///
-    /// `source` names the file the raster came from, for errors.
+    /// `source` names the file the raster came from, for errors; `mesh` is racecar_gym's wall
+    /// mesh, whose section becomes [`Track::walls`] (the raster walls are kept for
+    /// [`WallSource::Raster`]).
     pub(crate) fn from_grid(
         name: String,
         drivable: GridMap,
         start: Pose,
         grid_starts: Vec<Pose>,
         source: &Path,
+        mesh: Option<&Path>,
     ) -> Result<Track, TrackError> {
         if !drivable.is_drivable(start.position()) {
             return Err(TrackError::StartNotDrivable {
@@ -117,8 +160,7 @@ impl Track {
         }
         // All raster work runs on the track's bounding box; results are in world coordinates.
         let crop = drivable.crop_to_drivable(2);
-        let walls = boundary::extract_walls(&crop, boundary::WALL_TOLERANCE_M);
-        let wall_index = WallIndex::new(&walls);
+        let raster_walls = boundary::extract_walls(&crop, boundary::WALL_TOLERANCE_M);
         let (dist, closed) = wavefront::distance_from_start(&crop, start);
         if !closed {
             return Err(TrackError::NotClosed {
@@ -141,16 +183,71 @@ impl Track {
             });
         }
         let pts = wavefront::finish_loop(&raw, start.position());
+        let Some(mesh) = mesh else {
+            let wall_index = WallIndex::new(&raster_walls);
+            let centreline = Centreline::new(pts, &wall_index);
+            return Ok(Track {
+                name,
+                walls: raster_walls,
+                drivable,
+                centreline,
+                grid_starts,
+                start,
+                wall_index,
+                raster: None,
+            });
+        };
+        let walls = mesh_walls::load_mesh_walls(mesh, start.position())?;
+        // A mesh that does not match the raster would put a start or the centreline (both from
+        // the raster) inside a wall: refuse it rather than crash every episode.
+        let mesh_error = |what: &str, p: Vec2| TrackError::MeshWalls {
+            path: mesh.into(),
+            message: format!(
+                "{what} ({:.3}, {:.3}) lies outside the walls of the mesh: the mesh does not \
+                 match {}",
+                p.x,
+                p.y,
+                source.display()
+            ),
+        };
+        if let Some(bad) = grid_starts.iter().find(|g| !walls.contains(g.position())) {
+            return Err(mesh_error("the grid start", bad.position()));
+        }
+        if let Some(&bad) = pts.iter().find(|&&p| !walls.contains(p)) {
+            return Err(mesh_error("the centreline point", bad));
+        }
+        let raster_index = WallIndex::new(&raster_walls);
+        let raster = RasterWalls {
+            centreline: Centreline::new(pts.clone(), &raster_index),
+            loops: raster_walls,
+            index: raster_index,
+        };
+        let wall_index = WallIndex::new(&walls.loops);
         let centreline = Centreline::new(pts, &wall_index);
         Ok(Track {
             name,
-            walls,
+            walls: walls.loops,
             drivable,
             centreline,
             grid_starts,
             start,
             wall_index,
+            raster: Some(Box::new(raster)),
         })
+    }
+
+    /// Whether [`Track::walls`] come from a wall mesh (else they are the raster walls).
+    pub fn has_mesh_walls(&self) -> bool {
+        self.raster.is_some()
+    }
+
+    /// The walls of `source`: [`Track::walls`] for [`WallSource::Mesh`]; for
+    /// [`WallSource::Raster`] the raster walls (the same loops on a track without a mesh).
+    pub fn walls_for(&self, source: WallSource) -> &[Vec<Vec2>] {
+        match (source, &self.raster) {
+            (WallSource::Raster, Some(r)) => &r.loops,
+            _ => &self.walls,
+        }
     }
 
     /// Number of wall segments (all loops).
@@ -169,11 +266,21 @@ impl Track {
     /// This is racecar_gym's rule for random starts (normalised distance to the nearest wall above
     /// 0.5), with the local half-width as the normaliser so that narrow sections are sampled too.
     pub fn random_start(&self, rng: &mut impl rand::Rng) -> Pose {
+        self.random_start_for(WallSource::Mesh, rng)
+    }
+
+    /// [`Track::random_start`] measured against the walls of `source`: with
+    /// [`WallSource::Raster`] the same draws as before the track had mesh walls.
+    pub fn random_start_for(&self, source: WallSource, rng: &mut impl rand::Rng) -> Pose {
+        let (walls, index, centreline) = match (source, &self.raster) {
+            (WallSource::Raster, Some(r)) => (&r.loops, &r.index, &r.centreline),
+            _ => (&self.walls, &self.wall_index, &self.centreline),
+        };
         let map = &self.drivable;
         // Rejection sampling over the walls' bounding box (the map itself is mostly empty); on
         // the shipped tracks a few percent of the draws are accepted.
         let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
-        for p in self.walls.iter().flatten() {
+        for p in walls.iter().flatten() {
             lo = lo.min(*p);
             hi = hi.max(*p);
         }
@@ -187,9 +294,9 @@ impl Track {
             if !map.is_drivable(p) {
                 continue;
             }
-            let proj = self.centreline.project(p, None);
-            let (l, r) = self.centreline.widths_at(proj.s);
-            if self.wall_distance(p) > 0.25 * (l + r) {
+            let proj = centreline.project(p, None);
+            let (l, r) = centreline.widths_at(proj.s);
+            if index.distance(p) > 0.25 * (l + r) {
                 return Pose {
                     x: p.x,
                     y: p.y,

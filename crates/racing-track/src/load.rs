@@ -8,7 +8,11 @@
 //! - `drivable_area.png`: the drivable raster, white = drivable, row 0 at the top;
 //! - `starts.csv`: the grid start poses `x_m,y_m,yaw_rad`, pole first (racecar_gym's
 //!   `starts.npz` converted to text); `#` lines are comments; every pose must be drivable;
-//! - `progress_u16.png`: racecar_gym's progress map (not read by the loader; kept for comparison).
+//! - `progress_u16.png`: racecar_gym's progress map (not read by the loader; kept for comparison);
+//! - `walls.obj` (optional): racecar_gym's wall mesh `meshes/Walls.obj`, unchanged; the walls are
+//!   its horizontal section (see [`Track::walls`]). A racecar_gym package folder with the mesh
+//!   still at `meshes/Walls.obj` is read the same way. Without either the walls are the contour of
+//!   `drivable_area.png`.
 
 use std::path::{Path, PathBuf};
 
@@ -124,8 +128,17 @@ impl Track {
                 y: bad.y,
             });
         }
-        Track::from_grid(name, map, start, grid_starts, &png_path)
+        let mesh = wall_mesh(dir);
+        Track::from_grid(name, map, start, grid_starts, &png_path, mesh.as_deref())
     }
+}
+
+/// The folder's wall mesh: `walls.obj` (the shipped layout), else `meshes/Walls.obj` (a
+/// racecar_gym track package as unzipped), else none.
+fn wall_mesh(dir: &Path) -> Option<PathBuf> {
+    [dir.join("walls.obj"), dir.join("meshes").join("Walls.obj")]
+        .into_iter()
+        .find(|p| p.is_file())
 }
 
 /// `<name>.yml`, or else the directory's only `.yml`/`.yaml` file (so a copied and renamed track

@@ -96,6 +96,7 @@ impl Track {
             grid_starts: vec![start],
             start,
             wall_index,
+            raster: None,
         })
     }
 }

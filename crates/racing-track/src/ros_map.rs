@@ -117,6 +117,6 @@ impl Track {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
-        Track::from_grid(name, map, start, vec![start], &image_path)
+        Track::from_grid(name, map, start, vec![start], &image_path, None)
     }
 }

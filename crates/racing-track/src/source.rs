@@ -4,7 +4,7 @@
 //! | `--track` value | loaded with |
 //! |---|---|
 //! | a name under [`tracks_dir`](crate::tracks_dir), e.g. `austria` | [`Track::load`] |
-//! | a folder in the racecar_gym layout (or its track YAML, which has a `map:` key) | [`Track::from_dir`] |
+//! | a folder in the racecar_gym layout (or its track YAML, which has a `map:` key); its walls from `walls.obj` or `meshes/Walls.obj` when it has one | [`Track::from_dir`] |
 //! | a ROS `map_server` YAML (it has an `image:` key) | [`Track::from_ros_map`] |
 //! | an f1tenth_racetracks centreline `.csv` | [`Track::from_centreline_csv`] |
 //!

@@ -55,12 +55,15 @@ pub struct TrackStats {
     /// racecar_gym's progress normaliser (m): the largest chessboard wavefront distance from the
     /// start line, the quantity the paper's Table 4 lists as track length.
     pub progress_length_m: f32,
-    /// Smallest wall-to-wall width across the centreline (m): min of `width_left + width_right`.
+    /// Smallest wall-to-wall width across the centreline (m): min of `width_left + width_right`,
+    /// against [`Track::walls`] (the mesh walls on the shipped tracks).
     ///
-    /// Within 0.1 m (two pixels) of Table 4 on the three tracks, but not with one sign: 0.09 m
-    /// below on Austria, 0.08 m below on Columbia, 0.10 m above on Treitlstrasse. The walls here
-    /// run along pixel edges and the widths are perpendicular to the smoothed mid-line; the paper's
-    /// exact definition is not known.
+    /// Against the raster walls it is within 0.1 m (two pixels) of Table 4 on the three tracks,
+    /// but not with one sign: 0.09 m below on Austria, 0.08 m below on Columbia, 0.10 m above on
+    /// Treitlstrasse (those walls run along pixel edges and the widths are perpendicular to the
+    /// smoothed mid-line; the paper's exact definition is not known). Between the mesh walls
+    /// Austria is 0.23 m below Table 4 (1.63 m): racecar_gym's walls stand 7–10 cm inside the edge
+    /// of its drivable raster there; Columbia (3.45 m) and Treitlstrasse (0.96 m) barely change.
     pub min_width_m: f32,
     /// Radius of the tightest centreline curve (m): `1 / max |curvature|`, with curvature taken
     /// over [`super::CURVATURE_WINDOW_M`].

@@ -1,6 +1,6 @@
 //! Bad track files never panic: every parser of a user's track files (the racecar_gym layout's
-//! YAML, `drivable_area.png` and `starts.csv`; a ROS `map_server` YAML with its PGM or PNG; a
-//! centreline CSV) gets random bytes and structured mutations of a valid small track
+//! YAML, `drivable_area.png`, `starts.csv` and the wall mesh `walls.obj`; a ROS `map_server`
+//! YAML with its PGM or PNG; a centreline CSV) gets random bytes and structured mutations of a valid small track
 //! (`fuzz_inputs`, fixed seed), and must answer each with a track or an error that names a
 //! file of the track. The files are only read: each is checked unchanged afterwards.
 
@@ -87,6 +87,27 @@ fn centreline_csv() -> String {
     s
 }
 
+/// racecar_gym-style wall mesh of the ring: 1 m tall prisms of 48 sides just inside its two
+/// edges (radii 4.45 m and 2.55 m), as `v` lines and quad faces in the `v/vt/vn` form.
+fn walls_obj() -> String {
+    let mut s = String::from("# Blender\nmtllib Walls.mtl\no Walls\nvt 0 0\nvn 1 0 0\n");
+    let n = 48;
+    for (wall, radius) in [4.45f32, 2.55].iter().enumerate() {
+        for z in [0.0, 1.0] {
+            for k in 0..n {
+                let a = k as f32 / n as f32 * TAU;
+                s += &format!("v {:.6} {:.6} {z:.6}\n", radius * a.cos(), radius * a.sin());
+            }
+        }
+        let base = 1 + wall * 2 * n;
+        for k in 0..n {
+            let (a, b) = (base + k, base + (k + 1) % n);
+            s += &format!("f {a}/1/1 {b}/1/1 {}/1/1 {}/1/1\n", b + n, a + n);
+        }
+    }
+    s
+}
+
 /// Every file under `dir` with its bytes.
 fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     let mut files: Vec<_> = std::fs::read_dir(dir)
@@ -139,6 +160,11 @@ fn the_valid_inputs_load() {
     }
     std::fs::write(dir.join("line.csv"), centreline_csv()).unwrap();
     Track::from_centreline_csv(dir.join("line.csv"), 0.1).unwrap();
+    let dir = scratch("valid-mesh").join("ring");
+    std::fs::create_dir_all(&dir).unwrap();
+    track_dir(&dir, "walls.obj", walls_obj().as_bytes());
+    let t = Track::from_dir(&dir).unwrap();
+    assert!(t.has_mesh_walls() && t.walls.len() == 2);
 }
 
 #[test]
@@ -171,6 +197,16 @@ fn starts_csv_never_panics() {
     std::fs::create_dir_all(&dir).unwrap();
     check("starts.csv", text_file(STARTS), |bytes| {
         track_dir(&dir, "starts.csv", bytes);
+        judge(&dir, Track::from_dir(&dir))
+    });
+}
+
+#[test]
+fn walls_obj_never_panics() {
+    let dir = scratch("gym-obj").join("ring");
+    std::fs::create_dir_all(&dir).unwrap();
+    check("walls.obj", text_file(&walls_obj()), |bytes| {
+        track_dir(&dir, "walls.obj", bytes);
         judge(&dir, Track::from_dir(&dir))
     });
 }

@@ -169,7 +169,7 @@ fn train(a: TrainArgs) -> Result<()> {
         let path = a.out.join("config.toml");
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("--resume: {} is not a run directory", a.out.display()))?;
-        MfConfig::from_toml(&text, &path.display().to_string(), &[])?
+        MfConfig::from_resolved_toml(&text, &path.display().to_string())?
     } else {
         MfConfig::load(&a.config, &a.sets)?
     };

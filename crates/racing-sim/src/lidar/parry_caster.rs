@@ -29,17 +29,24 @@ impl ParryCaster {
     }
 
     /// Exact ranges from a sensor at `origin` heading `yaw`, as [`super::SegmentCaster::scan`].
+    ///
+    /// Each ray is cast the way the layout says, the way racecar_gym casts it: from
+    /// [`LidarParams::cast_start`] along its direction, `range_max` long, reporting
+    /// [`LidarParams::range_offset`] plus the distance to the first hit (or `range_max`).
     pub fn scan(&self, origin: Vec2, yaw: f32, out: &mut [f32]) {
         let p = &self.params;
         assert_eq!(out.len(), p.n_rays, "scan buffer length");
+        let (start, offset) = (p.cast_start(), p.range_offset());
         for (i, o) in out.iter_mut().enumerate() {
             let (s, c) = (yaw + p.ray_angle(i)).sin_cos();
-            let ray = Ray::new(Vector::new(origin.x, origin.y), Vector::new(c, s));
-            *o = self
-                .walls
-                .iter()
-                .filter_map(|w| w.cast_local_ray(&ray, p.range_max, false))
-                .fold(p.range_max, f32::min);
+            let from = origin + start * Vec2::new(c, s);
+            let ray = Ray::new(Vector::new(from.x, from.y), Vector::new(c, s));
+            *o = offset
+                + self
+                    .walls
+                    .iter()
+                    .filter_map(|w| w.cast_local_ray(&ray, p.range_max, false))
+                    .fold(p.range_max, f32::min);
         }
     }
 }

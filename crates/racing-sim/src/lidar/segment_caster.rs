@@ -14,6 +14,14 @@
 //! `q ∈ [−2, 2]` finer than the ray spacing turns a vertex's `q` into "the number of rays before
 //! it" with at most one comparison (for the default 1080 rays). The result is exact up to f32 rounding of `q` (a ray within
 //! ~1e-7 of a vertex direction may go to the neighbouring segment, which shares the vertex).
+//!
+//! Internally the rays are kept in counter-clockwise order (what the table needs); layouts that
+//! number them otherwise (racecar_gym's, clockwise from the left) are written out through a
+//! permutation at the end. racecar_gym's `icra22` rays start `range_min` from the sensor: a hit
+//! nearer along the ray is ignored, and since the ray then continues inside the wall, where the
+//! next wall it meets shows its back, back faces must be cast too — but only when some front face
+//! lies within `range_min` of the sensor (otherwise no ray's first hit is that near and the cut
+//! changes nothing), which is rare enough to pay for with a second, two-sided pass.
 
 use glam::Vec2;
 
@@ -31,6 +39,8 @@ pub struct CastScratch {
     dir_y: Vec<f32>,
     cross: Vec<f32>,
     vertex_rays_before: Vec<i32>,
+    /// Ranges in internal (counter-clockwise) order, for layouts that number the rays otherwise.
+    ccw_ranges: Vec<f32>,
 }
 
 /// Bins of the pseudo-angle lookup table over `[−2, 2]`: 1e-3 wide, below the smallest ray spacing
@@ -73,12 +83,38 @@ pub struct SegmentCaster {
     ray_pseudo: Vec<f32>,
     /// `rays_before_bin[b]`: number of rays whose pseudo-angle is below the start of bin `b`.
     rays_before_bin: Vec<i32>,
+    /// `layout_index[j]`: the layout's index of internal ray `j`; `None` where they coincide and
+    /// nothing is added (the ROS layout), so that its scans are written in place.
+    layout_index: Option<Vec<u32>>,
+    /// Hits nearer than this along a ray (m) are ignored (`range_min` in racecar_gym's `icra22`).
+    near: f32,
+    /// Farthest hit distance from the sensor (m), reported by rays that hit nothing.
+    far: f32,
+    /// Added to every range at the end (m): racecar_gym `master`'s extra `range_min`.
+    shift: f32,
 }
 
 impl SegmentCaster {
     /// Prepares the closed wall loops. With `drivable`, each segment is oriented so that back
     /// faces can be culled; without it every segment is two-sided (slower, same result).
     pub fn new(params: LidarParams, walls: &[Vec<Vec2>], drivable: Option<&GridMap>) -> Self {
+        Self::build(params, walls, |a, b| {
+            drivable.map(|map| drivable_side(map, a, b)).unwrap_or(0)
+        })
+    }
+
+    /// Prepares closed wall loops whose orientation is known to put the free side on the left of
+    /// every segment (as `Track::walls` are built), culling back faces by that orientation alone.
+    ///
+    /// For walls that do not follow the raster's edge (racecar_gym's wall meshes stand up to
+    /// ~0.1 m off it), where probing the raster beside a segment cannot tell the sides apart.
+    pub fn from_oriented_loops(params: LidarParams, walls: &[Vec<Vec2>]) -> Self {
+        Self::build(params, walls, |_, _| 1)
+    }
+
+    /// Prepares the loops; `side(a, b)` is +1 if the free side is on the left of `a → b`, −1 if
+    /// on the right, 0 if unknown (two-sided).
+    fn build(params: LidarParams, walls: &[Vec<Vec2>], side: impl Fn(Vec2, Vec2) -> i8) -> Self {
         let mut vertices = Vec::new();
         let mut segments = Vec::new();
         let mut two_sided = Vec::new();
@@ -92,7 +128,7 @@ impl SegmentCaster {
                 if a == b {
                     continue;
                 }
-                let side = drivable.map(|map| drivable_side(map, a, b)).unwrap_or(0);
+                let side = side(a, b);
                 match side {
                     s if s > 0 => segments.push([i, j]),
                     s if s < 0 => segments.push([j, i]),
@@ -114,24 +150,32 @@ impl SegmentCaster {
         let start_cross_end = (0..count)
             .map(|k| seg_point(k, 0).perp_dot(seg_point(k, 1)))
             .collect();
-        let (local_dir_x, local_dir_y) = (0..params.n_rays)
+        let layout_dir: Vec<(f32, f32)> = (0..params.n_rays)
             .map(|i| {
                 let (s, c) = params.ray_angle(i).sin_cos();
                 (c, s)
             })
-            .unzip();
-        let ray_pseudo: Vec<f32> = (0..params.n_rays)
-            .map(|i| {
-                let (s, c) = params.ray_angle(i).sin_cos();
-                pseudo_angle(c, s)
-            })
             .collect();
+        let layout_pseudo: Vec<f32> = layout_dir
+            .iter()
+            .map(|&(c, s)| pseudo_angle(c, s))
+            .collect();
+        // Counter-clockwise order; the layout's own where it already is (the sort is stable).
+        let mut order: Vec<usize> = (0..params.n_rays).collect();
+        order.sort_by(|&i, &j| layout_pseudo[i].total_cmp(&layout_pseudo[j]));
+        let (local_dir_x, local_dir_y) = order.iter().map(|&i| layout_dir[i]).unzip();
+        let ray_pseudo: Vec<f32> = order.iter().map(|&i| layout_pseudo[i]).collect();
         let rays_before_bin = (0..=PSEUDO_ANGLE_BINS)
             .map(|b| {
                 let start = -2.0 + 4.0 * b as f32 / PSEUDO_ANGLE_BINS as f32;
                 ray_pseudo.partition_point(|&q| q < start) as i32
             })
             .collect();
+        let near = params.cast_start();
+        let far = near + params.range_max;
+        let shift = params.range_offset() - near;
+        let in_place = shift == 0.0 && order.iter().enumerate().all(|(j, &i)| i == j);
+        let layout_index = (!in_place).then(|| order.iter().map(|&i| i as u32).collect());
         Self {
             params,
             vertices,
@@ -146,6 +190,10 @@ impl SegmentCaster {
             local_dir_y,
             ray_pseudo,
             rays_before_bin,
+            layout_index,
+            near,
+            far,
+            shift,
         }
     }
 
@@ -180,15 +228,53 @@ impl SegmentCaster {
     }
 
     /// Exact ranges (no noise) from a sensor at `origin` heading `yaw`, written to `out`
-    /// (`n_rays` values); rays that hit nothing within `range_max` report `range_max`.
+    /// (`n_rays` values, in the layout's order); rays that hit nothing report
+    /// [`LidarParams::no_hit_range`] (`range_max` in the ROS layout).
     ///
     /// # Panics
     /// If `out.len() != n_rays`.
     pub fn scan(&self, origin: Vec2, yaw: f32, out: &mut [f32], scratch: &mut CastScratch) {
-        let p = &self.params;
-        let n = p.n_rays;
-        assert_eq!(out.len(), n, "scan buffer length");
-        out.fill(p.range_max);
+        assert_eq!(out.len(), self.params.n_rays, "scan buffer length");
+        let Some(layout_index) = &self.layout_index else {
+            self.scan_ccw(origin, yaw, out, scratch);
+            return;
+        };
+        let mut ccw = std::mem::take(&mut scratch.ccw_ranges);
+        ccw.resize(out.len(), 0.0);
+        self.scan_ccw(origin, yaw, &mut ccw, scratch);
+        for (&r, &i) in ccw.iter().zip(layout_index) {
+            out[i as usize] = r + self.shift;
+        }
+        scratch.ccw_ranges = ccw;
+    }
+
+    /// [`Self::scan`] in internal (counter-clockwise) order.
+    fn scan_ccw(&self, origin: Vec2, yaw: f32, out: &mut [f32], scratch: &mut CastScratch) {
+        if self.near > 0.0 {
+            if !self.cast::<true, true>(origin, yaw, out, scratch) {
+                self.cast::<true, false>(origin, yaw, out, scratch);
+            }
+        } else {
+            self.cast::<false, true>(origin, yaw, out, scratch);
+        }
+    }
+
+    /// One pass over the segments. `NEAR_CUT` ignores hits nearer than `near`; `CULL` skips back
+    /// faces. With both, it gives up (returns `false`, `out` unfinished) as soon as a segment it
+    /// casts lies within `near` of the sensor: the caller then casts again without culling.
+    /// `NEAR_CUT = false, CULL = true` is the ROS scan, kept free of the checks the others need;
+    /// not inlined, as each instance compiles as the one function `scan` was (inlined together
+    /// they made the ROS scan ~10 % slower).
+    #[inline(never)]
+    fn cast<const NEAR_CUT: bool, const CULL: bool>(
+        &self,
+        origin: Vec2,
+        yaw: f32,
+        out: &mut [f32],
+        scratch: &mut CastScratch,
+    ) -> bool {
+        let n = self.params.n_rays;
+        out.fill(self.far);
         let (sin_yaw, cos_yaw) = yaw.sin_cos();
 
         scratch.dir_x.resize(n, 0.0);
@@ -201,14 +287,16 @@ impl SegmentCaster {
 
         // Orientation of every segment as seen from the sensor, in one vectorisable pass.
         let (cx, cy) = (origin.x, origin.y);
-        scratch.cross.clear();
-        scratch.cross.extend(
-            self.start_cross_end
-                .iter()
-                .zip(&self.edge_x)
-                .zip(&self.edge_y)
-                .map(|((&axb, &ex), &ey)| axb - (cx * ey - cy * ex)),
-        );
+        if CULL {
+            scratch.cross.clear();
+            scratch.cross.extend(
+                self.start_cross_end
+                    .iter()
+                    .zip(&self.edge_x)
+                    .zip(&self.edge_y)
+                    .map(|((&axb, &ex), &ey)| axb - (cx * ey - cy * ex)),
+            );
+        }
 
         // The number of rays before each vertex's direction is computed lazily: back-facing and
         // out-of-range segments (most of them) never need it.
@@ -223,18 +311,20 @@ impl SegmentCaster {
             cache[i]
         };
 
-        let range_sq = p.range_max * p.range_max;
+        let range_sq = self.far * self.far;
+        let near_sq = self.near * self.near;
         for (k, seg) in self.segments.iter().enumerate() {
             // The pass above cancels digits (a × b is large far from the origin), so it only
             // rejects clear back faces; the exact test follows for the rest.
-            if scratch.cross[k] < -ORIENTATION_SLACK && !self.two_sided[k] {
+            if CULL && scratch.cross[k] < -ORIENTATION_SLACK && !self.two_sided[k] {
                 continue;
             }
+            let two_sided = !CULL || self.two_sided[k];
             let (mut ia, mut ib) = (seg[0] as usize, seg[1] as usize);
             let mut ra = Vec2::new(self.start_x[k] - cx, self.start_y[k] - cy);
             let mut rb = ra + Vec2::new(self.edge_x[k], self.edge_y[k]);
             let mut cross = ra.perp_dot(rb);
-            if cross <= 0.0 && !(self.two_sided[k] && cross < 0.0) {
+            if cross <= 0.0 && !(two_sided && cross < 0.0) {
                 continue;
             }
             if cross < 0.0 {
@@ -244,28 +334,35 @@ impl SegmentCaster {
             }
             let edge = rb - ra;
             let along = (-ra.dot(edge) / edge.length_squared()).clamp(0.0, 1.0);
-            if (ra + along * edge).length_squared() > range_sq {
+            let dist_sq = (ra + along * edge).length_squared();
+            if dist_sq > range_sq {
                 continue;
+            }
+            if NEAR_CUT && CULL && dist_sq < near_sq {
+                return false;
             }
             // Rays from `first` to `end - 1` lie between the directions of a and b.
             let first = rays_before(&mut scratch.vertex_rays_before, ia, ra) as usize;
             let end = rays_before(&mut scratch.vertex_rays_before, ib, rb) as usize;
             let (dir_x, dir_y) = (&scratch.dir_x, &scratch.dir_y);
+            let near = self.near;
             if end >= first {
-                fill_rays(out, dir_x, dir_y, first, end, cross, edge);
+                fill_rays::<NEAR_CUT>(out, dir_x, dir_y, first, end, cross, edge, near);
             } else {
                 // The segment spans the direction straight behind the sensor.
-                fill_rays(out, dir_x, dir_y, first, n, cross, edge);
-                fill_rays(out, dir_x, dir_y, 0, end, cross, edge);
+                fill_rays::<NEAR_CUT>(out, dir_x, dir_y, first, n, cross, edge, near);
+                fill_rays::<NEAR_CUT>(out, dir_x, dir_y, 0, end, cross, edge, near);
             }
         }
+        true
     }
 }
 
 /// Lowers the ranges of rays `lo..hi` to their hit distance `cross / (d × edge)` on one
-/// segment.
+/// segment; with `NEAR_CUT`, hits nearer than `near` do not count.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn fill_rays(
+fn fill_rays<const NEAR_CUT: bool>(
     out: &mut [f32],
     dir_x: &[f32],
     dir_y: &[f32],
@@ -273,6 +370,7 @@ fn fill_rays(
     hi: usize,
     cross: f32,
     edge: Vec2,
+    near: f32,
 ) {
     if lo >= hi {
         return;
@@ -284,11 +382,14 @@ fn fill_rays(
         .zip(&dir_y[lo..hi])
     {
         let den = dx * ey - dy * ex;
-        let t = if den > 0.0 {
+        let mut t = if den > 0.0 {
             cross / den
         } else {
             f32::INFINITY
         };
+        if NEAR_CUT && t < near {
+            t = f32::INFINITY;
+        }
         *o = o.min(t);
     }
 }
@@ -343,6 +444,17 @@ mod tests {
                 ..LidarParams::default()
             });
         }
+        // racecar_gym's rays, clockwise from the left, are counted in angle order.
+        rays_before_matches_brute_force(LidarParams::racecar_gym());
+    }
+
+    #[test]
+    fn ros_rays_are_cast_in_place_and_racecar_gym_rays_reversed() {
+        let ros = SegmentCaster::new(LidarParams::default(), &[], None);
+        assert!(ros.layout_index.is_none());
+        let gym = SegmentCaster::new(LidarParams::racecar_gym(), &[], None);
+        let reversed: Vec<u32> = (0..1080).rev().collect();
+        assert_eq!(gym.layout_index.as_deref(), Some(&reversed[..]));
     }
 
     fn rays_before_matches_brute_force(params: LidarParams) {

@@ -28,34 +28,72 @@ impl BodyVelocity {
     }
 }
 
-/// The steering actuator: a rate-limited position servo.
+/// The steering actuator: a position servo, rate-limited and (with `steer_lag > 0`) a first-order
+/// lag.
 ///
-/// Returns the new steering angle after `dt`, moving towards `command · max_steer` no faster than
-/// `max_steer_rate`.
+/// Returns the new steering angle after `dt`, moving towards `command · max_steer`: by the
+/// fraction `1 − exp(−dt / steer_lag)` of the remaining error (PyBullet's position control), and
+/// never faster than `max_steer_rate`.
 pub fn steer_servo(p: &VehicleParams, angle: f32, command: f32, dt: f32) -> f32 {
     let target = command.clamp(-1.0, 1.0) * p.max_steer;
     let max_delta = p.max_steer_rate * dt;
-    (angle + (target - angle).clamp(-max_delta, max_delta)).clamp(-p.max_steer, p.max_steer)
+    let error = if p.steer_lag > 0.0 {
+        (target - angle) * (1.0 - (-dt / p.steer_lag).exp())
+    } else {
+        target - angle
+    };
+    (angle + error.clamp(-max_delta, max_delta)).clamp(-p.max_steer, p.max_steer)
 }
 
-/// Longitudinal acceleration (m/s²) produced by a motor command in `[-1, 1]` at forward speed `vx`.
+/// The share of full force that a command magnitude `m ∈ (0, 1]` gives:
+/// `(floor + (1 − floor) m) · (1 − exp(−m / knee))`, or `m` for the proportional law
+/// (floor 0, knee 0).
+fn command_share(p: &VehicleParams, m: f32) -> f32 {
+    let linear = p.drive_floor + (1.0 - p.drive_floor) * m;
+    if p.drive_knee > 0.0 {
+        linear * (1.0 - (-m / p.drive_knee).exp())
+    } else {
+        linear
+    }
+}
+
+/// Drag deceleration at forward speed `vx` (m/s²), positive against the motion.
+pub fn drag(p: &VehicleParams, vx: f32) -> f32 {
+    let v = vx.max(0.0);
+    (p.drag_linear + p.drag_quadratic * v) * v
+}
+
+/// Longitudinal acceleration (m/s²) produced by a motor command in `[-1, 1]` at forward speed `vx`,
+/// drag included.
 ///
-/// `motor ≥ 0` drives a velocity-controlled motor towards `top_speed` with an acceleration
-/// limited to `motor · max_accel` (power-limited above `v_switch`); `motor < 0` brakes with
-/// `|motor| · max_accel` down to standstill, never into reverse (racecar_gym semantics).
+/// `motor > 0` drives a velocity-controlled motor towards `top_speed` with an acceleration
+/// limited to `command_share(motor) · max_accel` (power-limited above `v_switch`); `motor < 0`
+/// brakes with `command_share(|motor|) · max_brake` down to standstill, never into reverse
+/// (racecar_gym semantics). Drag ([`drag`]) acts in both cases and never reverses the car either.
 pub fn motor_accel(p: &VehicleParams, motor: f32, vx: f32, dt: f32) -> f32 {
     let motor = motor.clamp(-1.0, 1.0);
+    let resistance = drag(p, vx);
     if motor >= 0.0 {
         let available = if vx > p.v_switch {
             p.max_accel * p.v_switch / vx
         } else {
             p.max_accel
         };
+        let share = if motor > 0.0 {
+            command_share(p, motor)
+        } else {
+            0.0
+        };
         // The velocity controller reaches the target within one step rather than overshooting it.
         let to_target = (p.top_speed - vx) / dt;
-        (motor * available).min(to_target.max(0.0))
+        let drive = (share * available).min(to_target.max(0.0));
+        if resistance > 0.0 {
+            (drive - resistance).max(-vx.max(0.0) / dt)
+        } else {
+            drive
+        }
     } else {
-        let brake = -motor * p.max_accel;
+        let brake = command_share(p, -motor) * p.max_brake + resistance;
         -brake.min(vx.max(0.0) / dt)
     }
 }
@@ -63,6 +101,11 @@ pub fn motor_accel(p: &VehicleParams, motor: f32, vx: f32, dt: f32) -> f32 {
 /// Time derivative of the body-frame velocity under the dynamic single-track model.
 ///
 /// `accel` is the longitudinal acceleration from [`motor_accel`], `steer` the wheel angle δ.
+/// With [`VehicleParams::lateral_grip`] each axle carries its share of the longitudinal force
+/// ([`VehicleParams::drive_front_share`]) and its lateral force is bounded by what the friction
+/// circle leaves, so hard traction lets the rear step out. With
+/// [`VehicleParams::front_force_on_wheel_axis`] the front axle's forces act in the steered
+/// wheel's frame.
 pub fn dynamic_derivative(
     p: &VehicleParams,
     v: BodyVelocity,
@@ -76,14 +119,58 @@ pub fn dynamic_derivative(
     let alpha_rear = -beta + p.lr * v.yaw_rate / speed;
     let load_front = p.mass * (GRAVITY * p.lr - accel * p.cg_height) / wheelbase;
     let load_rear = p.mass * (GRAVITY * p.lf + accel * p.cg_height) / wheelbase;
-    let force_front = p.mu * p.cs_front * load_front * alpha_front;
-    let force_rear = p.mu * p.cs_rear * load_rear * alpha_rear;
+    let push_front = p.drive_front_share * p.mass * accel;
+    let push_rear = p.mass * accel - push_front;
+    let force_front = tyre_force(p, p.cs_front, load_front, push_front, alpha_front);
+    let force_rear = tyre_force(p, p.cs_rear, load_rear, push_rear, alpha_rear);
+    // The front axle's forces in the body frame: its lateral force, and the longitudinal force
+    // it adds beyond `push_front` (which `accel` already counts).
+    let (front_lateral, front_extra) = if p.front_force_on_wheel_axis {
+        let (s, c) = steer.sin_cos();
+        (
+            force_front * c + push_front * s,
+            push_front * (c - 1.0) - force_front * s,
+        )
+    } else {
+        (force_front, 0.0)
+    };
     // Body-frame Newton–Euler: the frame rotates with the car, hence the Coriolis terms.
     BodyVelocity {
-        vx: accel + v.vy * v.yaw_rate,
-        vy: (force_front + force_rear) / p.mass - v.vx * v.yaw_rate,
-        yaw_rate: (p.lf * force_front - p.lr * force_rear) / p.inertia,
+        vx: accel + front_extra / p.mass + v.vy * v.yaw_rate,
+        vy: (front_lateral + force_rear) / p.mass - v.vx * v.yaw_rate,
+        yaw_rate: (p.lf * front_lateral - p.lr * force_rear) / p.inertia,
     }
+}
+
+/// Lateral force of one axle (N): linear in the slip angle, `μ C F_z α`, or with
+/// [`VehicleParams::lateral_grip`] saturating smoothly at what the friction circle
+/// `grip · F_z` leaves beside the longitudinal force `push`.
+fn tyre_force(p: &VehicleParams, stiffness: f32, load: f32, push: f32, slip: f32) -> f32 {
+    let linear = p.mu * stiffness * load * slip;
+    if p.lateral_grip > 0.0 {
+        let circle = p.lateral_grip * load.max(0.0);
+        let limit = (circle * circle - push * push).max(0.0).sqrt();
+        if limit > 1e-6 {
+            limit * (linear / limit).tanh()
+        } else {
+            0.0
+        }
+    } else {
+        linear
+    }
+}
+
+/// RK4 sub-steps that keep the dynamic model stable at `speed`: the tyre forces' stiffest mode
+/// is about `μ C g / v` (lateral) or `μ (l_f² C_f + l_r² C_r) m g / (2 I v)` (yaw, half the
+/// weight on each axle), and classical
+/// RK4 is stable for `λ dt < 2.78`; one sub-step above `kinematic_below` for the f1tenth_gym car.
+fn substeps(p: &VehicleParams, speed: f32, dt: f32) -> u32 {
+    let stiffness = p.cs_front.max(p.cs_rear);
+    let lateral = p.mu * stiffness * GRAVITY;
+    let yaw = p.mu * (p.lf * p.lf * p.cs_front + p.lr * p.lr * p.cs_rear) * p.mass * GRAVITY
+        / (p.inertia * 2.0);
+    let lambda = lateral.max(yaw) / speed.max(1e-3);
+    ((lambda * dt / 2.5).ceil() as u32).clamp(1, 16)
 }
 
 /// Advances the body-frame velocity by `dt` with the dynamic model (classical RK4), as
@@ -95,6 +182,16 @@ pub fn dynamic_step(
     accel: f32,
     dt: f32,
 ) -> BodyVelocity {
+    let n = substeps(p, v.speed(), dt);
+    if n == 1 {
+        return rk4_step(p, v, steer, accel, dt);
+    }
+    let h = dt / n as f32;
+    (0..n).fold(v, |v, _| rk4_step(p, v, steer, accel, h))
+}
+
+/// One classical RK4 step of [`dynamic_derivative`].
+fn rk4_step(p: &VehicleParams, v: BodyVelocity, steer: f32, accel: f32, dt: f32) -> BodyVelocity {
     let add = |a: BodyVelocity, b: BodyVelocity, s: f32| BodyVelocity {
         vx: a.vx + s * b.vx,
         vy: a.vy + s * b.vy,
@@ -114,7 +211,8 @@ pub fn dynamic_step(
 
 /// Advances the body-frame velocity by `dt` with the kinematic single-track model, used below
 /// [`VehicleParams::kinematic_below`]: no tyre slip, the velocity points along the slip angle
-/// `β = atan(tan δ · l_r / L)` and the yaw rate follows the steering geometry.
+/// `β = atan(tan δ · l_r / L)` and the yaw rate follows the steering geometry, its curvature
+/// scaled by [`traction_turn`].
 pub fn kinematic_step(
     p: &VehicleParams,
     v: BodyVelocity,
@@ -122,12 +220,28 @@ pub fn kinematic_step(
     accel: f32,
     dt: f32,
 ) -> BodyVelocity {
-    let speed = (v.vx + accel * dt).max(0.0);
-    let beta = (steer.tan() * p.lr / p.wheelbase()).atan();
+    // The speed along the path: with a large slip angle the forward component alone would shed
+    // a fraction `1 − cos β` of it every step.
+    let speed = (v.vx.signum() * v.speed() + accel * dt).max(0.0);
+    let tan = steer.tan() * traction_turn(p, accel);
+    let beta = (tan * p.lr / p.wheelbase()).atan();
     BodyVelocity {
         vx: speed * beta.cos(),
         vy: speed * beta.sin(),
-        yaw_rate: speed * beta.cos() * steer.tan() / p.wheelbase(),
+        yaw_rate: speed * beta.cos() * tan / p.wheelbase(),
+    }
+}
+
+/// How much tighter than its geometry the car turns while it accelerates hard:
+/// `1 + traction_turn_gain · max(0, a − traction_turn_onset)`. PyBullet's four-wheel-drive
+/// racecar, at full throttle from rest, turns up to three times tighter than `tan δ / L` with its
+/// rear rolling; at a crawl, or once the drive fades near top speed, it follows the geometry
+/// (`docs/fidelity.md`). 1 for the f1tenth_gym car.
+pub fn traction_turn(p: &VehicleParams, accel: f32) -> f32 {
+    if p.traction_turn_gain > 0.0 {
+        1.0 + p.traction_turn_gain * (accel - p.traction_turn_onset).max(0.0)
+    } else {
+        1.0
     }
 }
 
@@ -149,10 +263,15 @@ pub fn velocity_step(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::vehicle::VehiclePreset;
+
+    fn f1tenth() -> VehicleParams {
+        VehiclePreset::F1tenthGym.params()
+    }
 
     #[test]
     fn steering_servo_is_rate_limited() {
-        let p = VehicleParams::default();
+        let p = f1tenth();
         let a = steer_servo(&p, 0.0, 1.0, 0.01);
         assert!((a - 0.032).abs() < 1e-6);
         let mut angle = 0.0;
@@ -163,8 +282,20 @@ mod tests {
     }
 
     #[test]
-    fn motor_reaches_top_speed_and_brakes_never_reverse() {
+    fn lagged_servo_closes_a_tenth_of_the_error_per_pybullet_step() {
         let p = VehicleParams::default();
+        let mut angle = 0.0;
+        let mut expected = 0.0f32;
+        for _ in 0..30 {
+            angle = steer_servo(&p, angle, -1.0, 0.01);
+            expected += 0.1 * (-p.max_steer - expected);
+            assert!((angle - expected).abs() < 2e-4, "{angle} vs {expected}");
+        }
+    }
+
+    #[test]
+    fn motor_reaches_top_speed_and_brakes_never_reverse() {
+        let p = f1tenth();
         let mut v = 0.0;
         for _ in 0..1000 {
             v += motor_accel(&p, 1.0, v, 0.01) * 0.01;
@@ -177,41 +308,100 @@ mod tests {
     }
 
     #[test]
+    fn drag_holds_the_racecar_below_its_wheel_target_and_never_reverses_it() {
+        let p = VehicleParams::default();
+        let mut v = 0.0;
+        for _ in 0..2000 {
+            v += motor_accel(&p, 1.0, v, 0.01) * 0.01;
+        }
+        // Terminal speed: max_accel = drag(v).
+        assert!((drag(&p, v) - p.max_accel).abs() < 1e-3, "{v}");
+        assert!(v < p.top_speed - 0.5, "{v}");
+        for motor in [0.0, -0.1, -1.0] {
+            let mut u = v;
+            for _ in 0..2000 {
+                u += motor_accel(&p, motor, u, 0.01) * 0.01;
+                assert!(u >= -1e-6, "{motor}: {u}");
+            }
+            assert!(u < 0.05, "{motor}: {u}");
+        }
+    }
+
+    #[test]
+    fn small_commands_still_drive_the_racecar() {
+        // racecar_gym's motor: 0.02 of the command already gives over half the full-scale drive.
+        let p = VehicleParams::default();
+        let share = |m: f32| motor_accel(&p, m, 0.0, 0.01) / p.max_accel;
+        assert!(
+            share(0.02) > 0.35 && share(0.02) < share(0.1),
+            "{}",
+            share(0.02)
+        );
+        assert!((share(1.0) - 1.0).abs() < 1e-6);
+        assert_eq!(share(0.0), 0.0);
+    }
+
+    #[test]
     fn steady_cornering_matches_kinematic_radius_at_moderate_speed() {
         // At 2 m/s with a small steering angle the car is close to neutral steer: the turn radius
         // is near L / tan δ.
+        for p in [f1tenth(), VehicleParams::default()] {
+            let steer = 0.05;
+            let mut v = BodyVelocity {
+                vx: 2.0,
+                vy: 0.0,
+                yaw_rate: 0.0,
+            };
+            for _ in 0..500 {
+                v = dynamic_step(&p, v, steer, 0.0, 0.01);
+            }
+            let radius = v.speed() / v.yaw_rate;
+            let kinematic = p.wheelbase() / steer.tan();
+            assert!(
+                (radius - kinematic).abs() / kinematic < 0.15,
+                "{:?}: {radius} vs {kinematic}",
+                p.preset
+            );
+        }
+    }
+
+    #[test]
+    fn saturating_tyres_bound_the_lateral_acceleration() {
         let p = VehicleParams::default();
-        let steer = 0.1;
         let mut v = BodyVelocity {
-            vx: 2.0,
+            vx: 3.5,
             vy: 0.0,
             yaw_rate: 0.0,
         };
-        for _ in 0..500 {
-            v = dynamic_step(&p, v, steer, 0.0, 0.01);
+        // Steady cornering at a speed the motor holds.
+        for k in 0..500 {
+            v = dynamic_step(&p, v, p.max_steer, 0.0, 0.01);
+            assert!(
+                v.vx.is_finite() && v.yaw_rate.is_finite(),
+                "step {k}: {v:?}"
+            );
+            v.vx = 3.5;
         }
-        let radius = v.speed() / v.yaw_rate;
-        let kinematic = p.wheelbase() / steer.tan();
-        assert!(
-            (radius - kinematic).abs() / kinematic < 0.15,
-            "{radius} vs {kinematic}"
-        );
+        let lateral = v.speed() * v.yaw_rate.abs();
+        assert!(lateral <= p.lateral_grip * GRAVITY * 1.02, "{lateral}");
+        assert!(lateral > 0.8 * p.lateral_grip * GRAVITY, "{lateral}");
     }
 
     #[test]
     fn dynamic_model_is_stable_just_above_the_kinematic_switch() {
-        let p = VehicleParams::default();
-        let mut v = BodyVelocity {
-            vx: 0.55,
-            vy: 0.1,
-            yaw_rate: 1.0,
-        };
-        for _ in 0..200 {
-            v = dynamic_step(&p, v, 0.3, 0.0, 0.01);
-            assert!(
-                v.vx.is_finite() && v.vy.abs() < 1.0 && v.yaw_rate.abs() < 5.0,
-                "{v:?}"
-            );
+        for p in [f1tenth(), VehicleParams::default()] {
+            let mut v = BodyVelocity {
+                vx: 0.55,
+                vy: 0.1,
+                yaw_rate: 1.0,
+            };
+            for _ in 0..200 {
+                v = dynamic_step(&p, v, 0.3, 0.0, 0.01);
+                assert!(
+                    v.vx.is_finite() && v.vy.abs() < 1.0 && v.yaw_rate.abs() < 5.0,
+                    "{v:?}"
+                );
+            }
         }
     }
 }

@@ -9,10 +9,10 @@ mod dynamics;
 mod params;
 
 pub use dynamics::{
-    dynamic_derivative, dynamic_step, kinematic_step, motor_accel, steer_servo, velocity_step,
-    BodyVelocity, GRAVITY,
+    drag, dynamic_derivative, dynamic_step, kinematic_step, motor_accel, steer_servo,
+    traction_turn, velocity_step, BodyVelocity, GRAVITY,
 };
-pub use params::VehicleParams;
+pub use params::{VehicleParams, VehiclePreset};
 
 use std::sync::atomic::{AtomicU32, Ordering};
 
@@ -109,6 +109,7 @@ impl Vehicle {
         );
         let car_collider = colliders.insert_with_parent(
             ColliderBuilder::cuboid(0.5 * params.length, 0.5 * params.width)
+                .translation(Vector::new(params.body_offset, 0.0))
                 .density(0.0)
                 .friction(0.3)
                 .active_events(ActiveEvents::COLLISION_EVENTS),
