@@ -278,10 +278,7 @@ fn print_params(p: &VehicleParams) {
 fn print_responses(p: &VehicleParams, r: &Recorded) {
     let theirs = StepSummary::recorded(r);
     let ours = StepSummary::replayed(p, r);
-    println!(
-        "\n{} ({:?} preset) against {}",
-        "racing-sim", p.preset, r.source
-    );
+    println!("\nracing-sim ({:?} preset) against {}", p.preset, r.source);
     println!("| figure | racecar_gym | racing-sim | difference |");
     println!("|---|---|---|---|");
     let row = |name: String, a: f32, b: f32| {

@@ -60,6 +60,26 @@ impl Invocation {
     }
 }
 
+/// The car and walls of the run in `dir`, from its resolved `config.toml` (keys it lacks take the
+/// first simulator's values, as `eval` reads them): e.g. `racecar_gym, mesh` or
+/// `f1tenth_gym, raster`; `?` when the file cannot be read.
+pub fn simulator_of(dir: &std::path::Path) -> String {
+    let Some(mut table) = std::fs::read_to_string(dir.join("config.toml"))
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+    else {
+        return "?".into();
+    };
+    racing_sim::legacy::upgrade_resolved_env(&mut table);
+    let env = table.get("env").and_then(|e| e.as_table());
+    let preset = env
+        .and_then(|e| e.get("vehicle"))
+        .and_then(|v| v.get("preset"))
+        .and_then(|p| p.as_str());
+    let walls = env.and_then(|e| e.get("walls")).and_then(|w| w.as_str());
+    format!("{}, {}", preset.unwrap_or("?"), walls.unwrap_or("?"))
+}
+
 /// Simulator steps of 0.01 s per agent step of the run whose resolved `config.toml` is `table`:
 /// `env.action_repeat · env.physics_dt / 0.01`, with the simulator's defaults for keys it lacks.
 pub fn sim_steps_per_agent_step(table: &toml::Table) -> f64 {
@@ -223,6 +243,25 @@ pub fn keep_newest(found: &mut Vec<RecordCurve>, record: RecordCurve) {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_simulator_of_a_run_comes_from_its_config() {
+        let root = std::env::temp_dir().join(format!("xtask-records-sim-{}", std::process::id()));
+        let (old, new) = (root.join("old"), root.join("new"));
+        for d in [&old, &new] {
+            std::fs::create_dir_all(d).unwrap();
+        }
+        std::fs::write(old.join("config.toml"), "[env]\naction_repeat = 3\n").unwrap();
+        let resolved = format!(
+            "[env]\nwalls = \"mesh\"\n[env.vehicle]\n{}",
+            toml::to_string(&racing_sim::vehicle::VehicleParams::default()).unwrap()
+        );
+        std::fs::write(new.join("config.toml"), resolved).unwrap();
+        assert_eq!(super::simulator_of(&old), "f1tenth_gym, raster");
+        assert_eq!(super::simulator_of(&new), "racecar_gym, mesh");
+        assert_eq!(super::simulator_of(&root.join("missing")), "?");
+        std::fs::remove_dir_all(&root).ok();
+    }
+
     use super::*;
 
     fn run(root: &Path, name: &str, obs: &str, track: &str, seed: u64, time: u64, peak: f32) {

@@ -447,8 +447,11 @@ fn sources_markdown(sources: &[Source]) -> String {
          `env.action_repeat` (and `env.physics_dt` / 0.01 s); racing_dreamer counts 4 per agent \
          step at its action repeat 4, this simulator's default is 3. These are short CPU runs, \
          not the paper's training budget.\n\n\
-         | method | track | run | evaluations | trained to (sim steps) | progress at peak | step at peak (sim steps) |\n\
-         |---|---|---|---:|---:|---:|---:|\n",
+         The simulator column names the car and walls a run was trained in: `f1tenth_gym, raster` is \
+         this simulator's first version (5 m/s, 0.42 rad, raster walls), made before the racecar_gym \
+         calibration (docs/fidelity.md), and is not the paper's task.\n\n\
+         | method | track | run | simulator | evaluations | trained to (sim steps) | progress at peak | step at peak (sim steps) |\n\
+         |---|---|---|---|---:|---:|---:|---:|\n",
     );
     for src in sources {
         let last = src.curve.last().map_or(0, |p| p.step);
@@ -456,10 +459,11 @@ fn sources_markdown(sources: &[Source]) -> String {
             (format!("{:.4}", p.progress), thousands(&p.step.to_string()))
         });
         s += &format!(
-            "| {} | {} | `{}` | {} | {} | {progress} | {step} |\n",
+            "| {} | {} | `{}` | {} | {} | {} | {progress} | {step} |\n",
             src.method,
             src.track,
             src.dir.display(),
+            crate::records::simulator_of(&src.dir),
             src.curve.len(),
             thousands(&last.to_string()),
         );

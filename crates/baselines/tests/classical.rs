@@ -9,7 +9,7 @@ use baselines::classical::{
     DisparityExtender, FollowTheGap, Mpc, MpcParams, PurePursuit, PurePursuitParams, ReferencePath,
     SpeedProfile, SpeedProfileParams, VectorPursuit, VectorPursuitParams,
 };
-use racing_sim::vehicle::{BodyVelocity, VehicleParams};
+use racing_sim::vehicle::{BodyVelocity, VehicleParams, VehiclePreset};
 use racing_sim::{EnvParams, EpisodeMode, Info, Obs, Policy, Pose, RacingEnv, Track};
 
 /// Centreline radius of the test ring (m).
@@ -29,8 +29,19 @@ fn ring_track() -> Arc<Track> {
         .clone()
 }
 
+/// The car of these checks: f1tenth_gym's, the first car of the simulator, whose grip and
+/// braking the drivers' default speed profiles were tuned for. The checks are of the drivers'
+/// geometry and control logic; the racecar_gym car's results are `cargo xtask classical`'s.
+fn car() -> VehicleParams {
+    VehiclePreset::F1tenthGym.params()
+}
+
 fn env(track: &Arc<Track>) -> RacingEnv {
-    RacingEnv::new(track.clone(), EnvParams::default(), EpisodeMode::Eval).expect("env")
+    let params = EnvParams {
+        vehicle: car(),
+        ..EnvParams::default()
+    };
+    RacingEnv::new(track.clone(), params, EpisodeMode::Eval).expect("env")
 }
 
 /// What [`drive`] saw.
@@ -50,7 +61,7 @@ fn drive<P: Policy>(
     mut check: impl FnMut(&P, &Obs),
 ) -> Drive {
     let mut env = env(track);
-    let lr = EnvParams::default().vehicle.lr;
+    let lr = car().lr;
     policy.reset();
     let mut obs = env.reset(Some(0));
     let mut radii = Vec::new();
@@ -90,7 +101,7 @@ fn pure_pursuit_tracks_a_circle_of_known_radius() {
         profile: slow_profile(),
         ..PurePursuitParams::default()
     };
-    let mut pp = PurePursuit::new(params, track.clone());
+    let mut pp = PurePursuit::new(params, track.clone()).with_vehicle(&car());
     let radii = drive(&track, &mut pp, 400, |_, _| {}).radii;
     // Pure pursuit cuts inside a circle by roughly L_d²/(2R)·(something small); 10 cm covers it.
     let worst = radii.iter().map(|r| (r - RADIUS).abs()).fold(0.0, f32::max);
@@ -110,7 +121,8 @@ fn vector_pursuit_tracks_a_circle_of_known_radius() {
             ..Default::default()
         },
         track.clone(),
-    );
+    )
+    .with_vehicle(&car());
     let radii = drive(&track, &mut vp, 400, |_, _| {}).radii;
     let worst = radii.iter().map(|r| (r - RADIUS).abs()).fold(0.0, f32::max);
     assert!(worst < 0.1, "radius error {worst}");
@@ -124,7 +136,7 @@ fn mpc_respects_every_bound_in_every_step() {
         time_limit: 10.0,
         ..MpcParams::default()
     };
-    let mut mpc = Mpc::new(params, track.clone());
+    let mut mpc = Mpc::new(params, track.clone()).with_vehicle(&car());
     let p = mpc.params().clone();
     let b = p.bounds.clone();
     let car = mpc.vehicle().clone();
@@ -179,7 +191,7 @@ fn mpc_respects_every_bound_in_every_step() {
 #[test]
 fn an_infeasible_qp_falls_back_to_braking_and_is_counted() {
     let track = ring_track();
-    let mut mpc = Mpc::new(MpcParams::default(), track.clone());
+    let mut mpc = Mpc::new(MpcParams::default(), track.clone()).with_vehicle(&car());
     // 9 m/s is far above the 5 m/s speed bound: no admissible deceleration reaches it within one
     // step, so the QP is primal infeasible.
     let start = track.grid_starts[0];
@@ -210,7 +222,7 @@ fn an_infeasible_qp_falls_back_to_braking_and_is_counted() {
 #[test]
 fn disparity_extender_laps_the_ring_at_speed_without_a_wall_hit() {
     let track = ring_track();
-    let mut de = DisparityExtender::default();
+    let mut de = DisparityExtender::default().with_vehicle(&car());
     // 600 steps of 30 ms: 18 s on the 31.4 m ring. The driver covers 2.03 laps (laps of 9.0 and
     // 8.7 s); at its 1.5 m/s minimum target speed it would cover 0.86, and a driver that stops or
     // turns back fails too.
@@ -255,7 +267,7 @@ fn lookahead_point_lies_on_the_circle_of_the_lookahead_distance() {
 #[test]
 fn controllers_scale_steering_by_the_steering_limit_of_their_vehicle() {
     let track = ring_track();
-    let default_car = VehicleParams::default();
+    let default_car = car();
     let wide_lock = VehicleParams {
         max_steer: 2.0 * default_car.max_steer,
         ..default_car.clone()

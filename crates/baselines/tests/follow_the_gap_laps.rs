@@ -1,21 +1,31 @@
 //! Follow-the-gap, the driver that proves the simulator: on each of the paper's tracks, from the
 //! grid start, it completes at least one lap within the 40 s evaluation episode without touching
-//! a wall.
+//! a wall, in the first simulator (the f1tenth_gym car, raster walls).
+//!
+//! In the calibrated simulator it does not, as in racecar_gym, where the paper's "follow-the-gap
+//! struggles" comes from: `docs/fidelity.md` compares the two.
 
 use std::sync::Arc;
 
 use baselines::classical::FollowTheGap;
+use racing_sim::track::WallSource;
+use racing_sim::vehicle::VehiclePreset;
 use racing_sim::{run_episode, EnvParams, EpisodeMode, RacingEnv, Track};
 
 #[test]
 fn follow_the_gap_laps_every_track_without_collision() {
     for name in ["austria", "columbia", "treitlstrasse"] {
         let track = Arc::new(Track::load(name).unwrap());
-        let mut env = RacingEnv::new(track, EnvParams::default(), EpisodeMode::Eval).unwrap();
+        let first = EnvParams {
+            vehicle: VehiclePreset::F1tenthGym.params(),
+            walls: WallSource::Raster,
+            ..EnvParams::default()
+        };
+        let mut env = RacingEnv::new(track, first, EpisodeMode::Eval).unwrap();
         for seed in 0..2 {
             let summary = run_episode(
                 &mut env,
-                &mut FollowTheGap::default(),
+                &mut FollowTheGap::default().with_vehicle(&VehiclePreset::F1tenthGym.params()),
                 Some(seed),
                 |_, _| {},
             )

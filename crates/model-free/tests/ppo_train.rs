@@ -16,7 +16,10 @@ fn config(sets: &[&str]) -> MfConfig {
 fn ppo_learns_to_drive_round_a_ring() {
     nn::threads::set_threads(1);
     let out = scratch("ppo-ring");
+    // The first car: on the ring the racecar_gym car's untrained policy already circles without
+    // touching a wall, which leaves nothing to learn.
     let c = config(&[
+        "env.vehicle.preset=\"f1tenth_gym\"",
         "obs.rays=36",
         "run.steps=24576",
         "run.envs=4",

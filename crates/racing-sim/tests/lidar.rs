@@ -6,6 +6,22 @@ use racing_sim::track::GridMap;
 use racing_sim::Track;
 use rand::SeedableRng;
 
+/// The largest difference between two scans (m).
+fn worst_gap(a: &[f32], b: &[f32]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+/// Rays on which two scans agree within 1 mm.
+fn count_within_1mm(a: &[f32], b: &[f32]) -> usize {
+    a.iter()
+        .zip(b)
+        .filter(|(x, y)| (*x - *y).abs() < 1e-3)
+        .count()
+}
+
 fn polygon(radius: f32, n: usize, centre: Vec2) -> Vec<Vec2> {
     (0..n)
         .map(|k| {
@@ -35,18 +51,10 @@ fn segment_caster_agrees_with_parry_on_the_shipped_tracks() {
             two_sided.scan(pos, yaw, &mut c, &mut scratch);
             parry.scan(pos, yaw, &mut b);
             // Back-face culling changes no range (beyond the vertex-assignment tolerance).
-            let worst = a
-                .iter()
-                .zip(&c)
-                .map(|(x, y)| (x - y).abs())
-                .fold(0.0, f32::max);
+            let worst = worst_gap(&a, &c);
             assert!(worst < 1e-3, "{name} at s = {s}: {worst}");
             total += a.len();
-            agree += a
-                .iter()
-                .zip(&b)
-                .filter(|(x, y)| (*x - *y).abs() < 1e-3)
-                .count();
+            agree += count_within_1mm(&a, &b);
         }
         // parry occasionally misses a ray that passes exactly through a polyline vertex.
         assert!(
@@ -99,17 +107,9 @@ fn segment_caster_agrees_with_parry_on_mesh_and_raster_walls() {
                     fast.scan(pos, yaw, &mut a, &mut scratch);
                     two_sided.scan(pos, yaw, &mut c, &mut scratch);
                     parry.scan(pos, yaw, &mut b);
-                    let worst = a
-                        .iter()
-                        .zip(&c)
-                        .map(|(x, y)| (x - y).abs())
-                        .fold(0.0, f32::max);
+                    let worst = worst_gap(&a, &c);
                     assert!(worst < 1e-3, "{label} at {pos}: culling changed {worst}");
-                    agree += a
-                        .iter()
-                        .zip(&b)
-                        .filter(|(x, y)| (*x - *y).abs() < 1e-3)
-                        .count();
+                    agree += count_within_1mm(&a, &b);
                 }
                 let share = agree as f64 / (poses.len() * n) as f64;
                 assert!(share > 0.999, "{label}: {share} agree with parry");
@@ -417,17 +417,9 @@ fn share_agreeing_with_parry(p: &LidarParams, track: &Track, poses: &[(Vec2, f32
         fast.scan(pos, yaw, &mut a, &mut scratch);
         two_sided.scan(pos, yaw, &mut c, &mut scratch);
         parry.scan(pos, yaw, &mut b);
-        let worst = a
-            .iter()
-            .zip(&c)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f32::max);
+        let worst = worst_gap(&a, &c);
         assert!(worst < 1e-3, "{:?} at {pos}: {worst}", p.layout);
-        agree += a
-            .iter()
-            .zip(&b)
-            .filter(|(x, y)| (*x - *y).abs() < 1e-3)
-            .count();
+        agree += count_within_1mm(&a, &b);
     }
     agree as f64 / (poses.len() * n) as f64
 }

@@ -220,9 +220,14 @@ pub fn kinematic_step(
     accel: f32,
     dt: f32,
 ) -> BodyVelocity {
-    // The speed along the path: with a large slip angle the forward component alone would shed
-    // a fraction `1 − cos β` of it every step.
-    let speed = (v.vx.signum() * v.speed() + accel * dt).max(0.0);
+    // The speed along the path: with a large slip angle the forward component alone sheds a
+    // fraction `1 − cos β` of it every step.
+    let along = if p.kinematic_path_speed {
+        v.vx.signum() * v.speed()
+    } else {
+        v.vx
+    };
+    let speed = (along + accel * dt).max(0.0);
     let tan = steer.tan() * traction_turn(p, accel);
     let beta = (tan * p.lr / p.wheelbase()).atan();
     BodyVelocity {

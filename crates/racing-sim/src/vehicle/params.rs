@@ -132,6 +132,10 @@ vehicle_params! {
     /// Below this speed the kinematic single-track model is used, as the dynamic model is singular
     /// at standstill (m/s).
     kinematic_below: f32,
+    /// Whether the kinematic model carries the speed along the path from step to step. False is
+    /// the first simulator's approximation, which carried only the forward component and so shed
+    /// `1 − cos β` of the speed every step at a large slip angle β.
+    kinematic_path_speed: bool,
     /// Body length (m), for the collision box.
     length: f32,
     /// Body width (m), for the collision box.
@@ -186,6 +190,7 @@ fn racecar_gym() -> VehicleParams {
         drag_linear: 0.4514,
         drag_quadratic: 0.1282,
         kinematic_below: 0.9806,
+        kinematic_path_speed: true,
         // The bounding box of the URDF's collision shapes (wheels included).
         length: 0.464,
         width: 0.298,
@@ -225,6 +230,7 @@ fn f1tenth_gym() -> VehicleParams {
         drag_linear: 0.0,
         drag_quadratic: 0.0,
         kinematic_below: 0.5,
+        kinematic_path_speed: false,
         length: 0.58,
         width: 0.31,
         body_offset: 0.0,
