@@ -604,7 +604,9 @@ fn markdown(
          - The classical drivers do not learn: their progress at peak is their one evaluation, and \
          their step at peak is 0 by definition. Pure pursuit, vector pursuit and the MPC are \
          state-based (they read the pose and follow the centreline), so they are references, not \
-         like-for-like competitors of the LiDAR agents (see docs/classical.md).\n\
+         like-for-like competitors of the LiDAR agents (see docs/classical.md). They are \
+         evaluated when the table is made, so in the default simulator; each learned cell comes \
+         from the simulator its run names in the list at the end.\n\
          - \"not implemented\": the method is not built in this project yet; \"not run\": it is \
          built, but no run of it was found (see `cargo xtask ablate`, and `model-free train` for \
          the model-free rows). Only the paper's numbers \
