@@ -305,6 +305,27 @@ mod tests {
     }
 
     #[test]
+    fn a_resolved_config_from_before_the_calibration_reads_as_the_first_simulator() {
+        // A committed record's config.toml: every [env] value of its day, none of the keys added
+        // with the racecar_gym car.
+        let old = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../experiments/results/model-free/ppo-austria-s0/config.toml"
+        ))
+        .unwrap();
+        assert!(!old.contains("preset") && !old.contains("walls"));
+        let c = MfConfig::from_resolved_toml(&old, "ppo-austria-s0").unwrap();
+        assert_eq!(
+            c.env.vehicle,
+            racing_sim::vehicle::VehiclePreset::F1tenthGym.params()
+        );
+        assert_eq!(c.env.walls, racing_sim::track::WallSource::Raster);
+        // Read as a new config, the same file would be the calibrated simulator.
+        let fresh = MfConfig::from_toml(&old, "as new", &[]).unwrap();
+        assert_eq!(fresh.env.walls, racing_sim::track::WallSource::Mesh);
+    }
+
+    #[test]
     fn unknown_keys_and_bad_values_are_named() {
         let e = MfConfig::load("ppo", &["ppo.lrr=1".into()])
             .unwrap_err()
