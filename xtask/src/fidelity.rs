@@ -128,29 +128,37 @@ macro_rules! free {
     };
 }
 
-/// Fits the longitudinal, then the lateral parameters of `start`.
-fn fit(start: &VehicleParams, r: &Recorded) -> VehicleParams {
-    let longitudinal = [
+/// The longitudinal parameters: motor, brakes, drag.
+fn longitudinal() -> [Free; 6] {
+    [
         free!(max_accel, 0.1),
         free!(drive_floor, 0.0),
         free!(drive_knee, 0.001),
         free!(max_brake, 0.0),
         free!(drag_linear, 0.0),
         free!(drag_quadratic, 0.0),
-    ];
-    let theirs = StepSummary::recorded(r);
-    let params = fit_stage(start, &longitudinal, |p| {
-        loss(p, r, is_longitudinal, 0.0) + headline_loss(p, r, &theirs, Headline::Speeds)
-    });
-    let lateral = [
+    ]
+}
+
+/// The lateral parameters: tyres, the traction turn, the kinematic switch.
+fn lateral() -> [Free; 6] {
+    [
         free!(cs_front, 0.1),
         free!(cs_rear, 0.1),
         free!(lateral_grip, 0.05),
         free!(traction_turn_gain, 0.0),
         free!(traction_turn_onset, 0.0),
         free!(kinematic_below, 0.1),
-    ];
-    fit_stage(&params, &lateral, |p| {
+    ]
+}
+
+/// Fits the longitudinal, then the lateral parameters of `start`.
+fn fit(start: &VehicleParams, r: &Recorded) -> VehicleParams {
+    let theirs = StepSummary::recorded(r);
+    let params = fit_stage(start, &longitudinal(), |p| {
+        loss(p, r, is_longitudinal, 0.0) + headline_loss(p, r, &theirs, Headline::Speeds)
+    });
+    fit_stage(&params, &lateral(), |p| {
         loss(p, r, is_lateral, 4.0) + headline_loss(p, r, &theirs, Headline::Yaw)
     })
 }
@@ -256,21 +264,8 @@ fn nelder_mead(x0: &[f64], f: impl Fn(&[f64]) -> f64, iterations: usize) -> (Vec
 
 fn print_params(p: &VehicleParams) {
     println!("\nfitted parameters:");
-    for (name, v) in [
-        ("max_accel", p.max_accel),
-        ("drive_floor", p.drive_floor),
-        ("drive_knee", p.drive_knee),
-        ("max_brake", p.max_brake),
-        ("drag_linear", p.drag_linear),
-        ("drag_quadratic", p.drag_quadratic),
-        ("cs_front", p.cs_front),
-        ("cs_rear", p.cs_rear),
-        ("lateral_grip", p.lateral_grip),
-        ("traction_turn_gain", p.traction_turn_gain),
-        ("traction_turn_onset", p.traction_turn_onset),
-        ("kinematic_below", p.kinematic_below),
-    ] {
-        println!("  {name} = {v:.4}");
+    for f in longitudinal().iter().chain(&lateral()) {
+        println!("  {} = {:.4}", f.name, (f.get)(p));
     }
 }
 

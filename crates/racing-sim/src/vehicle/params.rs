@@ -240,11 +240,6 @@ fn f1tenth_gym() -> VehicleParams {
 }
 
 impl VehicleParams {
-    /// The parameters of a named preset.
-    pub fn preset(preset: VehiclePreset) -> Self {
-        preset.params()
-    }
-
     /// Wheelbase l_f + l_r (m).
     pub fn wheelbase(&self) -> f32 {
         self.lf + self.lr
