@@ -8,6 +8,7 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use baselines::classical::FollowTheGap;
 use racing_sim::lidar::{CastScratch, LidarParams, ParryCaster, SegmentCaster};
+use racing_sim::track::WallSource;
 use racing_sim::{EnvParams, EpisodeMode, Policy, RacingEnv, VecEnv, VecOutcome, VecStep};
 
 use crate::cli::Flags;
@@ -72,7 +73,7 @@ fn sim(args: &[String]) -> anyhow::Result<()> {
 
     // Scan-only cost at poses along the centreline, both casters.
     let lidar = LidarParams::default();
-    let fast = SegmentCaster::new(lidar.clone(), &track.walls, Some(&track.drivable));
+    let fast = SegmentCaster::for_track(lidar.clone(), &track, WallSource::Mesh);
     let parry = ParryCaster::new(lidar.clone(), &track.walls);
     let cl = &track.centreline;
     let poses: Vec<_> = (0..200)

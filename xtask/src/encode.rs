@@ -13,6 +13,7 @@ use lidar_encode::{
     PolarBarChartParams, ScanGeometry,
 };
 use racing_sim::lidar::{CastScratch, LidarParams, SegmentCaster};
+use racing_sim::track::WallSource;
 
 use crate::cli::Flags;
 use crate::image::{upscale, write_gray, write_rgb};
@@ -39,7 +40,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         bail!("pose ({x}, {y}) is not on the drivable area of {name}");
     }
     let lidar = LidarParams::default();
-    let caster = SegmentCaster::new(lidar.clone(), &track.walls, Some(&track.drivable));
+    let caster = SegmentCaster::for_track(lidar.clone(), &track, WallSource::Mesh);
     let mut scan = vec![0.0; lidar.n_rays];
     caster.scan(glam_vec(x, y), yaw, &mut scan, &mut CastScratch::default());
     let geometry =

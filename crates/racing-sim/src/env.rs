@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::lidar::{CastScratch, SegmentCaster};
 use crate::params::{EnvParams, EpisodeMode};
 use crate::race::{is_wrong_way, RaceTracker};
-use crate::track::{Pose, Track, WallSource};
+use crate::track::{Pose, Track};
 use crate::vehicle::{BodyVelocity, Vehicle};
 use crate::SimError;
 
@@ -128,15 +128,7 @@ impl RacingEnv {
     /// Creates an environment on `track`.
     pub fn new(track: Arc<Track>, params: EnvParams, mode: EpisodeMode) -> Result<Self, SimError> {
         params.validate()?;
-        let walls = track.walls_for(params.walls);
-        // Mesh walls stand off the raster's edge, so the raster cannot tell their sides apart;
-        // their loops are oriented by construction. Raster walls keep the raster probe, which
-        // gives the scans of the simulator before mesh walls bit for bit.
-        let caster = if params.walls == WallSource::Mesh && track.has_mesh_walls() {
-            SegmentCaster::from_oriented_loops(params.lidar.clone(), walls)
-        } else {
-            SegmentCaster::new(params.lidar.clone(), walls, Some(&track.drivable))
-        };
+        let caster = SegmentCaster::for_track(params.lidar.clone(), &track, params.walls);
         Ok(Self::with_caster(track, Arc::new(caster), params, mode))
     }
 
@@ -390,6 +382,7 @@ impl RacingEnv {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::track::WallSource;
 
     /// A copy of a shipped track folder without its wall mesh: the track as it loaded before
     /// mesh walls existed.

@@ -88,12 +88,7 @@ fn segment_caster_agrees_with_parry_on_mesh_and_raster_walls() {
                 let label = format!("{name}, {source:?} walls, {:?}", p.layout);
                 // What the environment builds: mesh loops culled by their own orientation, raster
                 // loops by probing the raster.
-                let fast = match source {
-                    WallSource::Mesh => SegmentCaster::from_oriented_loops(p.clone(), walls),
-                    WallSource::Raster => {
-                        SegmentCaster::new(p.clone(), walls, Some(&track.drivable))
-                    }
-                };
+                let fast = SegmentCaster::for_track(p.clone(), &track, source);
                 if source == WallSource::Mesh {
                     assert_eq!(fast.n_two_sided(), 0, "{label}");
                 }

@@ -139,16 +139,13 @@ pub fn compare_scans(
     walls: WallSource,
     lidar: LidarParams,
 ) -> ScanComparison {
-    let loops = track.walls_for(walls);
     let caster = if lidar.layout == ScanLayout::RacecarGym {
         // The recorded poses include lasers poking through a wall, whose near wall faces away:
         // the culled caster's own near-wall fallback never sees it. PyBullet's triangles are
         // solid from behind, so no back face may be culled.
-        SegmentCaster::new(lidar.clone(), loops, None)
-    } else if walls == WallSource::Mesh && track.has_mesh_walls() {
-        SegmentCaster::from_oriented_loops(lidar.clone(), loops)
+        SegmentCaster::new(lidar.clone(), track.walls_for(walls), None)
     } else {
-        SegmentCaster::new(lidar.clone(), loops, Some(&track.drivable))
+        SegmentCaster::for_track(lidar.clone(), track, walls)
     };
     let mut scratch = CastScratch::default();
     let mut scan = vec![0.0; lidar.n_rays];

@@ -26,7 +26,7 @@
 use glam::Vec2;
 
 use super::LidarParams;
-use crate::track::GridMap;
+use crate::track::{GridMap, Track, WallSource};
 
 /// Margin (m²) of the vectorised orientation pre-test: far above its f32 rounding error on a
 /// 100 m map (~1e-4), far below the cross product of any segment the sensor really faces.
@@ -110,6 +110,19 @@ impl SegmentCaster {
     /// ~0.1 m off it), where probing the raster beside a segment cannot tell the sides apart.
     pub fn from_oriented_loops(params: LidarParams, walls: &[Vec<Vec2>]) -> Self {
         Self::build(params, walls, |_, _| 1)
+    }
+
+    /// The caster for `track`'s `walls` ([`Track::walls_for`]): mesh walls are culled by their
+    /// loops' own orientation (they stand off the raster's edge, where probing the raster cannot
+    /// tell their sides apart), raster walls by the raster probe, which gives the scans of the
+    /// simulator before mesh walls bit for bit.
+    pub fn for_track(params: LidarParams, track: &Track, walls: WallSource) -> Self {
+        let loops = track.walls_for(walls);
+        if walls == WallSource::Mesh && track.has_mesh_walls() {
+            Self::from_oriented_loops(params, loops)
+        } else {
+            Self::new(params, loops, Some(&track.drivable))
+        }
     }
 
     /// Prepares the loops; `side(a, b)` is +1 if the free side is on the left of `a → b`, −1 if
