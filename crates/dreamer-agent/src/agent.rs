@@ -363,12 +363,12 @@ impl Agent {
         self.acting.prev_action
     }
 
-    /// The next action for `obs` (for the simulator, see [`Agent::to_env`]), updating the
-    /// recurrent state (posterior filtering).
+    /// The next action for `scan` (ranges in metres, in the run's LiDAR layout; for the
+    /// simulator, see [`Agent::to_env`]), updating the recurrent state (posterior filtering).
     ///
     /// # Errors
     /// [`AgentError::Obs`] for a scan of the wrong length.
-    pub fn try_act(&mut self, obs: &Obs) -> Result<Action, AgentError> {
+    pub fn try_act(&mut self, scan: &[f32]) -> Result<Action, AgentError> {
         let Acting {
             latent,
             prev_action,
@@ -377,7 +377,7 @@ impl Agent {
             rng,
             input,
         } = &mut self.acting;
-        self.codec.input(&obs.scan, input)?;
+        self.codec.input(scan, input)?;
         let wm = &self.world_model;
         let tape = Tape::inference(&self.store);
         let prev = match latent.take() {
@@ -469,7 +469,7 @@ impl Policy for Agent {
 
     /// As [`Agent::try_act`]; a scan the codec refuses (never one from the simulator) brakes.
     fn act(&mut self, obs: &Obs) -> Action {
-        self.try_act(obs).unwrap_or([-1.0, 0.0])
+        self.try_act(&obs.scan).unwrap_or([-1.0, 0.0])
     }
 }
 

@@ -11,7 +11,8 @@
 //!   into the reparameterised actions (only the actor's parameters are updated by it); `H_t` is
 //!   the one-sample entropy estimate `−ln π(a_t|s_t)` and `η = train.actor_entropy` (0 in
 //!   DreamerV1); with `train.actor_mean_reg = c > 0` the penalty `c·mean(μ²)` on the pre-tanh
-//!   means is added;
+//!   means is added (divided by the return scale `S` below when
+//!   `train.actor_mean_reg_scale = "return_scale"`);
 //! - value: `L_v = −mean(w_t·ln p_v(sg(V_t) | sg(s_t)))`, `p_v` a unit Normal on the value head's
 //!   mean or its two-hot distribution ([`crate::scalar_head`]);
 //! - with `train.slow_value_every > 0` and `train.slow_value_bootstrap` the `v` inside `V_t` is a
@@ -34,8 +35,7 @@ use crate::return_norm::{ReturnNormalizer, ReturnScale};
 use crate::scalar_head::ScalarHead;
 use crate::slow_value::SlowValue;
 use crate::world_model::WorldModel;
-use crate::DreamerConfig;
-use crate::ReturnNorm;
+use crate::{DreamerConfig, MeanRegScale, ReturnNorm};
 
 /// The tanh-Normal actor: `mean = s·tanh(μ/s)`, `std = softplus(σ + softplus⁻¹(init)) + min`.
 #[derive(Clone, Debug)]
@@ -81,6 +81,8 @@ pub struct Behavior {
     pub entropy: f32,
     /// Weight `c` of the penalty `c·mean(μ²)` on the actor's pre-tanh means.
     pub mean_reg: f32,
+    /// Whether the penalty follows the return scale.
+    pub mean_reg_scale: MeanRegScale,
     /// The slow critic, when `train.slow_value_every > 0`.
     pub slow: Option<SlowValue>,
     /// Whether the λ-returns bootstrap from the slow critic.
@@ -157,6 +159,7 @@ impl Behavior {
             max_starts: config.train.imag_starts,
             entropy: config.train.actor_entropy,
             mean_reg: config.train.actor_mean_reg,
+            mean_reg_scale: config.train.actor_mean_reg_scale,
         }
     }
 
@@ -239,8 +242,13 @@ impl Behavior {
         if self.mean_reg > 0.0 {
             // c·mean(μ²): holds the pre-tanh means where tanh still has a gradient, so an action
             // the model is indifferent about cannot drift into saturation and stay there.
+            // Under percentile normalisation it can be divided by S as the objective is
+            // (`train.actor_mean_reg_scale`).
             let mu = concat_rows(&means);
-            actor = actor + (mu * mu).mean() * self.mean_reg;
+            let factor = self
+                .mean_reg_scale
+                .factor(return_scale.as_ref().map(|s| s.scale));
+            actor = actor + (mu * mu).mean() * (self.mean_reg * factor);
         }
         let entropy = -log_prob.value().data().iter().sum::<f32>() / ((h - 1) * n) as f32;
 

@@ -14,7 +14,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use eval::RunDir;
+use eval::{ActMode, RunDir, Stochastic};
 use racing_sim::Track;
 use serde::{Deserialize, Serialize};
 
@@ -247,6 +247,25 @@ pub fn load_weights(
         }
         other => other.into(),
     })
+}
+
+/// The agent of the checkpoint or exported policy that `path` names ([`resolve`]), with its
+/// weights, acting in [`ActMode::Mode`] (no exploration), and the folder it was read from:
+/// what `dreamer eval`, `dreamer record` and the Python package's `Policy` run.
+///
+/// `track` only sizes the observation codec's training targets (the occupancy map); acting
+/// reads the scan alone, so any track will do for a policy driven elsewhere.
+///
+/// # Errors
+/// [`AgentError::Checkpoint`], [`AgentError::Config`], [`AgentError::Io`] or
+/// [`AgentError::Nn`], naming the file.
+pub fn load_for_acting(path: &Path, track: Arc<Track>) -> Result<(Agent, PathBuf), AgentError> {
+    let ckpt = resolve(path)?;
+    let config = config(&ckpt)?;
+    let mut agent = Agent::new(&config, track, 0)?;
+    load_weights(&ckpt, &mut agent, false)?;
+    agent.set_act_mode(ActMode::Mode);
+    Ok((agent, ckpt))
 }
 
 /// Reads `state.json` and `replay.bin`, checking the replay against the checkpoint's

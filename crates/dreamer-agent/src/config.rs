@@ -21,7 +21,7 @@ use crate::AgentError;
 mod heads;
 mod toml_table;
 mod validate;
-pub use heads::{HeadsConfig, ReturnNorm, ScalarDist};
+pub use heads::{HeadsConfig, MeanRegScale, ReturnNorm, ScalarDist};
 use toml_table::{apply_override, non_finite_key, parse_table, refuse_derived, strip_prefix};
 
 /// The presets shipped in `experiments/configs/`, embedded so the binary works anywhere.
@@ -188,6 +188,9 @@ pub struct TrainConfig {
     /// Weight `c` of the penalty `c·mean(μ²)` on the actor's pre-tanh means over the imagined
     /// states. Default 0 (DreamerV1).
     pub actor_mean_reg: f32,
+    /// Whether that penalty is divided by the return scale under percentile normalisation
+    /// ([`MeanRegScale`]). Default `fixed`; the DreamerV3 presets have no penalty.
+    pub actor_mean_reg_scale: MeanRegScale,
     /// Rewards are multiplied by this before the world model sees them (the reward head is a
     /// unit-variance Normal; returns in the logs are in the simulator's units). Default 1.
     pub reward_scale: f32,
@@ -256,6 +259,7 @@ impl Default for TrainConfig {
             reward_scale: 1.0,
             actor_entropy: 0.0,
             actor_mean_reg: 0.0,
+            actor_mean_reg_scale: MeanRegScale::Fixed,
             behavior_warmup: 0,
             slow_value_every: 0,
             slow_value_fraction: 1.0,

@@ -52,8 +52,8 @@ pub mod world_model;
 pub use agent::{Agent, Losses};
 pub use compute::ComputeChoice;
 pub use config::{
-    DreamerConfig, EvalAction, HeadsConfig, ModelConfig, ObsKind, PrefillPolicy, ReturnNorm,
-    ScalarDist, ScheduleConfig, TrainConfig,
+    DreamerConfig, EvalAction, HeadsConfig, MeanRegScale, ModelConfig, ObsKind, PrefillPolicy,
+    ReturnNorm, ScalarDist, ScheduleConfig, TrainConfig,
 };
 pub use error::AgentError;
 pub use replay::Sampling;

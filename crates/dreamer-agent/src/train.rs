@@ -308,7 +308,7 @@ impl Trainer {
         ep.push(&obs.scan, obs.pose, [0.0; 2], 0.0, false);
         let mut env_time = Instant::now();
         loop {
-            let env_action = self.agent.try_act(&obs)?;
+            let env_action = self.agent.try_act(&obs.scan)?;
             let a = self.agent.last_action();
             let step = self.env.step(env_action)?;
             let done = step.terminated || step.truncated;

@@ -169,6 +169,9 @@ fn dreamerv3_presets_build_normed_two_hot_heads_and_a_return_normaliser() {
     // paper's 2,669,072 (algorithms.md §1.5).
     assert_eq!(rssm_params(&agent), DREAMERV3_RSSM_PARAMS);
     let cpu = DreamerConfig::load("dreamerv3-cpu", &[]).unwrap();
+    // No penalty on the actor's pre-tanh means, as in the release: unscaled beside the
+    // normalised objective it failed the learn-check (docs/dreamer-family.md).
+    assert_eq!(cpu.train.actor_mean_reg, 0.0);
     let agent = Agent::new(&cpu, common::austria(), 0).unwrap();
     // dreamerv2-cpu's 1,154,648 with each of three hidden layers trading H biases for 2H norms.
     assert_eq!(rssm_params(&agent), 1_154_648 + 3 * 200);

@@ -304,7 +304,7 @@ pub fn evaluate(
     protocol: &EvalProtocol,
     env: &mut RacingEnv,
     config: &MfConfig,
-    algo: &mut dyn Algorithm,
+    algo: &mut (dyn Algorithm + 'static),
     collector: &Collector,
 ) -> Result<Evaluation, MfError> {
     let mut driver = Driver::new(
@@ -374,11 +374,11 @@ impl Loaded {
         })
     }
 
-    /// The learner as a [`racing_sim::Policy`] (mode actions).
+    /// The learner as a [`racing_sim::Policy`] (mode actions), borrowed.
     ///
     /// # Errors
     /// [`MfError::Obs`] for an unusable LiDAR config.
-    pub fn driver(&mut self) -> Result<Driver<'_>, MfError> {
+    pub fn driver(&mut self) -> Result<Driver<&mut (dyn Algorithm + 'static)>, MfError> {
         let encoder = crate::obs::ObsEncoder::new(&self.config.env, &self.config.obs)?;
         Ok(Driver::new(
             self.config.algo.name(),
@@ -386,6 +386,22 @@ impl Loaded {
             encoder,
             self.norm.clone(),
             self.config.action.clone(),
+        ))
+    }
+
+    /// The learner as a [`racing_sim::Policy`] that owns it (a policy handed to another
+    /// program, such as the Python package's `Policy`).
+    ///
+    /// # Errors
+    /// [`MfError::Obs`] for an unusable LiDAR config.
+    pub fn into_driver(self) -> Result<Driver<Box<dyn Algorithm>>, MfError> {
+        let encoder = crate::obs::ObsEncoder::new(&self.config.env, &self.config.obs)?;
+        Ok(Driver::new(
+            self.config.algo.name(),
+            self.algo,
+            encoder,
+            self.norm,
+            self.config.action,
         ))
     }
 }

@@ -20,7 +20,6 @@ use clap::{Args, Parser, Subcommand};
 use dreamer_agent::checkpoint::{self, Counters};
 use dreamer_agent::train::{eval_protocol, MetricsRecord, Progress, TrainOptions, Trainer};
 use dreamer_agent::{Agent, DreamerConfig, EvalAction};
-use eval::{ActMode, Stochastic};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use racing_sim::record::{render_top_view, write_mcap, EpisodeLog, TopViewParams};
 use racing_sim::{run_episode, Track};
@@ -291,12 +290,8 @@ fn train(a: TrainArgs) -> Result<()> {
 }
 
 fn load_agent(path: &Path, track: Arc<Track>) -> Result<Agent> {
-    let ckpt = checkpoint::resolve(path)?;
-    let config = checkpoint::config(&ckpt)?;
-    let mut agent = Agent::new(&config, track, 0)?;
-    checkpoint::load_weights(&ckpt, &mut agent, false)
-        .with_context(|| format!("loading {}", ckpt.display()))?;
-    agent.set_act_mode(ActMode::Mode);
+    let (agent, _) = checkpoint::load_for_acting(path, track)
+        .with_context(|| format!("loading {}", path.display()))?;
     Ok(agent)
 }
 

@@ -67,3 +67,54 @@ pub enum ReturnNorm {
     /// returns whose spread is below `train.return_norm_limit` are never scaled up.
     Percentile,
 }
+
+/// What the actor's mean penalty `c·mean(μ²)` (`train.actor_mean_reg`) is measured against.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MeanRegScale {
+    /// The penalty is added as it is (DreamerV1, V2: their objective is the λ-return itself).
+    #[default]
+    Fixed,
+    /// Divided by the return scale `S` of `train.return_norm = "percentile"`, as the
+    /// objective is: the penalty keeps the weight against the returns it has without
+    /// normalisation, however far `S` grows (without it, the penalty's share of the actor's
+    /// gradient grows with `S`). The same as `fixed` without return normalisation.
+    ReturnScale,
+}
+
+impl MeanRegScale {
+    /// The factor on `c·mean(μ²)` in the actor's loss, given the step's return scale `S`
+    /// (`None` without return normalisation, or before it has a scale).
+    pub fn factor(self, return_scale: Option<f32>) -> f32 {
+        match (self, return_scale) {
+            (MeanRegScale::ReturnScale, Some(s)) => 1.0 / s,
+            _ => 1.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Under percentile normalisation the objective's gradient is `∝ 1/S`; the penalty's is
+    /// `∝ factor`. Their ratio `factor·S` must not depend on `S` when the penalty is scaled,
+    /// and does when it is fixed (the unscaled penalty DreamerV3 runs suffered from).
+    #[test]
+    fn a_scaled_penalty_keeps_its_weight_against_the_objective() {
+        let ratio = |mode: MeanRegScale, s: f32| mode.factor(Some(s)) * s;
+        for s in [1.0, 4.0, 59.0, 1000.0] {
+            assert!(
+                (ratio(MeanRegScale::ReturnScale, s) - 1.0).abs() < 1e-6,
+                "S = {s}"
+            );
+        }
+        assert_eq!(
+            ratio(MeanRegScale::Fixed, 59.0),
+            59.0 * ratio(MeanRegScale::Fixed, 1.0)
+        );
+        // Without normalisation there is no scale to follow.
+        assert_eq!(MeanRegScale::ReturnScale.factor(None), 1.0);
+        assert_eq!(MeanRegScale::Fixed.factor(Some(59.0)), 1.0);
+    }
+}

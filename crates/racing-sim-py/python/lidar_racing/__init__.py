@@ -8,7 +8,8 @@ Importing the package registers ``LidarRacing-v0``::
     env = gym.make("LidarRacing-v0", track="austria")
     envs = gym.make_vec("LidarRacing-v0", num_envs=8, track="columbia")  # native vector env
 
-``gym.make("lidar_racing:LidarRacing-v0")`` imports the package itself.
+``gym.make("lidar_racing:LidarRacing-v0")`` imports the package itself. A trained agent acts
+through :class:`lidar_racing.Policy` (``Policy.load(path).act(scan)``).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import gymnasium as gym
 from lidar_racing._common import OBS_KEYS, load_track, track_names
 from lidar_racing._native import Sim, Track
 from lidar_racing.env import LidarRacingEnv
+from lidar_racing.policy import Policy
 from lidar_racing.vector import LidarRacingVectorEnv
 
 __all__ = [
@@ -25,6 +27,7 @@ __all__ = [
     "ENV_ID",
     "LidarRacingEnv",
     "LidarRacingVectorEnv",
+    "Policy",
     "Sim",
     "Track",
     "load_track",
