@@ -8,6 +8,8 @@
 //! - [`config_text`]: `--set key=value` overrides of TOML configs, the non-finite check.
 //! - [`provenance`]: the commit, command line and time stamped into every record.
 //! - [`plot`]: progress and reward-loss curves as SVG and PNG, styled like the paper's figures.
+//! - [`stats`]: bootstrap intervals over seeds, rliable's interquartile mean and its stratified
+//!   bootstrap.
 //!
 //! Every driver implements [`Policy`] (re-exported from `racing-sim`); learned agents that can
 //! sample or take the mode of their action distribution also implement [`Stochastic`].
@@ -37,6 +39,7 @@ pub mod protocol;
 pub mod provenance;
 mod rng_state;
 pub mod run_dir;
+pub mod stats;
 
 pub use error::EvalError;
 pub use peak::{peak, CurvePoint, Peak, PeakAggregate, Stats};

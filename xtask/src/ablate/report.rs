@@ -355,6 +355,7 @@ fn figure_track(
         y_label: y.to_string(),
         series,
         vlines: Vec::new(),
+        bands: Vec::new(),
     };
     let chart = Chart {
         title: format!("Figure {}: {} on {track}", figure.number, figure.title),

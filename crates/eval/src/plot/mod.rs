@@ -24,6 +24,7 @@
 //!         style: LineStyle { color: 2, dash: Dash::Solid },
 //!     }],
 //!     vlines: vec![],
+//!     bands: vec![],
 //! };
 //! let chart = Chart { title: "Figure 4".into(), panels: vec![panel] };
 //! let files = write(&chart, "figure4-austria".as_ref(), &[Format::Svg, Format::Png])?;
@@ -93,6 +94,16 @@ pub struct VLine {
     pub style: LineStyle,
 }
 
+/// A shaded range around a line: the spread of the runs behind a seed-mean curve, drawn under
+/// the lines in the line's colour, translucent.
+#[derive(Clone, Debug)]
+pub struct Band {
+    /// `(x, low, high)` points in x order; non-finite points are skipped.
+    pub points: Vec<(f64, f64, f64)>,
+    /// Index into [`PALETTE`], as the line's [`LineStyle::color`].
+    pub color: usize,
+}
+
 /// One set of axes.
 #[derive(Clone, Debug)]
 pub struct Panel {
@@ -106,6 +117,8 @@ pub struct Panel {
     pub series: Vec<Series>,
     /// Vertical markers.
     pub vlines: Vec<VLine>,
+    /// Shaded ranges, drawn before the lines.
+    pub bands: Vec<Band>,
 }
 
 /// A row of panels under one title.
@@ -243,6 +256,7 @@ pub fn figure7_panel(track: &str, methods: &[(String, LineStyle, Vec<CurvePoint>
         y_label: "progress (laps)".to_string(),
         series,
         vlines,
+        bands: Vec::new(),
     }
 }
 

@@ -8,7 +8,7 @@ use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use super::{steps_label, Chart, Dash, Format, LineStyle, Panel, PALETTE, PANEL_SIZE};
+use super::{steps_label, Band, Chart, Dash, Format, LineStyle, Panel, PALETTE, PANEL_SIZE};
 
 /// The font family every text is drawn with: the embedded DejaVu Sans is registered under it.
 const FONT: &str = "sans-serif";
@@ -69,14 +69,27 @@ fn pattern(dash: Dash) -> Option<(u32, u32)> {
     }
 }
 
-/// The axis ranges: all finite points and marker lines, y padded by 5 % (and a unit range where
-/// everything sits on one value, so the axes never collapse).
+/// A band's finite points.
+fn band_points(band: &Band) -> impl Iterator<Item = (f64, f64, f64)> + '_ {
+    band.points
+        .iter()
+        .copied()
+        .filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite())
+}
+
+/// The axis ranges: all finite points, band edges and marker lines, y padded by 5 % (and a unit
+/// range where everything sits on one value, so the axes never collapse).
 fn bounds(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
+    let edges = panel
+        .bands
+        .iter()
+        .flat_map(|b| band_points(b).flat_map(|(x, lo, hi)| [(x, lo), (x, hi)]));
     let pts: Vec<(f64, f64)> = panel
         .series
         .iter()
         .flat_map(|s| s.points.iter().filter(finite).copied())
+        .chain(edges)
         .collect();
     let xs = pts
         .iter()
@@ -110,6 +123,12 @@ fn bounds(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     ((x0, x1), (y0 - pad, y1 + top))
 }
 
+/// [`bounds`], for the tests.
+#[cfg(test)]
+pub(super) fn bounds_for_test(panel: &Panel) -> ((f64, f64), (f64, f64)) {
+    bounds(panel)
+}
+
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     panel: &Panel,
@@ -137,6 +156,24 @@ fn draw_panel<DB: DrawingBackend>(
         .bold_line_style(RGBColor(215, 215, 215))
         .draw()
         .map_err(err)?;
+
+    // Bands first, so that every line stays visible on top of them.
+    for band in &panel.bands {
+        let upper = band_points(band).map(|(x, _, hi)| (x, hi));
+        let lower: Vec<(f64, f64)> = band_points(band).map(|(x, lo, _)| (x, lo)).collect();
+        let outline: Vec<(f64, f64)> = upper.chain(lower.into_iter().rev()).collect();
+        if outline.len() >= 3 {
+            let fill = color(LineStyle {
+                color: band.color,
+                dash: Dash::Solid,
+            })
+            .mix(0.18)
+            .filled();
+            chart
+                .draw_series(std::iter::once(Polygon::new(outline, fill)))
+                .map_err(err)?;
+        }
+    }
 
     for s in &panel.series {
         let points: Vec<(f64, f64)> = s

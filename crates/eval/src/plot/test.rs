@@ -45,6 +45,7 @@ fn synthetic_chart() -> Chart {
                 y_label: "loss".into(),
                 series: vec![],
                 vlines: vec![],
+                bands: vec![],
             },
             Panel {
                 title: "progress".into(),
@@ -52,6 +53,7 @@ fn synthetic_chart() -> Chart {
                 y_label: "progress".into(),
                 series,
                 vlines: vec![],
+                bands: vec![],
             },
         ],
     }
@@ -177,4 +179,29 @@ fn step_labels_use_k_and_m() {
     assert_eq!(steps_label(1_250_000.0), "1.25M");
     assert_eq!(steps_label(2_000_000.0), "2M");
     assert_eq!(steps_label(512.0), "512");
+}
+
+#[test]
+fn a_band_is_drawn_under_its_line_and_widens_the_axes() {
+    let dir = temp_dir("band");
+    let mut chart = synthetic_chart();
+    let plain = write(&chart, &dir.join("plain"), &[Format::Svg]).unwrap();
+    let plain = std::fs::read_to_string(&plain[0]).unwrap();
+    assert!(!plain.contains("<polygon"), "no band, no polygon");
+    // A band from -1 to 9 around a line that stays within 0..3.
+    chart.panels[1].bands.push(Band {
+        points: (0..50)
+            .map(|k| (k as f64 * 20_000.0, -1.0, 9.0))
+            .chain(std::iter::once((f64::NAN, 0.0, 0.0)))
+            .collect(),
+        color: 2,
+    });
+    assert_eq!(render::bounds_for_test(&chart.panels[1]).1 .0, -1.5);
+    let files = write(&chart, &dir.join("band"), &[Format::Svg, Format::Png]).unwrap();
+    let svg = std::fs::read_to_string(&files[0]).unwrap();
+    let polygon = svg.find("<polygon").expect("the band is drawn");
+    // Green (palette 2) and translucent, before the lines (drawn as polylines).
+    assert!(svg[polygon..].starts_with("<polygon") && svg[polygon..].contains("#2CA02C"));
+    assert!(polygon < svg.rfind("<polyline").unwrap());
+    std::fs::remove_dir_all(&dir).unwrap();
 }
