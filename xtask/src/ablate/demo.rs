@@ -11,7 +11,7 @@
 use std::path::Path;
 
 use anyhow::bail;
-use eval::{EvalRecord, RunDir};
+use eval::{EpisodeMetrics, EvalRecord, RunDir};
 
 use super::grid::Run;
 
@@ -27,6 +27,24 @@ const ROUNDS: u64 = 100;
 
 /// Evaluations per demo run.
 const EVALUATIONS: u64 = 20;
+
+/// Episodes per made-up evaluation.
+const EPISODES: u64 = 5;
+
+/// A made-up evaluation episode: `progress` laps, crashed unless `clean`.
+fn made_up_episode(seed: u64, progress: f64, clean: bool) -> EpisodeMetrics {
+    EpisodeMetrics {
+        seed,
+        progress: progress as f32,
+        laps: progress.floor() as u32,
+        lap_times: Vec::new(),
+        collision: !clean,
+        mean_speed: 2.0,
+        time: 40.0,
+        steps: 1333,
+        total_reward: progress as f32,
+    }
+}
 
 /// SplitMix64: enough randomness for made-up curves, seeded per run.
 struct SplitMix(u64);
@@ -99,20 +117,25 @@ pub fn write_runs(out: &Path, runs: &[Run], budget: u64) -> anyhow::Result<()> {
             }
             dir.append_metrics(&serde_json::json!({
                 "step": step,
-                "train_steps": k,
+                "train_steps": 10 * k,
                 "wall_s": step as f64 / 12.0,
                 "loss": { "reward": reward },
+                "time": { "train_s": 10.0 * (0.3 + 0.02 * rng.symmetric()) },
             }))?;
         }
         let top = plateau(run);
         for k in 1..=EVALUATIONS {
             let step = k * budget / EVALUATIONS;
             let x = step as f64 / budget as f64;
-            let progress = top * (1.0 - (-x / 0.3).exp()) + 0.08 * rng.symmetric();
+            let progress = (top * (1.0 - (-x / 0.3).exp()) + 0.08 * rng.symmetric()).max(0.0);
+            // Crashes grow rarer as the made-up driver improves.
+            let episodes = (0..EPISODES)
+                .map(|seed| made_up_episode(seed, progress, 0.5 * rng.symmetric() + x > 0.6))
+                .collect();
             dir.append_eval(&EvalRecord {
                 step,
-                progress: progress.max(0.0) as f32,
-                episodes: Vec::new(),
+                progress: progress as f32,
+                episodes,
             })?;
         }
         dir.mark_done(&format!("{ORIGIN}\n"))?;

@@ -15,11 +15,14 @@
 //! Resumable: a run whose directory has `done` is skipped, one whose directory exists without it
 //! is continued with `--resume`, the others start fresh.
 
+mod claims;
 mod demo;
 pub(crate) mod exec;
 pub(crate) mod grid;
+mod metrics;
 mod report;
 mod slurm;
+mod summary;
 
 use std::path::Path;
 use std::time::Duration;
@@ -30,7 +33,7 @@ use serde::{Deserialize, Serialize};
 use crate::cli::Flags;
 use exec::{state, Job, Settings, State};
 use grid::{grid, Filter, Run};
-use report::Summary;
+use summary::Summary;
 
 /// Per-configuration defaults for `--dry-run`'s wall-time estimate where the output directory has
 /// no finished run to measure: `(config, env steps/s of one run, training budget in env steps)`.
@@ -399,5 +402,7 @@ fn write_report(out: &Path, runs: &[Run], config: &str, budget: Option<u64>) -> 
     Ok(())
 }
 
+#[cfg(test)]
+mod report_test;
 #[cfg(test)]
 mod test;

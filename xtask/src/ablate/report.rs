@@ -1,138 +1,20 @@
-//! Reading the sweep's run directories back and writing `report.md` with the paper's Figures 4-6
-//! as tables and plots.
+//! Writing `report.md` from the sweep's run directories: the paper's Figures 4-6 as tables and
+//! plots per track, their statistics over seeds, an aggregate over tracks, and the paper's claims
+//! checked against the intervals ([`super::claims`]).
 
 use std::path::{Path, PathBuf};
 
-use eval::plot::{self, Chart, Dash, Format, LineStyle, Panel, Series};
-use eval::{CurvePoint, PeakAggregate, RunDir, Stats};
-use serde::Deserialize;
+use eval::plot::{self, Band, Chart, Dash, Format, LineStyle, Panel, Series};
+use eval::stats::{stratified_iqm_ci, RESAMPLES};
+use eval::{CurvePoint, PeakAggregate, Stats};
 
-use super::exec::{state, State};
+use super::exec::State;
 use super::grid::{Figure, Run, CELLS, DIVERGENCES, FIGURES, INPUTS};
-
-/// Rounds of reward loss before a round that form its reference window; earlier rounds (the
-/// window not full yet) are never spikes.
-pub const SPIKE_WINDOW: usize = 10;
-/// How far above the window's median a reward loss must be to be a spike.
-pub const SPIKE_FACTOR: f64 = 1.5;
-
-/// Counts the reward-loss spikes of a training curve (one value per training round).
-///
-/// Round `t` (for `t >= SPIKE_WINDOW`) is *above* when its loss exceeds `SPIKE_FACTOR` times the
-/// median of the `SPIKE_WINDOW` rounds before it. A **spike** is a maximal run of consecutive
-/// above rounds: a burst counts once, however many rounds it lasts. The paper reads such peaks
-/// as the world model's reward prediction collapsing (Figure 6's discussion), so the number is a
-/// count of collapses, not of rounds.
-pub fn count_spikes(loss: &[f64]) -> usize {
-    let mut spikes = 0;
-    let mut in_spike = false;
-    for t in SPIKE_WINDOW..loss.len() {
-        let mut window: Vec<f64> = loss[t - SPIKE_WINDOW..t].to_vec();
-        window.sort_by(f64::total_cmp);
-        let median = 0.5 * (window[(SPIKE_WINDOW - 1) / 2] + window[SPIKE_WINDOW / 2]);
-        let above = loss[t] > SPIKE_FACTOR * median;
-        if above && !in_spike {
-            spikes += 1;
-        }
-        in_spike = above;
-    }
-    spikes
-}
-
-/// The fields of a `metrics.jsonl` line the report reads; others are ignored.
-#[derive(Deserialize)]
-pub struct MetricsLine {
-    /// Environment steps so far.
-    pub step: u64,
-    /// Seconds since the run started.
-    #[serde(default)]
-    pub wall_s: Option<f64>,
-    /// The round's losses.
-    #[serde(default)]
-    pub loss: Losses,
-}
-
-/// The losses of one training round the report reads.
-#[derive(Deserialize, Default)]
-pub struct Losses {
-    /// The world model's reward loss; `null` when it was not finite.
-    #[serde(default)]
-    pub reward: Option<f64>,
-}
-
-/// What one run's directory holds, for the report.
-#[derive(Debug)]
-pub struct Summary {
-    /// The grid point.
-    pub run: Run,
-    /// On-disk state.
-    pub state: State,
-    /// Its evaluation curve.
-    pub curve: Vec<CurvePoint>,
-    /// `(step, reward loss)` per training round.
-    pub reward_loss: Vec<(u64, f64)>,
-    /// The last metrics line's `(step, wall_s)`, for speed estimates.
-    pub last: Option<(u64, f64)>,
-    /// What made the records, when they are made up (the run's `SYNTHETIC` marker).
-    pub synthetic: Option<String>,
-    /// Why the directory could not be read, if it could not.
-    pub error: Option<String>,
-}
-
-impl Summary {
-    /// Reads the run directory `dir` of `run`; a missing or unreadable one gives an empty summary
-    /// that says why.
-    pub fn read(run: &Run, dir: &Path) -> Self {
-        let mut s = Self {
-            run: run.clone(),
-            state: state(dir),
-            curve: Vec::new(),
-            reward_loss: Vec::new(),
-            last: None,
-            synthetic: None,
-            error: None,
-        };
-        if s.state == State::New {
-            return s;
-        }
-        let read = || -> Result<_, eval::EvalError> {
-            let rd = RunDir::open(dir)?;
-            Ok((
-                rd.eval_curve()?,
-                rd.read_metrics::<MetricsLine>()?,
-                rd.synthetic()?,
-            ))
-        };
-        match read() {
-            Ok((curve, metrics, synthetic)) => {
-                s.curve = curve;
-                s.synthetic = synthetic;
-                s.reward_loss = metrics
-                    .records
-                    .iter()
-                    .filter_map(|m| Some((m.step, m.loss.reward.filter(|r| r.is_finite())?)))
-                    .collect();
-                s.last = metrics
-                    .records
-                    .last()
-                    .and_then(|m| Some((m.step, m.wall_s?)));
-            }
-            Err(e) => s.error = Some(e.to_string()),
-        }
-        s
-    }
-
-    /// Progress of the last evaluation.
-    pub fn final_progress(&self) -> Option<f64> {
-        self.curve.last().map(|p| f64::from(p.progress))
-    }
-
-    /// Reward-loss spikes ([`count_spikes`]).
-    pub fn spikes(&self) -> usize {
-        let loss: Vec<f64> = self.reward_loss.iter().map(|p| p.1).collect();
-        count_spikes(&loss)
-    }
-}
+use super::metrics::{
+    cell, finished, first_lap_cell, percent_cell, RunMetrics, VariantStats, FINAL_ROUNDS, LAP,
+    RACING_DREAMER_SIM_PER_AGENT,
+};
+use super::summary::{Summary, SPIKE_FACTOR, SPIKE_WINDOW};
 
 /// A figure's variant (one line of its plots, one row of its tables): its label and style.
 fn variant(figure: &Figure, run: &Run) -> (String, LineStyle) {
@@ -190,6 +72,23 @@ fn mean_curve(curves: &[Vec<(f64, f64)>]) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The seeds' range around [`mean_curve`]: `(mean x, min y, max y)` of the i-th points, cut to
+/// the shortest seed; empty below two seeds (one seed has no spread to show).
+fn range_band(curves: &[Vec<(f64, f64)>]) -> Vec<(f64, f64, f64)> {
+    if curves.len() < 2 {
+        return Vec::new();
+    }
+    let n = curves.iter().map(Vec::len).min().unwrap_or(0);
+    (0..n)
+        .map(|i| {
+            let x = curves.iter().map(|c| c[i].0).sum::<f64>() / curves.len() as f64;
+            let ys = curves.iter().map(|c| c[i].1);
+            let lo = ys.clone().fold(f64::INFINITY, f64::min);
+            (x, lo, ys.fold(f64::NEG_INFINITY, f64::max))
+        })
+        .collect()
+}
+
 fn fmt_stats(s: Option<Stats>, digits: usize) -> String {
     match s {
         None => "–".to_string(),
@@ -201,22 +100,51 @@ fn fmt_stats(s: Option<Stats>, digits: usize) -> String {
     }
 }
 
+/// What the report's tables hold and how their numbers are made.
+fn method_text() -> String {
+    format!(
+        "\nPer figure and track, two tables. **Runs**: every selected run, finished or not: final \
+         progress (last evaluation), progress at peak and step at peak (`eval::peak`: the first \
+         step of the best evaluation), mean over seeds with the range in brackets, and \
+         reward-loss spikes summed over seeds (a spike is a burst of training rounds whose reward \
+         loss exceeds {SPIKE_FACTOR} x the median of the {SPIKE_WINDOW} rounds before it). \
+         **Over seeds**: the finished runs only (a `done` marker, so every seed trained for the \
+         budget), each cell the mean over seeds with its 95 % percentile-bootstrap interval in \
+         brackets ({RESAMPLES} resamples of the seeds, fixed generator seed) and the number of \
+         seeds `n`; with one seed there is no interval and the cell shows the value and `n=1`. \
+         Final reward loss: the mean of a run's last {FINAL_ROUNDS} training rounds. AUC \
+         progress: a run's mean progress over its evaluations (the area under its progress curve \
+         per evaluation). First lap: agent steps to the first evaluation with progress >= {LAP}; \
+         runs that never got there are counted (`k/n reached`) and the steps are over those that \
+         did. Crashing episodes: the share of a run's evaluation episodes that ended in a \
+         collision. Seconds per update: the run's gradient-update time over its updates. Plots: \
+         the seed mean, shaded from the seeds' minimum to their maximum.\n\
+         \nPer figure, across tracks: the interquartile mean (IQM) of the runs of all tracks \
+         pooled, with its stratified-bootstrap 95 % interval (seeds resampled within each track), \
+         as rliable (Agarwal et al. 2021) recommends for few runs over several tasks.\n\
+         \nSteps: an agent step of these runs is {} simulator steps of 0.01 s (their \
+         `env.action_repeat`); racing_dreamer's agent step is {RACING_DREAMER_SIM_PER_AGENT} of \
+         them, so its step counts are the simulator steps here divided by \
+         {RACING_DREAMER_SIM_PER_AGENT}. Steps are given both ways.\n",
+        // The default is an f32 product: 3 x 0.01 s / 0.01 s prints as 2.9999999.
+        (crate::records::sim_steps_per_agent_step(&toml::Table::new()) * 100.0).round() / 100.0
+    )
+}
+
 /// Writes `<out>/report.md` and the figures' plots under `<out>/plots/`; returns the report path.
 /// `summaries` are the runs of the sweep (a filtered sweep reports only its slice).
 pub fn write(out: &Path, summaries: &[Summary], notes: &str) -> anyhow::Result<PathBuf> {
-    let mut md = String::from("# Ablations: the paper's Figures 4–6\n\n");
+    let synthetic: Vec<&Summary> = summaries.iter().filter(|s| s.synthetic.is_some()).collect();
+    let mut md = String::from("# Ablations: the paper's Figures 4–6");
+    if !synthetic.is_empty() {
+        md += " (SYNTHETIC DATA)";
+    }
+    md += "\n\n";
     md += notes;
-    md += &format!(
-        "\nPer figure and track: final progress (last evaluation), progress at peak and step at \
-         peak (`eval::peak`: the first step of the best evaluation), mean over seeds with the \
-         range in brackets, and reward-loss spikes summed over seeds (a spike is a burst of \
-         training rounds whose reward loss exceeds {SPIKE_FACTOR} x the median of the \
-         {SPIKE_WINDOW} rounds before it). Plots show the seed mean.\n"
-    );
+    md += &method_text();
     let done = summaries.iter().filter(|s| s.state == State::Done).count();
     md += &format!("\nRuns: {} selected, {done} done.\n", summaries.len());
     md += &format!("\n{}\n", eval::Provenance::capture());
-    let synthetic: Vec<&Summary> = summaries.iter().filter(|s| s.synthetic.is_some()).collect();
     if !synthetic.is_empty() {
         md += &format!(
             "\n**SYNTHETIC DATA:** {} of these runs hold made-up records, not training results \
@@ -249,76 +177,109 @@ pub fn write(out: &Path, summaries: &[Summary], notes: &str) -> anyhow::Result<P
             continue;
         }
         md += &format!("\n## Figure {}: {}\n", figure.number, figure.title);
-        // The sweep's tracks in grid order (the paper's three unless `--tracks` named others).
-        let mut tracks: Vec<&str> = Vec::new();
-        for s in &members {
-            if !tracks.contains(&s.run.track.as_str()) {
-                tracks.push(&s.run.track);
-            }
-        }
-        for track in tracks {
+        for track in tracks_of(&members) {
             let on_track: Vec<&Summary> = members
                 .iter()
                 .copied()
                 .filter(|s| s.run.track == track)
                 .collect();
-            if on_track.is_empty() {
-                continue;
-            }
             md += &figure_track(out, figure, track, &on_track)?;
         }
+        md += &across_tracks(figure, &members);
     }
+    md += &super::claims::section(summaries);
     std::fs::create_dir_all(out)?;
     let path = out.join("report.md");
     std::fs::write(&path, md)?;
     Ok(path)
 }
 
-/// One figure's table and plot for one track.
+/// The tracks of `runs` in grid order (the paper's three unless `--tracks` named others).
+fn tracks_of<'a>(runs: &[&'a Summary]) -> Vec<&'a str> {
+    let mut tracks: Vec<&str> = Vec::new();
+    for s in runs {
+        if !tracks.contains(&s.run.track.as_str()) {
+            tracks.push(&s.run.track);
+        }
+    }
+    tracks
+}
+
+/// A figure's variants among `runs`, in grid order (input, then cell or divergence), with the
+/// runs of each.
+fn variants<'a>(
+    figure: &Figure,
+    runs: &[&'a Summary],
+) -> Vec<(String, LineStyle, Vec<&'a Summary>)> {
+    let mut out: Vec<(String, LineStyle, Vec<&Summary>)> = Vec::new();
+    for input in INPUTS {
+        for cell in CELLS {
+            for divergence in DIVERGENCES {
+                for s in runs.iter().copied().filter(|s| {
+                    s.run.input == input && s.run.cell == cell && s.run.divergence == divergence
+                }) {
+                    let (label, style) = variant(figure, &s.run);
+                    match out.iter_mut().find(|v| v.0 == label) {
+                        Some(v) => v.2.push(s),
+                        None => out.push((label, style, vec![s])),
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// One figure's tables and plot for one track.
 fn figure_track(
     out: &Path,
     figure: &Figure,
     track: &str,
     runs: &[&Summary],
 ) -> anyhow::Result<String> {
-    // Variants in grid order: input, then cell or divergence.
-    let mut variants: Vec<(String, LineStyle)> = Vec::new();
-    for input in INPUTS {
-        for cell in CELLS {
-            for divergence in DIVERGENCES {
-                if let Some(s) = runs.iter().find(|s| {
-                    s.run.input == input && s.run.cell == cell && s.run.divergence == divergence
-                }) {
-                    let v = variant(figure, &s.run);
-                    if !variants.iter().any(|(l, _)| *l == v.0) {
-                        variants.push(v);
-                    }
-                }
-            }
-        }
-    }
+    let variants = variants(figure, runs);
     let synthetic = runs.iter().any(|s| s.synthetic.is_some());
     let marker = if synthetic { " (SYNTHETIC DATA)" } else { "" };
     let mut md = format!(
-        "\n### {track}{marker}\n\n| variant | seeds done | final progress | progress at peak | step at peak | reward-loss spikes |\n|---|---:|---:|---:|---:|---:|\n"
+        "\n### {track}{marker}\n\nRuns:\n\n| variant | seeds done | final progress | progress at peak | step at peak (sim steps) | step at peak | reward-loss spikes |\n|---|---:|---:|---:|---:|---:|---:|\n"
+    );
+    let mut stats_md = String::from(
+        "\nOver seeds (finished runs; mean [95 % bootstrap interval] (n)):\n\n\
+         | variant | final reward loss | spikes per run | AUC progress | peak progress | first lap | crashing episodes | s per update |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     let (mut loss_series, mut progress_series) = (Vec::new(), Vec::new());
-    for (label, style) in &variants {
-        let seeds: Vec<&&Summary> = runs
-            .iter()
-            .filter(|s| variant(figure, &s.run).0 == *label)
-            .collect();
+    let (mut loss_bands, mut progress_bands) = (Vec::new(), Vec::new());
+    for (label, style, seeds) in &variants {
         let curves: Vec<&[CurvePoint]> = seeds.iter().map(|s| s.curve.as_slice()).collect();
         let agg = PeakAggregate::of_curves(&curves);
         let finals = Stats::of(seeds.iter().filter_map(|s| s.final_progress()));
         let spikes: usize = seeds.iter().map(|s| s.spikes()).sum();
         let n_done = seeds.iter().filter(|s| s.state == State::Done).count();
+        let sim_per_agent = seeds.first().map_or(3.0, |s| s.sim_per_agent);
+        let sim_step = agg.as_ref().map(|a| Stats {
+            mean: a.step.mean * sim_per_agent,
+            min: a.step.min * sim_per_agent,
+            max: a.step.max * sim_per_agent,
+        });
         md += &format!(
-            "| {label} | {n_done}/{} | {} | {} | {} | {spikes} |\n",
+            "| {label} | {n_done}/{} | {} | {} | {} | {} | {spikes} |\n",
             seeds.len(),
             fmt_stats(finals, 3),
             fmt_stats(agg.as_ref().map(|a| a.progress), 3),
+            fmt_stats(sim_step, 0),
             fmt_stats(agg.as_ref().map(|a| a.step), 0),
+        );
+        let v = VariantStats::of(seeds);
+        stats_md += &format!(
+            "| {label} | {} | {} | {} | {} | {} | {} | {} |\n",
+            cell(v.final_reward_loss.as_ref(), 3),
+            cell(v.spikes.as_ref(), 1),
+            cell(v.auc_progress.as_ref(), 3),
+            cell(v.peak_progress.as_ref(), 3),
+            first_lap_cell(&v.first_lap),
+            percent_cell(v.crash_fraction.as_ref()),
+            cell(v.update_s.as_ref(), 3),
         );
         let progress: Vec<Vec<(f64, f64)>> = seeds
             .iter()
@@ -330,38 +291,47 @@ fn figure_track(
             .filter(|s| !s.reward_loss.is_empty())
             .map(|s| s.reward_loss.iter().map(|&(x, y)| (x as f64, y)).collect())
             .collect();
-        if !progress.is_empty() {
-            progress_series.push(Series {
+        for (curves, series, bands) in [
+            (&progress, &mut progress_series, &mut progress_bands),
+            (&loss, &mut loss_series, &mut loss_bands),
+        ] {
+            if curves.is_empty() {
+                continue;
+            }
+            series.push(Series {
                 label: label.clone(),
-                points: mean_curve(&progress),
+                points: mean_curve(curves),
                 style: *style,
             });
-        }
-        if !loss.is_empty() {
-            loss_series.push(Series {
-                label: label.clone(),
-                points: mean_curve(&loss),
-                style: *style,
+            bands.push(Band {
+                points: range_band(curves),
+                color: style.color,
             });
         }
     }
+    md += &stats_md;
     if progress_series.is_empty() && loss_series.is_empty() {
         md += "\nNo curves yet.\n";
         return Ok(md);
     }
-    let panel = |title: &str, y: &str, series| Panel {
+    let panel = |title: &str, y: &str, series, bands| Panel {
         title: title.to_string(),
-        x_label: "env steps".to_string(),
+        x_label: "agent steps".to_string(),
         y_label: y.to_string(),
         series,
         vlines: Vec::new(),
-        bands: Vec::new(),
+        bands,
     };
     let chart = Chart {
         title: format!("Figure {}: {} on {track}", figure.number, figure.title),
         panels: vec![
-            panel("reward loss", "reward loss", loss_series),
-            panel("evaluation progress", "progress (laps)", progress_series),
+            panel("reward loss", "reward loss", loss_series, loss_bands),
+            panel(
+                "evaluation progress",
+                "progress (laps)",
+                progress_series,
+                progress_bands,
+            ),
         ],
     };
     let chart = if synthetic { chart.synthetic() } else { chart };
@@ -375,8 +345,48 @@ fn figure_track(
         figure.number,
         rel(&files[0])
     );
-    md += &format!("([PNG]({}))\n", rel(&files[1]));
+    md += &format!(
+        "([PNG]({})) Lines: seed mean; shading: seed minimum to maximum.\n",
+        rel(&files[1])
+    );
     Ok(md)
+}
+
+/// The figure's aggregate over its tracks: per variant, the IQM of the finished runs of all
+/// tracks with its stratified-bootstrap interval, of AUC progress and of final reward loss.
+fn across_tracks(figure: &Figure, members: &[&Summary]) -> String {
+    let tracks = tracks_of(members);
+    let synthetic = members.iter().any(|s| s.synthetic.is_some());
+    let mut md = format!(
+        "\n### Across tracks{}\n\nIQM over the finished runs of {} pooled [95 % stratified bootstrap interval] (n runs):\n\n\
+         | variant | IQM of AUC progress | IQM of final reward loss |\n|---|---:|---:|\n",
+        if synthetic { " (SYNTHETIC DATA)" } else { "" },
+        tracks.join(", ")
+    );
+    for (label, _, runs) in variants(figure, members) {
+        // One task per track: the finished seeds' numbers on it.
+        let per_track = |f: &dyn Fn(&RunMetrics) -> Option<f64>| -> Vec<Vec<f64>> {
+            tracks
+                .iter()
+                .map(|t| {
+                    let on: Vec<&Summary> =
+                        runs.iter().copied().filter(|s| s.run.track == *t).collect();
+                    finished(&on)
+                        .iter()
+                        .filter_map(|s| f(&RunMetrics::of(s)))
+                        .collect()
+                })
+                .collect()
+        };
+        let auc = stratified_iqm_ci(&per_track(&|m| m.auc_progress));
+        let loss = stratified_iqm_ci(&per_track(&|m| m.final_reward_loss));
+        md += &format!(
+            "| {label} | {} | {} |\n",
+            cell(auc.as_ref(), 3),
+            cell(loss.as_ref(), 3)
+        );
+    }
+    md
 }
 
 #[cfg(test)]
@@ -384,42 +394,17 @@ mod tests {
     use super::*;
 
     #[test]
-    fn spikes_count_bursts_above_the_running_median() {
-        // A flat curve around 1.0 with small noise: no spike.
-        let mut loss: Vec<f64> = (0..40).map(|t| 1.0 + 0.05 * ((t % 3) as f64)).collect();
-        assert_eq!(count_spikes(&loss), 0);
-        // A one-round spike at 15 and a three-round burst at 25..28: two spikes.
-        loss[15] = 2.0;
-        for l in &mut loss[25..28] {
-            *l = 3.0;
-        }
-        assert_eq!(count_spikes(&loss), 2);
-        // Exactly at the threshold (1.5 x median 1.05) is not above it; just over is.
-        let mut edge = vec![1.05; 12];
-        edge[11] = SPIKE_FACTOR * 1.05;
-        assert_eq!(count_spikes(&edge), 0);
-        edge[11] += 1e-9;
-        assert_eq!(count_spikes(&edge), 1);
-        // A spike inside the first window is not counted: there is no reference yet.
-        let mut early = vec![1.0; 20];
-        early[3] = 10.0;
-        assert_eq!(count_spikes(&early), 0);
-        assert_eq!(count_spikes(&[]), 0);
-    }
-
-    #[test]
-    fn a_falling_curve_has_no_spikes() {
-        // Early training: the loss drops fast, which must not read as spikes.
-        let loss: Vec<f64> = (0..100)
-            .map(|t| 0.92 + 5.0 * (-(t as f64) / 10.0).exp())
-            .collect();
-        assert_eq!(count_spikes(&loss), 0);
-    }
-
-    #[test]
     fn mean_curve_cuts_to_the_shortest_seed() {
         let a = vec![(0.0, 1.0), (10.0, 2.0), (20.0, 3.0)];
         let b = vec![(0.0, 3.0), (10.0, 4.0)];
-        assert_eq!(mean_curve(&[a, b]), [(0.0, 2.0), (10.0, 3.0)]);
+        assert_eq!(
+            mean_curve(&[a.clone(), b.clone()]),
+            [(0.0, 2.0), (10.0, 3.0)]
+        );
+        assert_eq!(
+            range_band(&[a.clone(), b]),
+            [(0.0, 1.0, 3.0), (10.0, 2.0, 4.0)]
+        );
+        assert!(range_band(&[a]).is_empty(), "one seed has no spread");
     }
 }
