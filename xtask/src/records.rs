@@ -30,6 +30,10 @@ pub struct RecordCurve {
     pub curve: Vec<CurvePoint>,
     /// When the run was started (its first invocation), seconds since the Unix epoch.
     pub started: u64,
+    /// Its seed.
+    pub seed: u64,
+    /// Its `config.toml` text.
+    pub config: String,
 }
 
 /// The fields of an `invocations.jsonl` line that both binaries write.
@@ -184,6 +188,40 @@ pub fn newest_seed0(
     family: Family,
 ) -> anyhow::Result<Vec<RecordCurve>> {
     let mut found: Vec<RecordCurve> = Vec::new();
+    for record in runs_under(root, tracks, family)? {
+        if record.seed == 0 {
+            keep_newest(&mut found, record);
+        }
+    }
+    Ok(found)
+}
+
+/// The other seeds of the run `seed0` (a [`newest_seed0`] record): the runs of its family beside
+/// it (in its parent directory) with its method and track, a seed other than 0 and a
+/// `config.toml` identical to its own (the seed is not part of a resolved config, so an identical
+/// one is the same configuration), the newest per seed, in seed order.
+pub fn other_seeds(seed0: &RecordCurve, family: Family) -> anyhow::Result<Vec<RecordCurve>> {
+    let Some(root) = seed0.dir.parent() else {
+        return Ok(Vec::new());
+    };
+    let mut found: Vec<RecordCurve> = Vec::new();
+    for record in runs_under(root, std::slice::from_ref(&seed0.track), family)? {
+        if record.seed == 0 || record.method != seed0.method || record.config != seed0.config {
+            continue;
+        }
+        match found.iter_mut().find(|r| r.seed == record.seed) {
+            Some(older) if older.started < record.started => *older = record,
+            Some(_) => {}
+            None => found.push(record),
+        }
+    }
+    found.sort_by_key(|r| r.seed);
+    Ok(found)
+}
+
+/// Every run of `family` on one of `tracks` directly under `root`, in directory-name order.
+fn runs_under(root: &Path, tracks: &[String], family: Family) -> anyhow::Result<Vec<RecordCurve>> {
+    let mut found: Vec<RecordCurve> = Vec::new();
     let Ok(entries) = std::fs::read_dir(root) else {
         return Ok(found);
     };
@@ -208,7 +246,7 @@ pub fn newest_seed0(
             .into_iter()
             .next()
             .with_context(|| format!("{} is empty", invocations.display()))?;
-        if first.seed != 0 || !tracks.contains(&first.track) {
+        if !tracks.contains(&first.track) {
             continue;
         }
         let sim_per_agent = sim_steps_per_agent_step(&config);
@@ -216,14 +254,15 @@ pub fn newest_seed0(
             .and_then(|rd| rd.eval_curve())
             .with_context(reading)?;
         let started = first.unix_time();
-        let record = RecordCurve {
+        found.push(RecordCurve {
             method,
             track: first.track,
+            seed: first.seed,
             dir,
             curve: to_sim_steps(curve, sim_per_agent),
             started,
-        };
-        keep_newest(&mut found, record);
+            config: text,
+        });
     }
     Ok(found)
 }
@@ -322,6 +361,41 @@ mod tests {
             [3000, 6000]
         );
         assert_eq!(r.curve[1].progress, 1.7);
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    #[test]
+    fn other_seeds_share_the_seed0_runs_configuration() {
+        let root = std::env::temp_dir().join(format!("xtask-records-seeds-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        run(&root, "s0", "polarbarchart", "columbia", 0, 100, 0.5);
+        run(&root, "s1-old", "polarbarchart", "columbia", 1, 100, 0.6);
+        run(&root, "s1-new", "polarbarchart", "columbia", 1, 200, 0.7);
+        run(&root, "s2", "polarbarchart", "columbia", 2, 100, 0.8);
+        run(
+            &root,
+            "s2-other-track",
+            "polarbarchart",
+            "austria",
+            2,
+            300,
+            0.9,
+        );
+        // Seed 3 was made with another configuration: not the same row's seed.
+        run(&root, "s3", "polarbarchart", "columbia", 3, 100, 0.9);
+        let config = root.join("s3/config.toml");
+        let text = std::fs::read_to_string(&config).unwrap() + "[train]\nsteps = 5\n";
+        std::fs::write(&config, text).unwrap();
+        let tracks = vec!["columbia".to_string()];
+        let seed0 = newest_seed0(&root, &tracks, Family::Dreamer)
+            .unwrap()
+            .remove(0);
+        let others = other_seeds(&seed0, Family::Dreamer).unwrap();
+        let found: Vec<(u64, f32)> = others
+            .iter()
+            .map(|r| (r.seed, r.curve[1].progress))
+            .collect();
+        assert_eq!(found, [(1, 0.7), (2, 0.8)]);
         std::fs::remove_dir_all(&root).unwrap();
     }
 

@@ -1,0 +1,257 @@
+//! `cargo xtask table5`: the paper's Table 5 with our numbers beside the paper's.
+//!
+//! Every row of the paper's table is listed; methods this project has not built yet are marked
+//! "not implemented", built methods without a run "not run", both with empty cells for our
+//! numbers. The Dreamer rows that are points of the
+//! ablation grid (DreamerV1 + lidar / lidaroccupancy, the proposed method) take their numbers
+//! from the runs of `cargo xtask ablate` where those exist; the model-free rows (PPO, SAC,
+//! D4PG, MPO) from `model-free train` records. Our classical drivers are evaluated with
+//! the paper's protocol and added below the paper's rows. Writes `table5.md` and `table5.csv` to
+//! the output directory.
+//!
+//! Flags: `--tracks NAME|PATH,...` (default the paper's three; any shipped name or user map, see
+//! `racing_track::TrackSource`, with `--start X,Y,YAW` for a ROS map; the paper's numbers appear in
+//! the columns of its tracks), `--budget STEPS` (trains the learned rows of the families run,
+//! `dreamer`, `proposed` and `model-free`, at that many agent steps first:
+//! [`crate::table5_train`], with
+//! `--train-dir DIR` (default `runs/table5`), `--jobs N`, `--threads N` per run (default 1 and 1),
+//! `--reference` (the reference presets instead of the `-cpu` ones) and `--dry-run` (print the
+//! runs, train nothing, write nothing)), `--only FAMILIES` (comma list of
+//! classical, dreamer, model-based, model-free, proposed: which methods to run), `--episodes N`
+//! (default 5), `--out-dir DIR` (default `experiments/results`), `--ablate-dir DIR` (default
+//! `experiments/results/ablate`: where Figure 7 finds the curves of the learning methods that are
+//! ablation runs; see [`crate::figure7`]), `--runs-dir DIR` (default
+//! `experiments/results/dreamer`: training records that fill a learned cell no ablation run
+//! covers, the newest seed-0 run per method and track; see [`crate::records`]),
+//! `--model-free-dir DIR` (default `experiments/results/model-free`: the same for the model-free
+//! rows, runs whose `config.toml` has `algo = "ppo" | "sac" | "d4pg" | "mpo"`). Learned steps are
+//! simulator steps of 0.01 s, the paper's unit. Figure 7 is written beside the tables where any
+//! method has a curve (seed 0).
+//!
+//! A learned cell is over the seeds of one configuration: the seed-0 run found as above and the
+//! runs beside it of the same method and track with an identical `config.toml` (the newest per
+//! seed); several seeds print the mean of their peaks ± half its 95 % bootstrap interval, and
+//! every learned cell its seed count (`sources`, `cells`).
+//!
+//! Files: `cells` (the paper's rows, our cells), `sources` (which runs fill them), `classical`
+//! (the drivers' evaluations), `render` (Markdown and CSV).
+
+mod cells;
+mod classical;
+mod render;
+mod sources;
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use eval::{peak, CurvePoint, EvalProtocol};
+use racing_sim::Track;
+
+use crate::classical::{CONTROLLERS, TRACKS};
+use crate::cli::Flags;
+use crate::table5_train::{self as training, TrainTrack};
+use cells::{paper_rows, Cell, Row, FAMILIES};
+use classical::evaluate_classical;
+use render::{csv, markdown};
+use sources::{fill_learned, learned_curves, sources_markdown, LearnedDirs};
+
+/// With `--budget`, trains the learned rows `only` asks for (`dreamer`, `proposed`,
+/// `model-free`) on `tracks` ([`crate::table5_train`]) and returns where their runs are; with
+/// `--dry-run` only
+/// prints their command lines. `None` when nothing is to be trained.
+fn train_learned_rows(
+    flags: &Flags,
+    budget: Option<u64>,
+    only: &[String],
+    train_tracks: &[TrainTrack],
+) -> anyhow::Result<Option<PathBuf>> {
+    let Some(budget) = budget else {
+        return Ok(None);
+    };
+    let dir = PathBuf::from(flags.value("train-dir").unwrap_or("runs/table5"));
+    let planned = training::plan(only, train_tracks, flags.switch("reference"), &dir);
+    if planned.is_empty() {
+        return Ok(None);
+    }
+    let jobs: usize = flags.parsed("jobs", 1)?;
+    let threads: usize = flags.parsed("threads", 1)?;
+    for p in &planned {
+        eprintln!(
+            "{} on {}: {}",
+            p.row.method,
+            p.job.run.track,
+            training::command_line(p, budget, threads)
+        );
+    }
+    if flags.switch("dry-run") {
+        eprintln!("{} runs (--dry-run: none started)", planned.len());
+        return Ok(Some(dir));
+    }
+    let done = training::train(&planned, budget, (jobs, threads), &dir.join("logs"))?;
+    eprintln!(
+        "trained {} runs, {} already finished, {} failed",
+        done.ran,
+        done.skipped,
+        done.failed.len()
+    );
+    for (log, why) in &done.failed {
+        eprintln!("  failed: {why} (log: {})", log.display());
+    }
+    Ok(Some(dir))
+}
+
+/// Runs the task with the arguments after `table5`.
+pub fn run(args: &[String]) -> anyhow::Result<()> {
+    let flags = Flags::parse(
+        args,
+        &[
+            "tracks",
+            "start",
+            "budget",
+            "only",
+            "episodes",
+            "out-dir",
+            "ablate-dir",
+            "runs-dir",
+            "model-free-dir",
+            "train-dir",
+            "jobs",
+            "threads",
+        ],
+        &["reference", "dry-run"],
+    )?;
+    let budget = flags
+        .value("budget")
+        .map(|v| v.parse::<u64>().with_context(|| format!("--budget {v}")))
+        .transpose()?;
+    let episodes: usize = flags.parsed("episodes", 5)?;
+    let out_dir = PathBuf::from(flags.value("out-dir").unwrap_or("experiments/results"));
+    let only: Vec<String> = match flags.value("only") {
+        Some(v) => v.split(',').map(|s| s.trim().to_string()).collect(),
+        None => FAMILIES.iter().map(|s| s.to_string()).collect(),
+    };
+    if let Some(bad) = only.iter().find(|f| !FAMILIES.contains(&f.as_str())) {
+        bail!(
+            "--only: unknown family {bad:?}; known: {}",
+            FAMILIES.join(", ")
+        );
+    }
+    let protocol = EvalProtocol {
+        episodes,
+        ..EvalProtocol::default()
+    };
+    protocol.validate()?;
+    // The shipped tracks need no start pose; a `--start` goes with the `--tracks` it names.
+    let (specs, start): (Vec<String>, Option<&str>) = match flags.value("tracks") {
+        None => (TRACKS.iter().map(|n| n.to_string()).collect(), None),
+        Some(list) => (
+            list.split(',').map(|s| s.trim().to_string()).collect(),
+            flags.value("start"),
+        ),
+    };
+    let tracks: Vec<Arc<Track>> = specs
+        .iter()
+        .map(|spec| crate::cli::load_track(spec, start))
+        .collect::<anyhow::Result<_>>()?;
+    let names: Vec<String> = tracks.iter().map(|t| t.name.clone()).collect();
+
+    let train_tracks: Vec<TrainTrack> = tracks
+        .iter()
+        .zip(specs)
+        .map(|(t, arg)| TrainTrack {
+            name: t.name.clone(),
+            arg,
+            start: start.map(str::to_string),
+        })
+        .collect();
+    let trained = train_learned_rows(&flags, budget, &only, &train_tracks)?;
+    if flags.switch("dry-run") {
+        return Ok(());
+    }
+    let start = Instant::now();
+    let mut rows = paper_rows(&names)?;
+    let mut details = Vec::new();
+    if only.iter().any(|f| f == "classical") {
+        let evaluations = evaluate_classical(&protocol, &tracks)?;
+        for controller in CONTROLLERS {
+            let mut ours = vec![None; names.len()];
+            for (t, track) in names.iter().enumerate() {
+                let e = evaluations
+                    .iter()
+                    .find(|e| e.policy_key == controller && e.track == *track)
+                    .context("missing evaluation")?;
+                // One evaluation at step 0: a driver that does not learn peaks there.
+                let p = peak(&[CurvePoint {
+                    step: 0,
+                    progress: e.result.aggregate.progress.mean as f32,
+                }])
+                .context("non-finite progress")?;
+                ours[t] = Some(Cell {
+                    step: p.step.to_string(),
+                    progress: format!("{:.4}", p.progress),
+                    ..Cell::default()
+                });
+            }
+            rows.push(Row {
+                method: controller.to_string(),
+                family: "classical",
+                status: "evaluated",
+                ours,
+                paper: vec![None; names.len()],
+            });
+        }
+        details = evaluations;
+    }
+    let dirs = LearnedDirs {
+        trained,
+        ablate: PathBuf::from(
+            flags
+                .value("ablate-dir")
+                .unwrap_or("experiments/results/ablate"),
+        ),
+        dreamer: PathBuf::from(
+            flags
+                .value("runs-dir")
+                .unwrap_or("experiments/results/dreamer"),
+        ),
+        model_free: PathBuf::from(
+            flags
+                .value("model-free-dir")
+                .unwrap_or("experiments/results/model-free"),
+        ),
+    };
+    let learned = learned_curves(&dirs, &names)?;
+    let sources = fill_learned(&mut rows, &learned, &names);
+    let wall = start.elapsed().as_secs_f64();
+
+    std::fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
+    let mut md = markdown(&names, &rows, &details, &protocol, budget, &only, wall);
+    md += &sources_markdown(&sources);
+    let md_path = out_dir.join("table5.md");
+    std::fs::write(&md_path, &md).with_context(|| format!("writing {}", md_path.display()))?;
+    let csv_path = out_dir.join("table5.csv");
+    std::fs::write(&csv_path, csv(&names, &rows))
+        .with_context(|| format!("writing {}", csv_path.display()))?;
+    let figure = crate::figure7::write(&out_dir, &learned.curves, &names)?;
+    print!("{md}");
+    match figure.first() {
+        Some(svg) => eprintln!("wrote Figure 7: {} (and PNG)", svg.display()),
+        None => eprintln!(
+            "no Figure 7: no learning curve under {}, {} or {} (classical drivers do not learn)",
+            dirs.ablate.display(),
+            dirs.dreamer.display(),
+            dirs.model_free.display()
+        ),
+    }
+    eprintln!(
+        "wrote {} and {} in {wall:.1} s",
+        md_path.display(),
+        csv_path.display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod test;
