@@ -187,6 +187,7 @@ pub fn write(out: &Path, summaries: &[Summary], notes: &str) -> anyhow::Result<P
         }
         md += &across_tracks(figure, &members);
     }
+    md += &headline(summaries);
     md += &super::claims::section(summaries);
     std::fs::create_dir_all(out)?;
     let path = out.join("report.md");
@@ -230,6 +231,84 @@ fn variants<'a>(
     out
 }
 
+/// The introduction and header of a table over seeds.
+const OVER_SEEDS_HEADER: &str = "\nOver seeds (finished runs; mean [95 % bootstrap interval] (n)):\n\n\
+     | variant | final reward loss | spikes per run | AUC progress | peak progress | first lap | crashing episodes | s per update |\n\
+     |---|---:|---:|---:|---:|---:|---:|---:|\n";
+
+/// A variant's row of a table over seeds ([`VariantStats`] of its finished `seeds`).
+fn over_seeds_row(label: &str, seeds: &[&Summary]) -> String {
+    let v = VariantStats::of(seeds);
+    format!(
+        "| {label} | {} | {} | {} | {} | {} | {} | {} |\n",
+        cell(v.final_reward_loss.as_ref(), 3),
+        cell(v.spikes.as_ref(), 1),
+        cell(v.auc_progress.as_ref(), 3),
+        cell(v.peak_progress.as_ref(), 3),
+        first_lap_cell(&v.first_lap),
+        percent_cell(v.crash_fraction.as_ref()),
+        cell(v.update_s.as_ref(), 3),
+    )
+}
+
+/// The full configurations of claim (iv), which no figure holds together (the proposed one is in
+/// none): `(label, input, cell, divergence)`.
+const HEADLINE: [(&str, &str, &str, &str); 2] = [
+    (
+        "polarbarchart-ls3c-dcd (proposed)",
+        "polarbarchart",
+        "ls3c",
+        "dcd",
+    ),
+    ("lidar-gru-kl (DreamerV1 + lidar)", "lidar", "gru", "kl"),
+];
+
+/// The proposed configuration beside DreamerV1 + lidar, per track, over seeds.
+fn headline(summaries: &[Summary]) -> String {
+    let members: Vec<&Summary> = summaries
+        .iter()
+        .filter(|s| {
+            HEADLINE
+                .iter()
+                .any(|h| (s.run.input, s.run.cell, s.run.divergence) == (h.1, h.2, h.3))
+        })
+        .collect();
+    if members.is_empty() {
+        return String::new();
+    }
+    let mut md = String::from("\n## The proposed configuration and DreamerV1 + lidar\n");
+    for track in tracks_of(&members) {
+        let marker = if members
+            .iter()
+            .any(|s| s.run.track == track && s.synthetic.is_some())
+        {
+            " (SYNTHETIC DATA)"
+        } else {
+            ""
+        };
+        md += &format!("\n### {track}{marker}\n");
+        let mut done = Vec::new();
+        let mut rows = String::new();
+        for (label, input, cell, divergence) in HEADLINE {
+            let seeds: Vec<&Summary> = members
+                .iter()
+                .copied()
+                .filter(|s| s.run.track == track)
+                .filter(|s| {
+                    (s.run.input, s.run.cell, s.run.divergence) == (input, cell, divergence)
+                })
+                .collect();
+            let n_done = seeds.iter().filter(|s| s.state == State::Done).count();
+            done.push(format!("{label} {n_done}/{}", seeds.len()));
+            rows += &over_seeds_row(label, &seeds);
+        }
+        md += &format!("\nSeeds done: {}.\n", done.join(", "));
+        md += OVER_SEEDS_HEADER;
+        md += &rows;
+    }
+    md
+}
+
 /// One figure's tables and plot for one track.
 fn figure_track(
     out: &Path,
@@ -243,11 +322,7 @@ fn figure_track(
     let mut md = format!(
         "\n### {track}{marker}\n\nRuns:\n\n| variant | seeds done | final progress | progress at peak | step at peak (sim steps) | step at peak | reward-loss spikes |\n|---|---:|---:|---:|---:|---:|---:|\n"
     );
-    let mut stats_md = String::from(
-        "\nOver seeds (finished runs; mean [95 % bootstrap interval] (n)):\n\n\
-         | variant | final reward loss | spikes per run | AUC progress | peak progress | first lap | crashing episodes | s per update |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|\n",
-    );
+    let mut stats_md = String::from(OVER_SEEDS_HEADER);
     let (mut loss_series, mut progress_series) = (Vec::new(), Vec::new());
     let (mut loss_bands, mut progress_bands) = (Vec::new(), Vec::new());
     for (label, style, seeds) in &variants {
@@ -270,17 +345,7 @@ fn figure_track(
             fmt_stats(sim_step, 0),
             fmt_stats(agg.as_ref().map(|a| a.step), 0),
         );
-        let v = VariantStats::of(seeds);
-        stats_md += &format!(
-            "| {label} | {} | {} | {} | {} | {} | {} | {} |\n",
-            cell(v.final_reward_loss.as_ref(), 3),
-            cell(v.spikes.as_ref(), 1),
-            cell(v.auc_progress.as_ref(), 3),
-            cell(v.peak_progress.as_ref(), 3),
-            first_lap_cell(&v.first_lap),
-            percent_cell(v.crash_fraction.as_ref()),
-            cell(v.update_s.as_ref(), 3),
-        );
+        stats_md += &over_seeds_row(label, seeds);
         let progress: Vec<Vec<(f64, f64)>> = seeds
             .iter()
             .filter(|s| !s.curve.is_empty())

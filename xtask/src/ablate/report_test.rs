@@ -155,6 +155,16 @@ fn the_report_gives_intervals_first_laps_crashes_an_aggregate_and_verdicts() {
         claim1.split_at(claim1.find("polarbarchart − lidaroccupancy").unwrap());
     assert!(vs_lidar.contains("**supported**"), "{vs_lidar}");
     assert!(vs_occ.contains("**not separable at 3 seeds**"), "{vs_occ}");
+    // The proposed configuration is in no figure: its own section shows it beside lidar-gru-kl.
+    let headline = ["## The proposed configuration", "### columbia", OVER_SEEDS];
+    let proposed = line_after(&report, &headline, "| polarbarchart-ls3c-dcd (proposed) |");
+    assert!(
+        proposed.contains("| 1.550 [1.550, 1.550] (n=2) |"),
+        "{proposed}"
+    );
+    assert!(report.contains(
+        "Seeds done: polarbarchart-ls3c-dcd (proposed) 2/3, lidar-gru-kl (DreamerV1 + lidar) 3/3."
+    ));
     let claim4 = claims.lines().find(|l| l.starts_with("**(iv)")).unwrap();
     assert!(claim4.contains("**not enough seeds (n=2)**"), "{claim4}");
     assert!(claims.lines().any(|l| l.starts_with("**(ii)")));
