@@ -26,15 +26,25 @@ const DEFAULT_DATA: &str = concat!(
     "/../experiments/fidelity/data/racecar_gym_responses.json"
 );
 
+/// Closed-loop commands replayed open-loop in racecar_gym (`probe_closed_loop.py`).
+const CLOSED_LOOP_DATA: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../experiments/fidelity/data/racecar_gym_closed_loop.json"
+);
+
 pub fn run(args: &[String]) -> anyhow::Result<()> {
     let (mode, rest) = args
         .split_first()
-        .context("fidelity needs a mode: fit | responses | scans")?;
+        .context("fidelity needs a mode: fit | responses | closed-loop | scans")?;
     let flags = Flags::parse(rest, &["data", "preset", "set"], &[])?;
+    let default = match mode.as_str() {
+        "closed-loop" => CLOSED_LOOP_DATA,
+        _ => DEFAULT_DATA,
+    };
     let data = flags
         .value("data")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(DEFAULT_DATA));
+        .unwrap_or_else(|| PathBuf::from(default));
     let recorded = Recorded::load(&data)?;
     // `[env.vehicle]` as a config would write it: the preset, then each `--set key=value`.
     let mut table = format!(
@@ -52,14 +62,19 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
             print_responses(&params, &recorded);
             Ok(())
         }
+        "closed-loop" => {
+            print_closed_loop(&params, &recorded);
+            Ok(())
+        }
         "scans" => print_scans(),
         "fit" => {
-            let fitted = fit(&params, &recorded);
+            let closed = Recorded::load(std::path::Path::new(CLOSED_LOOP_DATA))?;
+            let fitted = fit(&params, &recorded, Some(&closed));
             print_params(&fitted);
             print_responses(&fitted, &recorded);
             Ok(())
         }
-        other => anyhow::bail!("fidelity {other}: expected fit, responses or scans"),
+        other => anyhow::bail!("fidelity {other}: expected fit, responses, closed-loop or scans"),
     }
 }
 
@@ -140,26 +155,46 @@ fn longitudinal() -> [Free; 6] {
     ]
 }
 
-/// The lateral parameters: tyres, the traction turn, the kinematic switch.
-fn lateral() -> [Free; 6] {
+/// The lateral parameters: tyres and their lag, the traction turn, the kinematic switch.
+fn lateral() -> [Free; 7] {
     [
         free!(cs_front, 0.1),
         free!(cs_rear, 0.1),
         free!(lateral_grip, 0.05),
+        free!(tyre_lag, 0.0),
         free!(traction_turn_gain, 0.0),
         free!(traction_turn_onset, 0.0),
         free!(kinematic_below, 0.1),
     ]
 }
 
-/// Fits the longitudinal, then the lateral parameters of `start`.
-fn fit(start: &VehicleParams, r: &Recorded) -> VehicleParams {
+/// Squared yaw-rate error (rad/s) over every probe of `r`, every [`SAMPLE_EVERY`]th step: the
+/// closed-loop commands' probes, whose headings drift apart over 20 s but whose yaw rates
+/// follow the commands, and which carry the timing of the turn-in.
+fn yaw_rate_loss(params: &VehicleParams, r: &Recorded) -> f64 {
+    r.probes
+        .iter()
+        .map(|probe| {
+            let ours = replay(params, probe, r.dt);
+            (0..probe.t.len())
+                .step_by(SAMPLE_EVERY)
+                .map(|k| f64::from(ours.yaw_rate[k] - probe.yaw_rate[k]).powi(2))
+                .sum::<f64>()
+        })
+        .sum()
+}
+
+/// Fits the longitudinal, then the lateral parameters of `start`; with `closed`, the lateral
+/// stage also matches the yaw rates of the closed-loop commands.
+fn fit(start: &VehicleParams, r: &Recorded, closed: Option<&Recorded>) -> VehicleParams {
     let theirs = StepSummary::recorded(r);
     let params = fit_stage(start, &longitudinal(), |p| {
         loss(p, r, is_longitudinal, 0.0) + headline_loss(p, r, &theirs, Headline::Speeds)
     });
     fit_stage(&params, &lateral(), |p| {
-        loss(p, r, is_lateral, 4.0) + headline_loss(p, r, &theirs, Headline::Yaw)
+        loss(p, r, is_lateral, 4.0)
+            + headline_loss(p, r, &theirs, Headline::Yaw)
+            + closed.map_or(0.0, |c| yaw_rate_loss(p, c))
     })
 }
 
@@ -313,6 +348,50 @@ fn print_responses(p: &VehicleParams, r: &Recorded) {
             ours.speed[last], ours.yaw[last]
         );
     }
+}
+
+/// Drivers' closed-loop commands replayed open-loop: mean speed over 5 s windows and mean
+/// |yaw rate| over the whole probe, racecar_gym against racing-sim.
+fn print_closed_loop(p: &VehicleParams, r: &Recorded) {
+    println!("\nracing-sim ({:?} preset) against {}", p.preset, r.source);
+    println!("| probe | mean speed per 5 s: racecar_gym / racing-sim (m/s) | whole probe | mean abs yaw rate (rad/s) | racing-sim's yaw rate leads by |");
+    println!("|---|---|---|---|---|");
+    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len().max(1) as f32;
+    for probe in &r.probes {
+        let theirs = probe.speed();
+        let ours = replay(p, probe, r.dt);
+        let window = (5.0 / r.dt).round() as usize;
+        let windows: Vec<String> = theirs
+            .chunks(window)
+            .zip(ours.speed.chunks(window))
+            .map(|(a, b)| format!("{:.2} / {:.2}", mean(a), mean(b)))
+            .collect();
+        let abs = |v: &[f32]| mean(&v.iter().map(|x| x.abs()).collect::<Vec<_>>());
+        let (a, b) = (mean(&theirs), mean(&ours.speed));
+        println!(
+            "| {} | {} | {a:.3} / {b:.3} ({:+.1} %) | {:.3} / {:.3} | {:.2} s |",
+            probe.name,
+            windows.join(", "),
+            100.0 * (b - a) / a,
+            abs(&probe.yaw_rate),
+            abs(&ours.yaw_rate),
+            lead(&probe.yaw_rate, &ours.yaw_rate, 30) as f32 * r.dt
+        );
+    }
+}
+
+/// The shift `k` (in steps, `|k| <= max`) that best aligns `ours[t]` with `theirs[t + k]`
+/// (largest correlation): positive when `ours` leads.
+fn lead(theirs: &[f32], ours: &[f32], max: isize) -> isize {
+    let n = theirs.len().min(ours.len()) as isize;
+    let score = |k: isize| -> f64 {
+        (0.max(-k)..n.min(n - k))
+            .map(|t| f64::from(ours[t as usize]) * f64::from(theirs[(t + k) as usize]))
+            .sum()
+    };
+    (-max..=max)
+        .max_by(|&a, &b| score(a).total_cmp(&score(b)))
+        .unwrap_or(0)
 }
 
 /// The recorded scans of every track against this simulator's LiDAR: racecar_gym's layout on the

@@ -142,6 +142,17 @@ pub fn dynamic_derivative(
     }
 }
 
+/// The wheel angle the tyres act on after one step of `dt`: `tyre` moving towards the servo's
+/// `steer` with time constant [`VehicleParams::tyre_lag`] at or above `kinematic_below`, and
+/// `steer` itself below it (the kinematic model has no tyres) or without a lag.
+pub fn tyre_lagged(p: &VehicleParams, tyre: f32, steer: f32, speed: f32, dt: f32) -> f32 {
+    if p.tyre_lag > 0.0 && speed >= p.kinematic_below {
+        tyre + (1.0 - (-dt / p.tyre_lag).exp()) * (steer - tyre)
+    } else {
+        steer
+    }
+}
+
 /// Lateral force of one axle (N): linear in the slip angle, `μ C F_z α`, or with
 /// [`VehicleParams::lateral_grip`] saturating smoothly at what the friction circle
 /// `grip · F_z` leaves beside the longitudinal force `push`.
@@ -296,6 +307,30 @@ mod tests {
             expected += 0.1 * (-p.max_steer - expected);
             assert!((angle - expected).abs() < 2e-4, "{angle} vs {expected}");
         }
+    }
+
+    #[test]
+    fn the_tyre_lag_delays_the_turn_in_above_the_kinematic_switch_only() {
+        let p = VehicleParams::default();
+        assert!(p.tyre_lag > 0.0);
+        let dt = 0.01;
+        // At speed the tyres close 1 − e^(−dt/τ) of the gap per step, and reach the servo's
+        // angle within a few time constants.
+        let fast = 3.0;
+        let mut tyre = 0.0;
+        tyre = tyre_lagged(&p, tyre, 0.2, fast, dt);
+        assert!((tyre - 0.2 * (1.0 - (-dt / p.tyre_lag).exp())).abs() < 1e-6);
+        for _ in 0..100 {
+            tyre = tyre_lagged(&p, tyre, 0.2, fast, dt);
+        }
+        assert!((tyre - 0.2).abs() < 1e-4);
+        // Below the kinematic switch there are no tyres to lag: the geometry turns at once.
+        assert_eq!(tyre_lagged(&p, 0.0, 0.2, 0.5 * p.kinematic_below, dt), 0.2);
+        let none = VehicleParams {
+            tyre_lag: 0.0,
+            ..p.clone()
+        };
+        assert_eq!(tyre_lagged(&none, 0.0, 0.2, fast, dt), 0.2);
     }
 
     #[test]

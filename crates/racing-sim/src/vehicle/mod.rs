@@ -10,7 +10,7 @@ mod params;
 
 pub use dynamics::{
     drag, dynamic_derivative, dynamic_step, kinematic_step, motor_accel, steer_servo,
-    traction_turn, velocity_step, BodyVelocity, GRAVITY,
+    traction_turn, tyre_lagged, velocity_step, BodyVelocity, GRAVITY,
 };
 pub use params::{VehicleParams, VehiclePreset};
 
@@ -58,6 +58,9 @@ impl EventHandler for CollisionCounter {
 pub struct ActuatorState {
     /// Current front-wheel angle (rad).
     pub steer: f32,
+    /// The wheel angle the tyres act on (rad): `steer` behind the tyre lag
+    /// ([`VehicleParams::tyre_lag`]), `steer` itself in the kinematic regime.
+    pub tyre_steer: f32,
     /// Longitudinal acceleration applied in the last step (m/s²).
     pub accel: f32,
 }
@@ -201,9 +204,14 @@ impl Vehicle {
         let p = &self.params;
         let v = self.body_velocity();
         let steer = steer_servo(p, self.actuators.steer, steering, self.dt);
+        let tyre_steer = tyre_lagged(p, self.actuators.tyre_steer, steer, v.speed(), self.dt);
         let accel = motor_accel(p, motor, v.vx, self.dt);
-        let next = velocity_step(p, v, steer, accel, self.dt);
-        self.actuators = ActuatorState { steer, accel };
+        let next = velocity_step(p, v, tyre_steer, accel, self.dt);
+        self.actuators = ActuatorState {
+            steer,
+            tyre_steer,
+            accel,
+        };
 
         // Apply the model's velocity change as an impulse so that rapier's contact solver
         // still sees (and can oppose) the tyre forces when the car touches a wall.

@@ -108,6 +108,12 @@ vehicle_params! {
     /// `max_steer_rate` until it reaches the target. PyBullet's position control closes a tenth of
     /// the error per 0.01 s step: τ = −0.01 / ln 0.9 = 0.0949 s.
     steer_lag: f32,
+    /// Time constant (s) with which the tyres' wheel angle follows the servo's above
+    /// `kinematic_below`; 0 = at once. PyBullet's car turns about 40 ms behind a single-track
+    /// model with a lag-free tyre (yaw rate against the commands of a closed-loop driver and of
+    /// 2 Hz steering sines, `cargo xtask fidelity closed-loop`): its tyres and chassis build
+    /// their lateral force over time. The kinematic regime below the switch has no tyres to lag.
+    tyre_lag: f32,
     /// Motor acceleration at full command before drag (m/s²).
     max_accel: f32,
     /// Fraction of `max_accel` the motor gives at vanishing command: the acceleration at command
@@ -158,15 +164,16 @@ impl Default for VehicleParams {
 fn racecar_gym() -> VehicleParams {
     VehicleParams {
         preset: VehiclePreset::RacecarGym,
-        // Fitted to the recorded steady cornering and steering steps.
+        // Fitted to the recorded steady cornering and steering steps, and to the yaw rates of
+        // closed-loop drivers' commands (`racecar_gym_closed_loop.json`).
         mu: 1.0,
-        cs_front: 47.27,
-        cs_rear: 75.95,
-        lateral_grip: 0.6969,
+        cs_front: 44.84,
+        cs_rear: 63.01,
+        lateral_grip: 0.6997,
         drive_front_share: 0.5,
         front_force_on_wheel_axis: true,
-        traction_turn_gain: 4.256,
-        traction_turn_onset: 2.832,
+        traction_turn_gain: 4.575,
+        traction_turn_onset: 2.820,
         // PyBullet reports the pose of the chassis' inertial frame, 0.2 m ahead of the rear axle
         // (the whole car's centre of mass is within 3 mm of it); the front axle is 0.325 m ahead.
         lf: 0.125,
@@ -179,6 +186,8 @@ fn racecar_gym() -> VehicleParams {
         max_steer: 0.21,
         max_steer_rate: 100.0,
         steer_lag: 0.0949,
+        // Fitted with the tyres, on the closed-loop commands' yaw rates as well.
+        tyre_lag: 0.0447,
         // Fitted: a torque-limited wheel motor whose small commands still drive hard.
         max_accel: 3.633,
         drive_floor: 0.6988,
@@ -189,7 +198,7 @@ fn racecar_gym() -> VehicleParams {
         top_speed: 5.0,
         drag_linear: 0.4514,
         drag_quadratic: 0.1282,
-        kinematic_below: 0.9806,
+        kinematic_below: 0.8884,
         kinematic_path_speed: true,
         // The bounding box of the URDF's collision shapes (wheels included).
         length: 0.464,
@@ -221,6 +230,7 @@ fn f1tenth_gym() -> VehicleParams {
         max_steer: 0.4189,
         max_steer_rate: 3.2,
         steer_lag: 0.0,
+        tyre_lag: 0.0,
         max_accel: 9.51,
         drive_floor: 0.0,
         drive_knee: 0.0,
