@@ -6,6 +6,8 @@
 #   bash experiments/fidelity/report.sh        # records anew (~10 min), writes target/fidelity/report.md
 #   bash experiments/fidelity/report.sh --reuse   # the committed recordings, racing-sim's side only
 #
+#   FIDELITY_POLICY=runs/learn-check bash experiments/fidelity/report.sh   # with a policy's commands
+#
 # The recordings are deterministic up to PyBullet's build; `git diff experiments/fidelity/data`
 # shows whether a new recording moved.
 set -euo pipefail
@@ -27,6 +29,11 @@ if ! $reuse; then
         "$python" "$here/probe_scans.py" --track "$track" --out "$data/scans_$track"
     done
     "$python" "$here/ftg_compare.py" --episodes 2 --out "$data/ftg.json"
+    # FIDELITY_POLICY (a run directory, checkpoint or policy/ folder) adds a trained policy's
+    # commands to follow-the-gap's.
+    closed_args=()
+    [ -n "${FIDELITY_POLICY:-}" ] && closed_args=(--policy "$FIDELITY_POLICY")
+    "$python" "$here/probe_closed_loop.py" "${closed_args[@]}" --out "$data/racecar_gym_closed_loop.json"
     cd "$root"
 fi
 
@@ -39,6 +46,9 @@ mkdir -p "$work"
     echo
     echo "## Step responses"
     cargo run --quiet --release -p xtask -- fidelity responses
+    echo
+    echo "## Closed-loop commands, replayed open-loop"
+    cargo run --quiet --release -p xtask -- fidelity closed-loop
     echo
     echo "## Scans at racecar_gym's poses"
     echo

@@ -182,19 +182,39 @@ pub fn resolve(path: &Path) -> Result<PathBuf, AgentError> {
 /// The folder name of an exported policy inside a run directory.
 pub const POLICY: &str = "policy";
 
-/// Writes the policy of checkpoint `ckpt` to `out`: the world model's, actor's and value's
-/// weights (no optimiser state, no replay) and the config, enough for `dreamer eval` and
-/// `dreamer record`. Returns the bytes of the weights file.
+/// The modules an agent acts with: the observation encoder, the RSSM (posterior filtering) and
+/// the actor. The decoders, the reward and continuation heads and the critics only train.
+pub const ACTING_MODULES: [&str; 3] = ["encoder/", "rssm/", "actor/"];
+
+/// Whether the parameter `name` belongs to an [`ACTING_MODULES`] module.
+pub fn is_acting(name: &str) -> bool {
+    ACTING_MODULES.iter().any(|m| name.starts_with(m))
+}
+
+/// Writes the policy of checkpoint `ckpt` to `out`: the weights of the [`ACTING_MODULES`] (no
+/// decoders, critics, optimiser state or replay) and the config, enough for `dreamer eval`,
+/// `dreamer record` and the Python package's `Policy`. Returns the bytes of the weights file.
+/// `policy.json` names the checkpoint it came from (the original one, when `ckpt` is itself an
+/// exported policy).
 ///
 /// # Errors
 /// [`AgentError::Io`], [`AgentError::Nn`] or [`AgentError::Checkpoint`].
 pub fn export_policy(agent: &Agent, ckpt: &Path, out: &Path) -> Result<u64, AgentError> {
+    let origin = std::fs::read_to_string(ckpt.join("policy.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| {
+            v.get("exported_from")
+                .and_then(|f| f.as_str())
+                .map(String::from)
+        })
+        .unwrap_or_else(|| ckpt.display().to_string());
     std::fs::create_dir_all(out).map_err(|e| AgentError::io(out, e))?;
     let weights = out.join(WEIGHTS);
-    nn::checkpoint::save(&weights, &agent.store, &[])?;
+    nn::checkpoint::save_params_where(&weights, &agent.store, is_acting)?;
     let toml = agent.config.to_toml();
     nn::checkpoint::write_atomic(&out.join("config.toml"), toml.as_bytes())?;
-    let source = serde_json::json!({ "exported_from": ckpt.display().to_string() });
+    let source = serde_json::json!({ "exported_from": origin, "weights": "acting" });
     nn::checkpoint::write_atomic(&out.join("policy.json"), source.to_string().as_bytes())?;
     let len = std::fs::metadata(&weights).map_err(|e| AgentError::io(&weights, e))?;
     Ok(len.len())
@@ -249,8 +269,9 @@ pub fn load_weights(
     })
 }
 
-/// The agent of the checkpoint or exported policy that `path` names ([`resolve`]), with its
-/// weights, acting in [`ActMode::Mode`] (no exploration), and the folder it was read from:
+/// The agent of the checkpoint or exported policy that `path` names ([`resolve`]), with the
+/// weights of its [`ACTING_MODULES`] (the others stay as initialised), acting in
+/// [`ActMode::Mode`] (no exploration), and the folder it was read from:
 /// what `dreamer eval`, `dreamer record` and the Python package's `Policy` run.
 ///
 /// `track` only sizes the observation codec's training targets (the occupancy map); acting
@@ -263,7 +284,13 @@ pub fn load_for_acting(path: &Path, track: Arc<Track>) -> Result<(Agent, PathBuf
     let ckpt = resolve(path)?;
     let config = config(&ckpt)?;
     let mut agent = Agent::new(&config, track, 0)?;
-    load_weights(&ckpt, &mut agent, false)?;
+    let path = ckpt.join(WEIGHTS);
+    nn::checkpoint::load_params_where(&path, &mut agent.store, is_acting).map_err(|e| match e {
+        nn::NnError::ShapeMismatch { .. } => {
+            AgentError::Checkpoint(format!("{}: {e}", path.display()))
+        }
+        other => other.into(),
+    })?;
     agent.set_act_mode(ActMode::Mode);
     Ok((agent, ckpt))
 }

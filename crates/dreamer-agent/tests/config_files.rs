@@ -194,11 +194,8 @@ fn committed_policies_load() {
         if !run.join("policy").is_dir() {
             continue;
         }
-        let ckpt = dreamer_agent::checkpoint::resolve(&run).unwrap();
-        let config = dreamer_agent::checkpoint::config(&ckpt).unwrap();
-        let mut agent = dreamer_agent::Agent::new(&config, track.clone(), 0).unwrap();
-        dreamer_agent::checkpoint::load_weights(&ckpt, &mut agent, false)
-            .unwrap_or_else(|e| panic!("{}: {e}", ckpt.display()));
+        dreamer_agent::checkpoint::load_for_acting(&run, track.clone())
+            .unwrap_or_else(|e| panic!("{}: {e}", run.display()));
         n += 1;
     }
     assert!(n >= 3, "{n} committed policies");

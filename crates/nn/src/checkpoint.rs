@@ -31,8 +31,30 @@ fn ck_err(path: &Path, message: impl Into<String>) -> NnError {
 /// # Errors
 /// [`NnError::Io`] if writing fails, [`NnError::Checkpoint`] if encoding fails.
 pub fn save(path: &Path, store: &ParamStore, optimisers: &[(&str, &Adam)]) -> Result<()> {
+    save_filtered(path, store, optimisers, |_| true)
+}
+
+/// Writes the parameters of `store` whose names `keep` accepts, and no optimiser state: a
+/// policy holding only what acting needs.
+///
+/// # Errors
+/// As [`save`].
+pub fn save_params_where(
+    path: &Path,
+    store: &ParamStore,
+    keep: impl Fn(&str) -> bool,
+) -> Result<()> {
+    save_filtered(path, store, &[], keep)
+}
+
+fn save_filtered(
+    path: &Path,
+    store: &ParamStore,
+    optimisers: &[(&str, &Adam)],
+    keep: impl Fn(&str) -> bool,
+) -> Result<()> {
     let mut blobs: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
-    for id in store.ids() {
+    for id in store.ids().into_iter().filter(|&id| keep(store.name(id))) {
         let t = store.get(id);
         blobs.push((store.name(id).to_string(), t.dims().to_vec(), to_bytes(t)));
     }
@@ -195,6 +217,35 @@ pub fn load(
     Ok(())
 }
 
+/// Reads the parameters of `store` whose names `keep` accepts from `path`; the others keep their
+/// values. Tensors in the file that `store` lacks or `keep` refuses are ignored.
+///
+/// # Errors
+/// [`NnError::Io`], and [`NnError::Checkpoint`] naming a kept parameter the file lacks or holds
+/// with another shape ([`NnError::ShapeMismatch`]).
+pub fn load_params_where(
+    path: &Path,
+    store: &mut ParamStore,
+    keep: impl Fn(&str) -> bool,
+) -> Result<()> {
+    let bytes = std::fs::read(path).map_err(|e| NnError::Io {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    let st = SafeTensors::deserialize(&bytes).map_err(|e| ck_err(path, e.to_string()))?;
+    let kept: Vec<_> = store
+        .ids()
+        .into_iter()
+        .filter(|&id| keep(store.name(id)))
+        .collect();
+    for id in kept {
+        let dims = store.get(id).dims().to_vec();
+        let data = read_tensor(path, &st, store.name(id), &dims)?;
+        store.set(id, Tensor::from_vec(data, dims.as_slice()));
+    }
+    Ok(())
+}
+
 /// Reads every f32 tensor of a safetensors file by name (e.g. weights exported from PyTorch).
 ///
 /// # Errors
@@ -227,6 +278,32 @@ mod tests {
     use super::*;
     use crate::optim::AdamConfig;
     use crate::Tape;
+
+    #[test]
+    fn a_parameter_subset_saves_and_loads_alone() {
+        let dir = std::env::temp_dir().join(format!("nn-ckpt-subset-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("policy.safetensors");
+        let mut store = ParamStore::new();
+        let actor = store.add("actor/w", Tensor::from_vec(vec![1.0, -2.0], [2]));
+        let decoder = store.add("decoder/w", Tensor::from_vec(vec![0.5, 3.0], [2]));
+        let acting = |name: &str| name.starts_with("actor/");
+        save_params_where(&path, &store, acting).unwrap();
+        let names: Vec<String> = load_tensors(&path).unwrap().into_keys().collect();
+        assert_eq!(names, ["actor/w"]);
+        // Into a fresh store: the kept parameter is read, the other keeps its value.
+        let mut fresh = ParamStore::new();
+        let a = fresh.add("actor/w", Tensor::zeros([2]));
+        let d = fresh.add("decoder/w", Tensor::from_vec(vec![7.0, 7.0], [2]));
+        load_params_where(&path, &mut fresh, acting).unwrap();
+        assert_eq!(fresh.get(a).data(), store.get(actor).data());
+        assert_eq!(fresh.get(d).data(), &[7.0, 7.0]);
+        assert_ne!(fresh.get(d).data(), store.get(decoder).data());
+        // Asking for a parameter the file does not hold names it.
+        let err = load_params_where(&path, &mut fresh, |_| true).unwrap_err();
+        assert!(err.to_string().contains("decoder/w"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn checkpoints_with_several_optimisers_are_byte_identical_from_save_to_save() {

@@ -343,15 +343,12 @@ fn evaluate(a: EvalArgs) -> Result<()> {
 }
 
 fn export(a: ExportArgs) -> Result<()> {
-    let ckpt = checkpoint::resolve(&a.checkpoint)?;
-    let config = checkpoint::config(&ckpt)?;
     // The track only sizes the observation codec; the weights do not depend on it.
-    let mut agent = Agent::new(&config, load_track("austria", None)?, 0)?;
-    checkpoint::load_weights(&ckpt, &mut agent, false)
-        .with_context(|| format!("loading {}", ckpt.display()))?;
+    let (agent, ckpt) = checkpoint::load_for_acting(&a.checkpoint, load_track("austria", None)?)
+        .with_context(|| format!("loading {}", a.checkpoint.display()))?;
     let bytes = checkpoint::export_policy(&agent, &ckpt, &a.out)?;
     println!(
-        "wrote {} ({:.1} MB of weights) from {}",
+        "wrote {} ({:.1} MB of acting weights) from {}",
         a.out.display(),
         bytes as f64 / 1e6,
         ckpt.display()

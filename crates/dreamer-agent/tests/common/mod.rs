@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use dreamer_agent::{Agent, DreamerConfig, EvalAction};
+use dreamer_agent::{DreamerConfig, EvalAction};
 use eval::EpisodeMetrics;
 use racing_sim::Track;
 
@@ -57,10 +57,7 @@ pub fn committed(run: &str) -> (PathBuf, DreamerConfig) {
 /// One evaluation episode (seed 0, acting `mean`) of the committed policy in `run` on `track`.
 pub fn evaluate_seed0(run: &Path, track: &str) -> EpisodeMetrics {
     let track = Arc::new(Track::load(track).unwrap());
-    let ckpt = dreamer_agent::checkpoint::resolve(run).unwrap();
-    let config = dreamer_agent::checkpoint::config(&ckpt).unwrap();
-    let mut agent = Agent::new(&config, track.clone(), 0).unwrap();
-    dreamer_agent::checkpoint::load_weights(&ckpt, &mut agent, false).unwrap();
+    let (mut agent, _) = dreamer_agent::checkpoint::load_for_acting(run, track.clone()).unwrap();
     agent.set_eval_action(EvalAction::Mean);
     let mut protocol = dreamer_agent::train::eval_protocol(&agent.config);
     protocol.episodes = 1;
