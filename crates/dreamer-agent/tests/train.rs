@@ -152,6 +152,7 @@ fn an_exported_policy_evaluates_like_its_checkpoint() {
         .run(None, &mut Silent)
         .unwrap();
     let ckpt = checkpoint::resolve(&out).unwrap();
+    // The whole checkpoint, as training left it.
     let load = |dir: &std::path::Path| {
         let config = checkpoint::config(dir).unwrap();
         let mut agent = Agent::new(&config, common::austria(), 0).unwrap();
@@ -167,6 +168,19 @@ fn an_exported_policy_evaluates_like_its_checkpoint() {
     let policy = checkpoint::resolve(&shipped).unwrap();
     assert_eq!(policy, shipped.join("policy"));
     assert!(!policy.join("replay.bin").exists());
+    // Only what acting needs: no decoder, reward or continuation head, critic or optimiser.
+    let tensors = nn::checkpoint::load_tensors(&policy.join("weights.safetensors")).unwrap();
+    assert!(
+        tensors.keys().all(|k| checkpoint::is_acting(k)),
+        "{:?}",
+        tensors.keys()
+    );
+    assert!(tensors.keys().any(|k| k.starts_with("actor/")));
+    let acting = |dir: &std::path::Path| {
+        let (mut agent, _) = checkpoint::load_for_acting(dir, common::austria()).unwrap();
+        agent.set_eval_action(dreamer_agent::EvalAction::Mean);
+        agent
+    };
     let config = checkpoint::config(&ckpt).unwrap();
     let protocol = dreamer_agent::train::eval_protocol(&config);
     let progress = |mut agent: Agent| {
@@ -178,7 +192,8 @@ fn an_exported_policy_evaluates_like_its_checkpoint() {
             .progress
             .mean
     };
-    assert_eq!(progress(load(&ckpt)), progress(load(&policy)));
+    assert_eq!(progress(load(&ckpt)), progress(acting(&policy)));
+    assert_eq!(progress(acting(&ckpt)), progress(acting(&policy)));
     for d in [out, shipped] {
         let _ = std::fs::remove_dir_all(d);
     }
