@@ -69,5 +69,23 @@ for track, sims in d["tracks"].items():
         first = " / ".join("none" if e["first_contact"] is None else f"{e['first_contact'][0]:.2f}, {e['first_contact'][1]:.3f}" for e in eps)
         print(f"| {track} | {sim} | {laps} | {contacts} | {first} |")
 PY
+    echo
+    echo "## Learned policies in both simulators"
+    echo
+    python3 - "$data" <<'PY'
+import glob, json, os, sys
+print("Made by `policy_transfer.py`; share = racecar_gym's progress over racing-sim's own evaluation.\n")
+print("| file | policy | track | repeat | racing-sim | racing-sim, racecar_gym's start | racecar_gym | share |")
+print("|---|---|---|---|---|---|---|---|")
+for path in sorted(glob.glob(os.path.join(sys.argv[1], "transfer_*.json"))):
+    d = json.load(open(path))
+    for name, p in d["policies"].items():
+        for track, sims in p["tracks"].items():
+            cell = lambda s: f"{s['progress']:.3f} ({s['crashes']}/{s['episodes']})"
+            rs, rg = sims["racing_sim"]["summary"], sims["racecar_gym"]["summary"]
+            share = f"{100 * rg['progress'] / rs['progress']:.0f} %" if rs["progress"] > 0 else "–"
+            print(f"| {os.path.basename(path)} | {name} | {track} | {p['action_repeat']} | {cell(rs)} | "
+                  f"{cell(sims['racing_sim_rg_start']['summary'])} | {cell(rg)} | {share} |")
+PY
 } > "$report"
 echo "wrote $report"
