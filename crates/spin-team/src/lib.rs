@@ -222,6 +222,10 @@ impl Drop for WaitForHelpers<'_> {
                 }
             }
         }
+        // SAFETY: every helper has stored `done` for this generation, so none reads `job` until
+        // the next `run` publishes another; clearing it leaves no reference to the caller's
+        // closure behind once `run` returns or unwinds.
+        unsafe { *self.shared.job.get() = None };
     }
 }
 
@@ -319,6 +323,24 @@ mod tests {
             ran.fetch_add(1, Ordering::Relaxed);
         });
         assert_eq!(ran.load(Ordering::Relaxed), 2);
+    }
+
+    #[test]
+    fn no_reference_to_a_job_outlives_its_run() {
+        let mut team = Team::new(2).unwrap();
+        let slot = |team: &Team| {
+            // SAFETY: no run is in progress, and the helpers read the slot only once a new
+            // generation is published.
+            unsafe { (*team.shared.job.get()).is_some() }
+        };
+        team.run(&|_| {});
+        assert!(!slot(&team));
+        // Also when the caller's own part unwinds.
+        let unwound = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            team.run(&|k| assert_ne!(k, 0, "the caller's part fails"));
+        }));
+        assert!(unwound.is_err());
+        assert!(!slot(&team));
     }
 
     #[test]
