@@ -21,7 +21,7 @@ use crate::AgentError;
 mod heads;
 mod toml_table;
 mod validate;
-pub use heads::{HeadsConfig, MeanRegScale, ReturnNorm, ScalarDist};
+pub use heads::{HeadsConfig, MeanRegScale, ReturnNorm, ScalarDist, TwoHotSpace};
 use toml_table::{apply_override, non_finite_key, parse_table, refuse_derived, strip_prefix};
 
 /// The presets shipped in `experiments/configs/`, embedded so the binary works anywhere.

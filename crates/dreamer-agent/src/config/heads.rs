@@ -17,6 +17,20 @@ pub enum ScalarDist {
     TwoHot,
 }
 
+/// Where a two-hot head's bins are spaced and its prediction averaged.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TwoHotSpace {
+    /// Bins evenly spaced in symlog space, the target encoded as `symlog y`, the prediction
+    /// `symexp(Σ pᵢ bᵢ)` (the 2023 release). Averaging in symlog space underestimates a spread
+    /// of targets: for 1 and 100 at even odds it predicts about 10, not 50.5.
+    #[default]
+    Symlog,
+    /// Bins at `symexp` of those points, the target encoded as `y`, the prediction `Σ pᵢ bᵢ`
+    /// (danijar/dreamerv3's later releases): the mean of the predicted distribution itself.
+    Symexp,
+}
+
 /// `[heads]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -35,6 +49,8 @@ pub struct HeadsConfig {
     pub bins: usize,
     /// The two-hot bins span `[−bin_range, bin_range]` in symlog space. Default 20 (DreamerV3).
     pub bin_range: f32,
+    /// Where the two-hot bins are spaced and averaged ([`TwoHotSpace`]). Default `symlog`.
+    pub two_hot_space: TwoHotSpace,
     /// Whether vector observations pass through `symlog` before the encoder and the vector
     /// decoder regresses `symlog(x)` by squared error instead of a unit Normal on `x`
     /// (DreamerV3's `symlog_mse`). Default false.
@@ -50,6 +66,7 @@ impl Default for HeadsConfig {
             value: ScalarDist::Normal,
             bins: 255,
             bin_range: 20.0,
+            two_hot_space: TwoHotSpace::Symlog,
             symlog_vectors: false,
         }
     }

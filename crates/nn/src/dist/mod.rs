@@ -14,7 +14,7 @@ pub use bernoulli::Bernoulli;
 pub use categorical::Categorical;
 pub use normal::Normal;
 pub use tanh_normal::TanhNormal;
-pub use two_hot::{two_hot, uniform_bins, TwoHot};
+pub use two_hot::{symexp_bins, two_hot, uniform_bins, TwoHot};
 
 /// `ln √(2π)`.
 pub(crate) const HALF_LN_2PI: f32 = 0.918_938_5;

@@ -22,6 +22,28 @@ pub fn uniform_bins(n: usize, lo: f32, hi: f32) -> Vec<f32> {
         .collect()
 }
 
+/// `n` bins at `symexp` of `n` points evenly spaced over `[−range, range]`, exactly symmetric
+/// about zero (each negative bin the negation of its mirror), as [`TwoHot::mean_symmetric`]
+/// needs: DreamerV3's later releases place the two-hot bins so, over about ±4.9e8 for a range
+/// of 20.
+///
+/// # Panics
+/// If `n < 2` or `range <= 0`.
+#[track_caller]
+pub fn symexp_bins(n: usize, range: f32) -> Vec<f32> {
+    let mut bins: Vec<f32> = uniform_bins(n, -range, range)
+        .into_iter()
+        .map(crate::ops::symlog::symexp)
+        .collect();
+    for i in 0..n / 2 {
+        bins[i] = -bins[n - 1 - i];
+    }
+    if n % 2 == 1 {
+        bins[n / 2] = 0.0;
+    }
+    bins
+}
+
 /// The two-hot encoding of `values` over increasing `bins`: `[values.len(), bins.len()]`; a NaN
 /// value gives a row of NaNs.
 ///
@@ -108,12 +130,82 @@ impl<'t> TwoHot<'t> {
             .softmax()
             .matmul(self.logits.tape().constant(bins))
     }
+
+    /// [`TwoHot::mean`] for bins symmetric about zero (`bᵢ = −b₍ₖ₋₁₋ᵢ₎`), summed as
+    /// `Σⱼ (p₊ⱼ − p₋ⱼ)·b₊ⱼ` over the mirrored pairs, smallest bins first. Over bins that span
+    /// many orders of magnitude (`symexp` of evenly spaced points) the plain sum loses the small
+    /// terms to the large ones' rounding: a uniform distribution over ±4.9e8 sums to tens, not 0.
+    /// Here equal weights on a pair cancel exactly.
+    ///
+    /// # Panics
+    /// If the bins are not symmetric about zero.
+    ///
+    /// # Shapes
+    /// `logits: [rows, k]` → `[rows, 1]`.
+    #[track_caller]
+    pub fn mean_symmetric(&self) -> Var<'t> {
+        let k = self.bins.len();
+        assert!(
+            (0..k).all(|i| self.bins[i] == -self.bins[k - 1 - i]),
+            "TwoHot::mean_symmetric: the bins are not symmetric about zero"
+        );
+        let half = k / 2;
+        // Column c pairs the c-th positive bin from the middle with its mirror image.
+        let mut pairs = vec![0.0f32; k * half];
+        let mut upper = Vec::with_capacity(half);
+        for c in 0..half {
+            let (hi, lo) = (k - half + c, half - 1 - c);
+            pairs[hi * half + c] = 1.0;
+            pairs[lo * half + c] = -1.0;
+            upper.push(self.bins[hi]);
+        }
+        let tape = self.logits.tape();
+        self.logits
+            .softmax()
+            .matmul(tape.constant(Tensor::from_vec(pairs, [k, half])))
+            .matmul(tape.constant(Tensor::from_vec(upper, [half, 1])))
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::gradcheck::*;
+
+    #[test]
+    fn the_symmetric_mean_is_the_mean_and_cancels_exactly() {
+        let bins = symexp_bins(255, 20.0);
+        assert!(bins.windows(2).all(|w| w[0] < w[1]));
+        assert_eq!(
+            (bins[0], bins[127], bins[254]),
+            (-bins[254], 0.0, bins[254])
+        );
+        let store = crate::ParamStore::new();
+        let t = crate::Tape::new(&store);
+        // Uniform logits: the pairs cancel to exactly 0; the plain sum is off by rounding.
+        let uniform = TwoHot::new(t.constant(Tensor::zeros([1, 255])), &bins);
+        assert_eq!(uniform.mean_symmetric().item(), 0.0);
+        // Peaked logits: the same mean as an f64 sum.
+        let mut logits = vec![-30.0f32; 255];
+        logits[140] = 0.0;
+        logits[141] = 0.5;
+        let probs: Vec<f64> = {
+            let e: Vec<f64> = logits.iter().map(|&l| f64::from(l).exp()).collect();
+            let z: f64 = e.iter().sum();
+            e.iter().map(|v| v / z).collect()
+        };
+        let exact: f64 = probs
+            .iter()
+            .zip(&bins)
+            .map(|(p, b)| p * f64::from(*b))
+            .sum();
+        let d = TwoHot::new(t.constant(Tensor::from_vec(logits, [1, 255])), &bins);
+        let got = f64::from(d.mean_symmetric().item());
+        assert!(
+            (got - exact).abs() < 1e-4 * exact.abs().max(1.0),
+            "{got} vs {exact}"
+        );
+    }
 
     #[test]
     fn two_hot_splits_between_neighbours_and_clamps_at_the_ends() {
@@ -141,6 +233,10 @@ mod tests {
         });
         assert_grads(&[rand_tensor(&[3, 7], -2.0, 2.0, 5)], |v| {
             TwoHot::new(v[0], &bins).mean()
+        });
+        let wide = symexp_bins(7, 3.0);
+        assert_grads(&[rand_tensor(&[3, 7], -2.0, 2.0, 6)], |v| {
+            TwoHot::new(v[0], &wide).mean_symmetric()
         });
     }
 
