@@ -55,28 +55,34 @@ pub struct MethodCurves {
 
 /// The curves of the [`FROM_ABLATE`] methods on `tracks` (names) found under `ablate_dir`, in
 /// simulator steps of 0.01 s.
-pub fn from_ablate(ablate_dir: &Path, tracks: &[String]) -> anyhow::Result<Vec<MethodCurves>> {
+pub fn from_ablate(
+    ablate_dir: Option<&Path>,
+    tracks: &[String],
+) -> anyhow::Result<Vec<MethodCurves>> {
     let mut methods = Vec::new();
     for (i, (method, prefix)) in FROM_ABLATE.iter().enumerate() {
         let mut curves = vec![Vec::new(); tracks.len()];
         let mut dirs = vec![None; tracks.len()];
         let mut synthetic = false;
         for (t, track) in tracks.iter().enumerate() {
-            let dir = ablate_dir.join(format!("{prefix}-{track}-s0"));
-            if dir.join("config.toml").exists() {
-                let reading = || format!("reading {}", dir.display());
-                let rd = RunDir::open(&dir).with_context(reading)?;
-                // A config that is not TOML (a hand-made test run) takes the defaults.
-                let config = rd
-                    .config()
-                    .with_context(reading)?
-                    .parse()
-                    .unwrap_or_default();
-                let per_agent = sim_steps_per_agent_step(&config);
-                curves[t] = to_sim_steps(rd.eval_curve().with_context(reading)?, per_agent);
-                dirs[t] = Some(dir.clone());
-                synthetic |= rd.synthetic()?.is_some();
-            }
+            let Some(dir) = ablate_dir
+                .map(|d| d.join(format!("{prefix}-{track}-s0")))
+                .filter(|d| d.join("config.toml").exists())
+            else {
+                continue;
+            };
+            let reading = || format!("reading {}", dir.display());
+            let rd = RunDir::open(&dir).with_context(reading)?;
+            // A config that is not TOML (a hand-made test run) takes the defaults.
+            let config = rd
+                .config()
+                .with_context(reading)?
+                .parse()
+                .unwrap_or_default();
+            let per_agent = sim_steps_per_agent_step(&config);
+            curves[t] = to_sim_steps(rd.eval_curve().with_context(reading)?, per_agent);
+            dirs[t] = Some(dir.clone());
+            synthetic |= rd.synthetic()?.is_some();
         }
         let family = if *method == "proposed method" {
             "proposed"
@@ -154,7 +160,7 @@ mod tests {
     #[test]
     fn nothing_is_plotted_without_curves() {
         let dir = temp_dir("empty");
-        let methods = from_ablate(&dir, &paper_tracks()).unwrap();
+        let methods = from_ablate(Some(&dir), &paper_tracks()).unwrap();
         assert_eq!(methods.len(), 3);
         assert!(write(&dir, &methods, &paper_tracks()).unwrap().is_empty());
         assert!(!dir.join("figure7.svg").exists());
@@ -172,10 +178,10 @@ mod tests {
             text += &line;
             std::fs::write(&path, text).unwrap();
         }
-        let before = from_ablate(&dir, &paper_tracks()).unwrap();
+        let before = from_ablate(Some(&dir), &paper_tracks()).unwrap();
         assert!(before.iter().all(|m| !m.synthetic));
         rd.mark_synthetic("xtask's figure7 test").unwrap();
-        let methods = from_ablate(&dir, &paper_tracks()).unwrap();
+        let methods = from_ablate(Some(&dir), &paper_tracks()).unwrap();
         assert!(methods[2].synthetic && !methods[0].synthetic);
         assert_eq!(methods[2].curves[1].len(), 3);
         assert!(methods[0].curves.iter().all(Vec::is_empty));

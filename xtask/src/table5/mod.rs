@@ -18,11 +18,13 @@
 //! `--reference` (the reference presets instead of the `-cpu` ones) and `--dry-run` (print the
 //! runs, train nothing, write nothing)), `--only FAMILIES` (comma list of
 //! classical, dreamer, model-based, model-free, proposed: which methods to run), `--episodes N`
-//! (default 5), `--out-dir DIR` (default `experiments/results`), `--ablate-dir DIR` (default
-//! `experiments/results/ablate`: where Figure 7 finds the curves of the learning methods that are
-//! ablation runs; see [`crate::figure7`]), `--runs-dir DIR` (default
-//! `experiments/results/dreamer`: training records that fill a learned cell no ablation run
-//! covers, the newest seed-0 run per method and track; see [`crate::records`]),
+//! (default 5), `--out-dir DIR` (default `experiments/results`), `--ablate-dir DIR` (none by
+//! default: `cargo xtask ablate` runs whose grid points are Table 5 rows fill those cells first,
+//! and Figure 7 draws them; the grid runs at 30,000 agent steps, not the one-hour protocol of the
+//! committed cells, so `experiments/results/ablate` is not read unless named; see
+//! [`crate::figure7`]), `--runs-dir DIR` (default `experiments/results/dreamer`: training
+//! records that fill a learned cell no ablation run covers, the newest seed-0 run per method and
+//! track; see [`crate::records`]),
 //! `--model-free-dir DIR` (default `experiments/results/model-free`: the same for the model-free
 //! rows, runs whose `config.toml` has `algo = "ppo" | "sac" | "d4pg" | "mpo"`). Learned steps are
 //! simulator steps of 0.01 s, the paper's unit. Figure 7 is written beside the tables where any
@@ -206,11 +208,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     }
     let dirs = LearnedDirs {
         trained,
-        ablate: PathBuf::from(
-            flags
-                .value("ablate-dir")
-                .unwrap_or("experiments/results/ablate"),
-        ),
+        ablate: flags.value("ablate-dir").map(PathBuf::from),
         dreamer: PathBuf::from(
             flags
                 .value("runs-dir")
@@ -239,8 +237,10 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     match figure.first() {
         Some(svg) => eprintln!("wrote Figure 7: {} (and PNG)", svg.display()),
         None => eprintln!(
-            "no Figure 7: no learning curve under {}, {} or {} (classical drivers do not learn)",
-            dirs.ablate.display(),
+            "no Figure 7: no learning curve under {}{} or {} (classical drivers do not learn)",
+            dirs.ablate
+                .as_ref()
+                .map_or(String::new(), |d| format!("{}, ", d.display())),
             dirs.dreamer.display(),
             dirs.model_free.display()
         ),

@@ -18,8 +18,9 @@ use crate::records::{
 pub(super) struct LearnedDirs {
     /// `--train-dir`, when this invocation trained rows (`--budget`): newer runs there win.
     pub trained: Option<PathBuf>,
-    /// `--ablate-dir`: `cargo xtask ablate`'s runs.
-    pub ablate: PathBuf,
+    /// `--ablate-dir`: `cargo xtask ablate`'s runs, when they are to fill cells (the grid's
+    /// budget is not Table 5's protocol, so they do not by default).
+    pub ablate: Option<PathBuf>,
     /// `--runs-dir`: `dreamer train` records.
     pub dreamer: PathBuf,
     /// `--model-free-dir`: `model-free train` records.
@@ -51,7 +52,7 @@ pub(super) struct Learned {
 /// beside its seed-0 run with the same `config.toml` (for ablate runs `<prefix>-<track>-s<k>`;
 /// for records [`other_seeds`]). Steps are simulator steps of 0.01 s.
 pub(super) fn learned_curves(dirs: &LearnedDirs, tracks: &[String]) -> anyhow::Result<Learned> {
-    let mut learned = crate::figure7::from_ablate(&dirs.ablate, tracks)?;
+    let mut learned = crate::figure7::from_ablate(dirs.ablate.as_deref(), tracks)?;
     let mut seeds: Vec<Vec<Vec<SeedRun>>> = Vec::new();
     for m in &learned {
         let prefix = FROM_ABLATE
@@ -60,9 +61,9 @@ pub(super) fn learned_curves(dirs: &LearnedDirs, tracks: &[String]) -> anyhow::R
             .map(|(_, p)| *p);
         let mut per_track = Vec::new();
         for (t, track) in tracks.iter().enumerate() {
-            per_track.push(match (prefix, &m.dirs[t]) {
-                (Some(prefix), Some(seed0)) => {
-                    ablate_other_seeds(&dirs.ablate, prefix, track, seed0)?
+            per_track.push(match (prefix, &m.dirs[t], &dirs.ablate) {
+                (Some(prefix), Some(seed0), Some(ablate)) => {
+                    ablate_other_seeds(ablate, prefix, track, seed0)?
                 }
                 _ => Vec::new(),
             });

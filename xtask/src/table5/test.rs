@@ -80,7 +80,7 @@ fn model_free_and_dreamerv2_records_fill_their_rows_and_list_their_runs() {
     let _ = std::fs::remove_dir_all(&root);
     let dirs = LearnedDirs {
         trained: Some(root.join("trained")),
-        ablate: root.join("ablate"),
+        ablate: Some(root.join("ablate")),
         dreamer: root.join("dreamer"),
         model_free: root.join("model-free"),
     };
@@ -236,7 +236,7 @@ fn cells_with_several_seeds_print_the_mean_its_interval_and_the_seed_count() {
     let _ = std::fs::remove_dir_all(&root);
     let dirs = LearnedDirs {
         trained: None,
-        ablate: root.join("ablate"),
+        ablate: Some(root.join("ablate")),
         dreamer: root.join("dreamer"),
         model_free: root.join("model-free"),
     };
@@ -260,6 +260,8 @@ fn cells_with_several_seeds_print_the_mean_its_interval_and_the_seed_count() {
     for (seed, peak) in [(0, 0.5), (1, 0.7)] {
         let dir = dirs
             .ablate
+            .as_ref()
+            .unwrap()
             .join(format!("polarbarchart-ls3c-dcd-columbia-s{seed}"));
         record_run(&dir, cfg, "columbia", seed, 10, &[(100, peak)]);
     }
