@@ -261,12 +261,17 @@ pub fn load_weights(
     } else {
         nn::checkpoint::load(&path, store, &mut [])
     };
-    loaded.map_err(|e| match e {
+    loaded.map_err(|e| weights_err(&path, e))
+}
+
+/// A weights file's error: a tensor of another shape than the agent's names the file.
+fn weights_err(path: &Path, e: nn::NnError) -> AgentError {
+    match e {
         nn::NnError::ShapeMismatch { .. } => {
             AgentError::Checkpoint(format!("{}: {e}", path.display()))
         }
         other => other.into(),
-    })
+    }
 }
 
 /// The agent of the checkpoint or exported policy that `path` names ([`resolve`]), with the
@@ -285,12 +290,8 @@ pub fn load_for_acting(path: &Path, track: Arc<Track>) -> Result<(Agent, PathBuf
     let config = config(&ckpt)?;
     let mut agent = Agent::new(&config, track, 0)?;
     let path = ckpt.join(WEIGHTS);
-    nn::checkpoint::load_params_where(&path, &mut agent.store, is_acting).map_err(|e| match e {
-        nn::NnError::ShapeMismatch { .. } => {
-            AgentError::Checkpoint(format!("{}: {e}", path.display()))
-        }
-        other => other.into(),
-    })?;
+    nn::checkpoint::load_params_where(&path, &mut agent.store, is_acting)
+        .map_err(|e| weights_err(&path, e))?;
     agent.set_act_mode(ActMode::Mode);
     Ok((agent, ckpt))
 }

@@ -187,11 +187,7 @@ pub fn load(
     let st = SafeTensors::deserialize(&bytes).map_err(|e| ck_err(path, e.to_string()))?;
     let (_, header) =
         SafeTensors::read_metadata(&bytes).map_err(|e| ck_err(path, e.to_string()))?;
-    for id in store.ids() {
-        let dims = store.get(id).dims().to_vec();
-        let data = read_tensor(path, &st, store.name(id), &dims)?;
-        store.set(id, Tensor::from_vec(data, dims.as_slice()));
-    }
+    read_params(path, &st, store, |_| true)?;
     let meta = header.metadata().clone().unwrap_or_default();
     for (prefix, opt) in optimisers.iter_mut() {
         let key = format!("{prefix}/steps");
@@ -233,6 +229,16 @@ pub fn load_params_where(
         source: e,
     })?;
     let st = SafeTensors::deserialize(&bytes).map_err(|e| ck_err(path, e.to_string()))?;
+    read_params(path, &st, store, keep)
+}
+
+/// Sets the parameters of `store` whose names `keep` accepts from `st` (read from `path`).
+fn read_params(
+    path: &Path,
+    st: &SafeTensors<'_>,
+    store: &mut ParamStore,
+    keep: impl Fn(&str) -> bool,
+) -> Result<()> {
     let kept: Vec<_> = store
         .ids()
         .into_iter()
@@ -240,7 +246,7 @@ pub fn load_params_where(
         .collect();
     for id in kept {
         let dims = store.get(id).dims().to_vec();
-        let data = read_tensor(path, &st, store.name(id), &dims)?;
+        let data = read_tensor(path, st, store.name(id), &dims)?;
         store.set(id, Tensor::from_vec(data, dims.as_slice()));
     }
     Ok(())
