@@ -82,7 +82,9 @@ pub fn args(job: &Job, s: &Settings) -> Vec<String> {
     if let Some(steps) = s.budget {
         a.extend(["--steps".to_string(), steps.to_string()]);
     }
-    if s.grid_keys {
+    // A resumed run keeps its own config.toml, which holds its grid point: `dreamer` refuses
+    // `--set` with `--resume`.
+    if s.grid_keys && !job.resume {
         for set in job.run.sets() {
             a.extend(["--set".to_string(), set]);
         }

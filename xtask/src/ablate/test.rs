@@ -15,12 +15,12 @@ fn temp_dir(name: &str) -> PathBuf {
 }
 
 /// The fake binary. It keeps the real contract's rules (an existing run directory without
-/// `--resume` is an error; `--resume` needs one), records each call's `--resume` and `--threads`
+/// `--resume` is an error; `--resume` needs one; `--set` with `--resume` is an error), records each call's `--resume` and `--threads`
 /// in `<run>/invocations`, logs 12 rounds with a reward-loss spike at round 11 and an
 /// evaluation curve peaking at round 8, marks its made-up records `SYNTHETIC`, and fails for
 /// seed 13.
 const FAKE_DREAMER: &str = r#"#!/bin/sh
-out= resume=0 seed= steps=1200 threads=
+out= resume=0 seed= steps=1200 threads= sets=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out=$2; shift 2 ;;
@@ -28,6 +28,7 @@ while [ $# -gt 0 ]; do
     --steps) steps=$2; shift 2 ;;
     --threads) threads=$2; shift 2 ;;
     --resume) resume=1; shift ;;
+    --set) sets=1; shift 2 ;;
     *) shift ;;
   esac
 done
@@ -35,6 +36,7 @@ echo "fake dreamer: out=$out resume=$resume"
 if [ "$seed" = 13 ]; then echo "seed 13 always fails" >&2; exit 1; fi
 if [ -e "$out" ] && [ "$resume" = 0 ]; then echo "$out exists; use --resume" >&2; exit 3; fi
 if [ "$resume" = 1 ] && [ ! -d "$out" ]; then echo "nothing to resume" >&2; exit 4; fi
+if [ "$resume" = 1 ] && [ "$sets" = 1 ]; then echo "--set cannot change a run being resumed" >&2; exit 5; fi
 mkdir -p "$out/checkpoints"
 echo "resume=$resume threads=$threads" >> "$out/invocations"
 echo "the fake dreamer of xtask's ablate tests" > "$out/SYNTHETIC"
