@@ -1,11 +1,11 @@
-//! Checkpoints: everything needed to continue a run exactly where it stopped.
+//! Checkpoints: everything needed to continue a run exactly where it stopped, in the layout every
+//! learner shares ([`run::checkpoint`]).
 //!
-//! A checkpoint is a folder `checkpoints/step-NNNNNNNNNN/` holding `weights.safetensors`
-//! (parameters and the three Adams' moments, openable from PyTorch), `replay.bin`, `state.json`
-//! (counters and generator positions) and the resolved `config.toml`. It is written under a
-//! temporary name and renamed when complete, so a run killed mid-write leaves the previous one.
-//! Checkpoints are taken between episodes: the simulator's state is then only the episode
-//! counter, from which the next episode's seed follows.
+//! A Dreamer checkpoint `checkpoints/step-NNNNNNNNNN/` holds `weights.safetensors` (parameters
+//! and the three Adams' moments, openable from PyTorch), `replay.bin`, `state.json` (counters
+//! and generator positions) and the resolved `config.toml`. Checkpoints are taken between
+//! episodes: the simulator's state is then only the episode counter, from which the next
+//! episode's seed follows.
 //!
 //! `--resume` continues from [`resume_point`]: the newest checkpoint that loads completely; a
 //! newer one that does not is moved aside to `rejected-step-…` with a warning naming its
@@ -85,7 +85,11 @@ pub struct TrainState {
     pub acting_rng: RngState,
 }
 
-const WEIGHTS: &str = "weights.safetensors";
+use run::checkpoint::WEIGHTS;
+use run::Learner;
+
+// The three Adams' moments are saved as `model_opt/…`, `actor_opt/…`, `value_opt/…`.
+run::impl_learner!(Agent, store, [model_opt, actor_opt, value_opt]);
 
 /// Writes a checkpoint of `agent`, `replay` and `state` under `dir/step-…`, keeping the newest
 /// `keep` checkpoints. Returns its folder.
@@ -100,36 +104,17 @@ pub fn save(
     keep: usize,
 ) -> Result<PathBuf, AgentError> {
     std::fs::create_dir_all(dir).map_err(|e| AgentError::io(dir, e))?;
-    let name = format!("step-{:010}", state.counters.env_steps);
-    let tmp = dir.join(format!(".{name}.tmp"));
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).map_err(|e| AgentError::io(&tmp, e))?;
-    }
-    std::fs::create_dir_all(&tmp).map_err(|e| AgentError::io(&tmp, e))?;
-    nn::checkpoint::save(
-        &tmp.join(WEIGHTS),
-        &agent.store,
-        &[
-            ("model_opt", &agent.model_opt),
-            ("actor_opt", &agent.actor_opt),
-            ("value_opt", &agent.value_opt),
-        ],
-    )?;
-    replay.save(&tmp.join("replay.bin"))?;
-    let json = serde_json::to_string_pretty(state).expect("state serialises");
-    nn::checkpoint::write_atomic(&tmp.join("state.json"), json.as_bytes())?;
-    let toml = agent.config.to_toml();
-    nn::checkpoint::write_atomic(&tmp.join("config.toml"), toml.as_bytes())?;
-    let done = dir.join(&name);
-    if done.exists() {
-        std::fs::remove_dir_all(&done).map_err(|e| AgentError::io(&done, e))?;
-    }
-    std::fs::rename(&tmp, &done).map_err(|e| AgentError::io(&done, e))?;
-    let all = list(dir)?;
-    for old in all.iter().take(all.len().saturating_sub(keep)) {
-        std::fs::remove_dir_all(old).map_err(|e| AgentError::io(old, e))?;
-    }
-    Ok(done)
+    run::checkpoint::commit(
+        dir,
+        state.counters.env_steps,
+        keep,
+        &agent.config.to_toml(),
+        state,
+        |tmp| -> Result<(), AgentError> {
+            agent.save_weights(tmp)?;
+            replay.save(&tmp.join("replay.bin"))
+        },
+    )
 }
 
 /// Complete checkpoints in `dir`, oldest first.
@@ -137,21 +122,10 @@ pub fn save(
 /// # Errors
 /// [`AgentError::Io`] when `dir` exists but cannot be read.
 pub fn list(dir: &Path) -> Result<Vec<PathBuf>, AgentError> {
-    if !dir.exists() {
-        return Ok(Vec::new());
-    }
-    let mut out: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| AgentError::io(dir, e))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with("step-"))
-                && p.join("state.json").exists()
-        })
-        .collect();
-    out.sort();
-    Ok(out)
+    Ok(run::checkpoint::list(dir)?
+        .into_iter()
+        .map(|(_, p)| p)
+        .collect())
 }
 
 /// Resolves `path` to a checkpoint folder: a checkpoint itself, an exported policy, a run
@@ -160,27 +134,11 @@ pub fn list(dir: &Path) -> Result<Vec<PathBuf>, AgentError> {
 /// # Errors
 /// [`AgentError::Checkpoint`] naming the path when there is none.
 pub fn resolve(path: &Path) -> Result<PathBuf, AgentError> {
-    let is_policy = |p: &Path| p.join(WEIGHTS).exists() && p.join("config.toml").exists();
-    if path.join("state.json").exists() && path.join(WEIGHTS).exists() || is_policy(path) {
-        return Ok(path.to_path_buf());
-    }
-    for dir in [path.join("checkpoints"), path.to_path_buf()] {
-        if let Some(last) = list(&dir)?.pop() {
-            return Ok(last);
-        }
-    }
-    if is_policy(&path.join(POLICY)) {
-        return Ok(path.join(POLICY));
-    }
-    Err(AgentError::Checkpoint(format!(
-        "no checkpoint at {} (expected a step-* folder with state.json and {WEIGHTS}, an \
-         exported policy, or a run directory holding checkpoints/ or policy/)",
-        path.display()
-    )))
+    Ok(run::checkpoint::resolve(path)?)
 }
 
 /// The folder name of an exported policy inside a run directory.
-pub const POLICY: &str = "policy";
+pub const POLICY: &str = run::checkpoint::POLICY;
 
 /// The modules an agent acts with: the observation encoder, the RSSM (posterior filtering) and
 /// the actor. The decoders, the reward and continuation heads and the critics only train.
@@ -240,38 +198,7 @@ pub fn load_weights(
     agent: &mut Agent,
     with_optimisers: bool,
 ) -> Result<(), AgentError> {
-    let path = ckpt.join(WEIGHTS);
-    let Agent {
-        store,
-        model_opt,
-        actor_opt,
-        value_opt,
-        ..
-    } = agent;
-    let loaded = if with_optimisers {
-        nn::checkpoint::load(
-            &path,
-            store,
-            &mut [
-                ("model_opt", model_opt),
-                ("actor_opt", actor_opt),
-                ("value_opt", value_opt),
-            ],
-        )
-    } else {
-        nn::checkpoint::load(&path, store, &mut [])
-    };
-    loaded.map_err(|e| weights_err(&path, e))
-}
-
-/// A weights file's error: a tensor of another shape than the agent's names the file.
-fn weights_err(path: &Path, e: nn::NnError) -> AgentError {
-    match e {
-        nn::NnError::ShapeMismatch { .. } => {
-            AgentError::Checkpoint(format!("{}: {e}", path.display()))
-        }
-        other => other.into(),
-    }
+    Ok(agent.load_weights(ckpt, with_optimisers)?)
 }
 
 /// The agent of the checkpoint or exported policy that `path` names ([`resolve`]), with the
@@ -291,7 +218,7 @@ pub fn load_for_acting(path: &Path, track: Arc<Track>) -> Result<(Agent, PathBuf
     let mut agent = Agent::new(&config, track, 0)?;
     let path = ckpt.join(WEIGHTS);
     nn::checkpoint::load_params_where(&path, &mut agent.store, is_acting)
-        .map_err(|e| weights_err(&path, e))?;
+        .map_err(|e| AgentError::from(run::learner::weights_error(&path, e)))?;
     agent.set_act_mode(ActMode::Mode);
     Ok((agent, ckpt))
 }
@@ -304,10 +231,8 @@ pub fn load_for_acting(path: &Path, track: Arc<Track>) -> Result<(Agent, PathBuf
 /// [`AgentError::Io`], [`AgentError::Config`], [`AgentError::Checkpoint`] or
 /// [`AgentError::Replay`], each naming the file.
 pub fn load_state(ckpt: &Path) -> Result<(TrainState, Replay), AgentError> {
-    let path = ckpt.join("state.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| AgentError::io(&path, e))?;
-    let state: TrainState = serde_json::from_str(&text)
-        .map_err(|e| AgentError::Checkpoint(format!("{}: {e}", path.display())))?;
+    let path = ckpt.join(run::checkpoint::STATE);
+    let state: TrainState = run::checkpoint::load_json(&path)?;
     for rng in [&state.train_rng, &state.acting_rng] {
         rng.restore()
             .map_err(|e| AgentError::Checkpoint(format!("{}: {e}", path.display())))?;
@@ -330,13 +255,7 @@ pub fn load_state(ckpt: &Path) -> Result<(TrainState, Replay), AgentError> {
 }
 
 /// A checkpoint that `--resume` passed over, and why.
-#[derive(Debug)]
-pub struct Rejected {
-    /// The checkpoint folder.
-    pub path: PathBuf,
-    /// What is wrong with it (the error naming the file).
-    pub error: AgentError,
-}
+pub type Rejected = run::checkpoint::Rejected<AgentError>;
 
 /// A checkpoint read back completely: what `--resume` continues from.
 pub struct Restored {
@@ -365,34 +284,11 @@ pub fn newest_good(
     track: Arc<Track>,
     seed: u64,
 ) -> Result<(Restored, Vec<Rejected>), AgentError> {
-    let run_config = run.config_path();
-    let text = std::fs::read_to_string(&run_config).map_err(|e| AgentError::io(&run_config, e))?;
-    DreamerConfig::from_resolved_toml(&text, &run_config.display().to_string()).map_err(|e| {
-        AgentError::Config(format!(
-            "{} (every checkpoint holds a copy of the run's config as config.toml)",
-            strip_config_prefix(e)
-        ))
+    check_run_config(run)?;
+    let (restored, _, rejected) = run::checkpoint::newest_good(&run.checkpoints_dir(), |ckpt| {
+        load_checked(ckpt, track.clone(), seed)
     })?;
-    let all = list(&run.checkpoints_dir())?;
-    if all.is_empty() {
-        return Err(resolve(&run.checkpoints_dir()).expect_err("no checkpoint to resolve"));
-    }
-    let mut rejected = Vec::new();
-    for ckpt in all.into_iter().rev() {
-        match load_checked(&ckpt, track.clone(), seed) {
-            Ok(restored) => return Ok((restored, rejected)),
-            Err(error) => rejected.push(Rejected { path: ckpt, error }),
-        }
-    }
-    let reasons: Vec<String> = rejected
-        .iter()
-        .map(|r| format!("{}: {}", r.path.display(), r.error))
-        .collect();
-    Err(AgentError::Checkpoint(format!(
-        "no checkpoint of {} loads: {}",
-        run.path().display(),
-        reasons.join("; ")
-    )))
+    Ok((restored, rejected))
 }
 
 /// The checkpoint `--resume` continues from: [`newest_good`], with each checkpoint passed over
@@ -403,19 +299,10 @@ pub fn newest_good(
 /// # Errors
 /// As [`newest_good`]; [`AgentError::Io`] when a rejected checkpoint cannot be moved.
 pub fn resume_point(run: &RunDir, track: Arc<Track>, seed: u64) -> Result<Restored, AgentError> {
-    let (restored, rejected) = newest_good(run, track, seed)?;
-    for r in &rejected {
-        let aside = set_aside(&r.path)?;
-        eprintln!(
-            "warning: not resuming from {}: {}; moved it to {} (nothing is deleted)",
-            r.path.display(),
-            r.error,
-            aside.display()
-        );
-    }
-    if !rejected.is_empty() {
-        eprintln!("warning: resuming from {}", restored.path.display());
-    }
+    check_run_config(run)?;
+    let (restored, _) = run::checkpoint::resume_point(&run.checkpoints_dir(), |ckpt| {
+        load_checked(ckpt, track.clone(), seed)
+    })?;
     Ok(restored)
 }
 
@@ -425,54 +312,32 @@ pub fn resume_point(run: &RunDir, track: Arc<Track>, seed: u64) -> Result<Restor
 /// # Errors
 /// [`AgentError::Io`] when `checkpoints/` exists but cannot be read.
 pub fn never_written(run: &RunDir) -> Result<bool, AgentError> {
-    let dir = run.checkpoints_dir();
-    let set_aside = std::fs::read_dir(&dir).is_ok_and(|entries| {
-        entries
-            .flatten()
-            .any(|e| e.file_name().to_string_lossy().starts_with(REJECTED))
-    });
-    Ok(list(&dir)?.is_empty() && !set_aside)
+    Ok(run::checkpoint::never_written(&run.checkpoints_dir())?)
 }
 
-/// The name prefix of a checkpoint that resume set aside.
-const REJECTED: &str = "rejected-";
-
-/// Renames checkpoint `path` to a free `rejected-<name>[-k]` beside it.
-fn set_aside(path: &Path) -> Result<PathBuf, AgentError> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let free = (0..)
-        .map(|k| {
-            let suffix = if k == 0 {
-                String::new()
-            } else {
-                format!("-{k}")
-            };
-            path.with_file_name(format!("{REJECTED}{name}{suffix}"))
-        })
-        .find(|p| !p.exists())
-        .expect("some name is free");
-    std::fs::rename(path, &free).map_err(|e| AgentError::io(path, e))?;
-    Ok(free)
+/// Refuses a malformed `config.toml` of the run, naming it: a run whose own config does not
+/// read is not resumed from a checkpoint's copy without a word.
+fn check_run_config(run: &RunDir) -> Result<(), AgentError> {
+    let run_config = run.config_path();
+    let text = std::fs::read_to_string(&run_config).map_err(|e| AgentError::io(&run_config, e))?;
+    DreamerConfig::from_resolved_toml(&text, &run_config.display().to_string()).map_err(|e| {
+        AgentError::Config(format!(
+            "{} (every checkpoint holds a copy of the run's config as config.toml)",
+            strip_config_prefix(e)
+        ))
+    })?;
+    Ok(())
 }
 
 /// Loads checkpoint `ckpt` completely, refusing one whose weights are not finite.
 fn load_checked(ckpt: &Path, track: Arc<Track>, seed: u64) -> Result<Restored, AgentError> {
     let config = config(ckpt)?;
     let mut agent = Agent::new(&config, track, seed)?;
-    load_weights(ckpt, &mut agent, true)?;
-    let store = &agent.store;
-    if let Some(id) = store
-        .ids()
-        .into_iter()
-        .find(|&id| store.get(id).data().iter().any(|v| !v.is_finite()))
-    {
+    agent.load_weights(ckpt, true)?;
+    if let Some(name) = agent.non_finite_param() {
         return Err(AgentError::Checkpoint(format!(
-            "{}: parameter `{}` holds a NaN or infinity",
+            "{}: parameter `{name}` holds a NaN or infinity",
             ckpt.join(WEIGHTS).display(),
-            store.name(id)
         )));
     }
     let (state, replay) = load_state(ckpt)?;

@@ -8,8 +8,6 @@
 //! `--set`, is an error that names it, and so is a derived key ([`DERIVED_KEYS`]). A run's
 //! resolved `config.toml` ([`DreamerConfig::to_toml`]) spells out every value.
 
-use std::path::Path;
-
 use racing_sim::EnvParams;
 use rssm::RssmConfig;
 use serde::{Deserialize, Serialize};
@@ -22,7 +20,7 @@ mod heads;
 mod toml_table;
 mod validate;
 pub use heads::{HeadsConfig, MeanRegScale, ReturnNorm, ScalarDist, TwoHotSpace};
-use toml_table::{apply_override, non_finite_key, parse_table, refuse_derived, strip_prefix};
+use toml_table::{non_finite_key, parse_table, refuse_derived, strip_prefix};
 
 /// The presets shipped in `experiments/configs/`, embedded so the binary works anywhere.
 pub const PRESETS: [(&str, &str); 7] = [
@@ -364,39 +362,33 @@ impl DreamerConfig {
     /// [`AgentError::Config`] naming the file, the unknown preset, the malformed override or the
     /// unknown/invalid key.
     pub fn load(source: &str, overrides: &[String]) -> Result<Self, AgentError> {
-        let (origin, text) = match PRESETS.iter().find(|(name, _)| *name == source) {
-            Some((name, text)) => (format!("preset `{name}`"), (*text).to_string()),
-            None => {
-                let path = Path::new(source);
-                if path.extension().is_none() && !path.exists() {
-                    return Err(AgentError::Config(format!(
-                        "`{source}` is neither a preset ({}) nor a file",
-                        PRESETS.map(|(n, _)| n).join(", ")
-                    )));
-                }
-                let text = std::fs::read_to_string(path).map_err(|e| {
-                    AgentError::Config(format!("cannot read config {}: {e}", path.display()))
-                })?;
-                (path.display().to_string(), text)
-            }
-        };
-        Self::from_toml(&text, &origin, overrides)
+        Self::load_stack(&[source.to_string()], overrides)
     }
 
-    /// Parses `text` (from `origin`, for messages) and applies `overrides`. A derived key
-    /// ([`DERIVED_KEYS`]) in the text or an override is an error that names it.
+    /// Presets or files applied in order (`["dreamerv3", "cpu"]`), each after the sources its
+    /// `base` key names ([`run::preset`]), then `overrides`. A derived key ([`DERIVED_KEYS`]) in
+    /// a source or an override is an error that names it.
+    ///
+    /// # Errors
+    /// As [`DreamerConfig::load`].
+    pub fn load_stack(sources: &[String], overrides: &[String]) -> Result<Self, AgentError> {
+        refuse_derived_overrides(overrides)?;
+        let resolved = run::preset::resolve(&PRESETS, sources, overrides)?;
+        refuse_derived(&resolved.table, &resolved.origin)?;
+        Self::from_table(resolved.table, &resolved.origin)
+    }
+
+    /// Parses `text` (from `origin`, for messages; its `base` sources applied beneath it) and
+    /// applies `overrides`. A derived key ([`DERIVED_KEYS`]) in the text or an override is an
+    /// error that names it.
     ///
     /// # Errors
     /// As [`DreamerConfig::load`].
     pub fn from_toml(text: &str, origin: &str, overrides: &[String]) -> Result<Self, AgentError> {
-        let mut table = parse_table(text, origin)?;
+        refuse_derived_overrides(overrides)?;
+        let mut table = run::preset::resolve_text(&PRESETS, text, origin, None)?;
         refuse_derived(&table, origin)?;
-        for o in overrides {
-            let mut one = toml::Table::new();
-            apply_override(&mut one, o)?;
-            refuse_derived(&one, &format!("override `{o}`"))?;
-            apply_override(&mut table, o)?;
-        }
+        run::preset::apply_overrides(&mut table, overrides)?;
         if overrides.is_empty() {
             Self::from_table(table, origin)
         } else {
@@ -448,6 +440,16 @@ impl DreamerConfig {
         }
         toml::to_string(&table).expect("a config always serialises")
     }
+}
+
+/// Refuses an override that sets a derived key, naming the override.
+fn refuse_derived_overrides(overrides: &[String]) -> Result<(), AgentError> {
+    for o in overrides {
+        let mut one = toml::Table::new();
+        run::preset::apply_overrides(&mut one, std::slice::from_ref(o))?;
+        refuse_derived(&one, &format!("override `{o}`"))?;
+    }
+    Ok(())
 }
 
 /// Keys whose value the model derives when it is built; setting one is an error.

@@ -48,3 +48,15 @@ impl AgentError {
         }
     }
 }
+
+impl From<run::RunError> for AgentError {
+    fn from(e: run::RunError) -> Self {
+        match e {
+            run::RunError::Config(m) => AgentError::Config(m),
+            run::RunError::Checkpoint(m) => AgentError::Checkpoint(m),
+            run::RunError::Io { path, source } => AgentError::io(&path, source),
+            run::RunError::Nn(e) => AgentError::Nn(e),
+            run::RunError::Eval(e) => AgentError::Eval(e),
+        }
+    }
+}

@@ -89,11 +89,50 @@ fn presets_list_only_what_differs_from_the_defaults() {
         }
     }
     for (name, text) in PRESETS {
-        let preset: toml::Table = text.parse().unwrap();
+        let mut preset: toml::Table = text.parse().unwrap();
+        // A stacked preset lists only what differs from its bases, resolved in order.
+        // (As tables: a stack of bases need not be a valid config by itself, e.g. cpu's DCD on
+        // DreamerV3's categorical latents.)
+        let beneath = match preset.remove("base") {
+            Some(toml::Value::Array(bases)) => {
+                let bases: Vec<String> = bases
+                    .iter()
+                    .map(|b| b.as_str().unwrap().to_string())
+                    .collect();
+                let mut t = defaults.clone();
+                run::preset::merge(
+                    &mut t,
+                    run::preset::resolve(&PRESETS, &bases, &[]).unwrap().table,
+                );
+                t
+            }
+            _ => defaults.clone(),
+        };
         let mut same = Vec::new();
-        walk(&preset, &defaults, "", &mut same);
-        assert!(same.is_empty(), "preset {name} repeats defaults: {same:?}");
+        walk(&preset, &beneath, "", &mut same);
+        assert!(
+            same.is_empty(),
+            "preset {name} repeats what lies beneath it: {same:?}"
+        );
     }
+    // DreamerV3-cpu is DreamerV3 + cpu and at most the lines that differ (issue: no retyping).
+    let v3_cpu: toml::Table = PRESETS
+        .iter()
+        .find(|(n, _)| *n == "dreamerv3-cpu")
+        .unwrap()
+        .1
+        .parse()
+        .unwrap();
+    assert_eq!(v3_cpu["base"].as_array().unwrap().len(), 2);
+    // The stack alone is refused, naming why (cpu's DCD on V3's categorical latents); the
+    // preset's own lines make it a DreamerV3.
+    let e = DreamerConfig::load_stack(&["dreamerv3".into(), "cpu".into()], &[]).unwrap_err();
+    assert!(
+        e.to_string().contains("preset `dreamerv3` + preset `cpu`"),
+        "{e}"
+    );
+    let preset = DreamerConfig::load("dreamerv3-cpu", &[]).unwrap();
+    assert_eq!(preset.rssm.deter, 200);
     assert!(
         PRESETS[0].1.parse::<toml::Table>().unwrap().is_empty(),
         "paper sets nothing"

@@ -14,8 +14,9 @@ use crate::MfError;
 /// Named scalars of an iteration (losses, statistics), written to `metrics.jsonl`.
 pub type Metrics = BTreeMap<String, f64>;
 
-/// A model-free learner.
-pub trait Algorithm {
+/// A model-free learner. Its parameters and named optimisers ([`run::Learner`]) are what its
+/// checkpoint's `weights.safetensors` holds.
+pub trait Algorithm: run::Learner {
     /// Actions in `[-1, 1]²` (before clipping) for inputs `obs: [n, d]`: sampled with the
     /// learner's exploration in [`ActMode::Sample`], the most likely in [`ActMode::Mode`].
     fn act(&mut self, obs: &Tensor, mode: ActMode) -> Vec<[f32; 2]>;

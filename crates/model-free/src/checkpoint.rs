@@ -1,11 +1,10 @@
-//! A checkpoint is a folder `checkpoints/step-N/`: `config.toml`, `run.json` (the run's
-//! counters and observation statistics) and what the learner writes (`weights.safetensors`,
-//! `learner.json`, `replay.bin`). It is written as `step-N.partial/` and renamed when complete,
-//! so a crash never leaves a half-written `step-N`.
+//! Checkpoints in the layout every learner shares ([`run::checkpoint`]): a folder
+//! `checkpoints/step-NNNNNNNNNN/` with `config.toml`, `state.json` (the run's counters and
+//! observation statistics) and what the learner writes (`weights.safetensors`, `learner.json`,
+//! `replay.bin`). Runs written before it (`step-N`, `run.json`) stay readable.
 
 use std::path::{Path, PathBuf};
 
-use nn::optim::Adam;
 use nn::ParamStore;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -13,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::obs::RunningNorm;
 use crate::MfError;
 
-/// The run's own state in `run.json`.
+/// The run's own state in `state.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunState {
     /// Agent steps taken.
@@ -31,9 +30,7 @@ pub struct RunState {
 /// # Errors
 /// [`MfError::Nn`] for a failed write.
 pub fn save_json<T: Serialize>(dir: &Path, name: &str, value: &T) -> Result<(), MfError> {
-    let text = serde_json::to_string_pretty(value).expect("state serialises");
-    nn::checkpoint::write_atomic(&dir.join(name), text.as_bytes())?;
-    Ok(())
+    Ok(run::checkpoint::save_json(dir, name, value)?)
 }
 
 /// Reads `dir/name` as JSON.
@@ -41,31 +38,7 @@ pub fn save_json<T: Serialize>(dir: &Path, name: &str, value: &T) -> Result<(), 
 /// # Errors
 /// [`MfError::Io`] or [`MfError::Checkpoint`] naming the file.
 pub fn load_json<T: DeserializeOwned>(dir: &Path, name: &str) -> Result<T, MfError> {
-    let path = dir.join(name);
-    let text = std::fs::read_to_string(&path).map_err(MfError::io(&path))?;
-    serde_json::from_str(&text).map_err(|e| MfError::Checkpoint(format!("{}: {e}", path.display())))
-}
-
-/// Writes the weights and optimisers to `dir/weights.safetensors`.
-///
-/// # Errors
-/// [`MfError::Nn`].
-pub fn save_weights(dir: &Path, store: &ParamStore, opts: &[(&str, &Adam)]) -> Result<(), MfError> {
-    nn::checkpoint::save(&dir.join("weights.safetensors"), store, opts)?;
-    Ok(())
-}
-
-/// Reads `dir/weights.safetensors` into `store` and `opts` (no optimisers: weights only).
-///
-/// # Errors
-/// [`MfError::Nn`] naming the file and the missing or misshapen tensor.
-pub fn load_weights(
-    dir: &Path,
-    store: &mut ParamStore,
-    opts: &mut [(&str, &mut Adam)],
-) -> Result<(), MfError> {
-    nn::checkpoint::load(&dir.join("weights.safetensors"), store, opts)?;
-    Ok(())
+    Ok(run::checkpoint::load_json(&dir.join(name))?)
 }
 
 /// Reads the weights of `dir/weights.safetensors` into `store` for acting: optimiser state is
@@ -98,86 +71,41 @@ pub fn load_policy_weights(dir: &Path, store: &mut ParamStore) -> Result<(), MfE
     Ok(())
 }
 
-/// The folder of the checkpoint at `step` in `checkpoints`.
-pub fn folder(checkpoints: &Path, step: u64) -> PathBuf {
-    checkpoints.join(format!("step-{step}"))
-}
-
 /// The complete checkpoints in `checkpoints`, oldest first.
 ///
 /// # Errors
 /// [`MfError::Io`] when the folder exists but cannot be read.
 pub fn list(checkpoints: &Path) -> Result<Vec<(u64, PathBuf)>, MfError> {
-    if !checkpoints.exists() {
-        return Ok(Vec::new());
-    }
-    let mut found = Vec::new();
-    for entry in std::fs::read_dir(checkpoints).map_err(MfError::io(checkpoints))? {
-        let path = entry.map_err(MfError::io(checkpoints))?.path();
-        let step = path
-            .file_name()
-            .and_then(|n| n.to_str())
-            .and_then(|n| n.strip_prefix("step-"))
-            .and_then(|n| n.parse::<u64>().ok());
-        if let Some(step) = step {
-            if path.join("run.json").exists() {
-                found.push((step, path));
-            }
-        }
-    }
-    found.sort();
-    Ok(found)
+    Ok(run::checkpoint::list(checkpoints)?)
 }
 
-/// Writes a checkpoint through `write` into `step-N.partial/`, renames it to `step-N/`, and
-/// deletes all but the newest `keep` checkpoints.
-///
-/// # Errors
-/// I/O errors naming the folder, or `write`'s.
-pub fn commit(
-    checkpoints: &Path,
-    step: u64,
-    keep: usize,
-    write: impl FnOnce(&Path) -> Result<(), MfError>,
-) -> Result<PathBuf, MfError> {
-    let done = folder(checkpoints, step);
-    let partial = checkpoints.join(format!("step-{step}.partial"));
-    if partial.exists() {
-        std::fs::remove_dir_all(&partial).map_err(MfError::io(&partial))?;
-    }
-    std::fs::create_dir_all(&partial).map_err(MfError::io(&partial))?;
-    write(&partial)?;
-    if done.exists() {
-        std::fs::remove_dir_all(&done).map_err(MfError::io(&done))?;
-    }
-    std::fs::rename(&partial, &done).map_err(MfError::io(&done))?;
-    let all = list(checkpoints)?;
-    for (_, old) in all.iter().take(all.len().saturating_sub(keep)) {
-        std::fs::remove_dir_all(old).map_err(MfError::io(old))?;
-    }
-    Ok(done)
-}
-
-/// The checkpoint folder a `--checkpoint` path names: a checkpoint folder itself, or a run
-/// directory (its newest checkpoint, else the exported policy in its `policy/`).
+/// The checkpoint folder a `--checkpoint` path names: a checkpoint folder or an exported policy
+/// itself, or a run directory (its newest checkpoint, else the exported policy in its
+/// `policy/`).
 ///
 /// # Errors
 /// [`MfError::Checkpoint`] when none of them holds a checkpoint.
 pub fn resolve(path: &Path) -> Result<PathBuf, MfError> {
-    if path.join("run.json").exists() {
-        return Ok(path.to_path_buf());
-    }
-    if let Some((_, newest)) = list(&path.join("checkpoints"))?.pop() {
-        return Ok(newest);
-    }
-    let policy = path.join("policy");
-    if policy.join("run.json").exists() {
-        return Ok(policy);
-    }
-    Err(MfError::Checkpoint(format!(
-        "{}: neither a checkpoint folder nor a run directory with checkpoints or a policy/",
-        path.display()
-    )))
+    Ok(run::checkpoint::resolve(path)?)
+}
+
+/// The run state of checkpoint or policy `ckpt` (`state.json`, or `run.json` before the shared
+/// layout).
+///
+/// # Errors
+/// [`MfError::Io`] or [`MfError::Checkpoint`] naming the file.
+pub fn run_state(ckpt: &Path) -> Result<RunState, MfError> {
+    Ok(run::checkpoint::load_state(ckpt)?)
+}
+
+/// Whether the checkpoint or policy `path` names ([`resolve`]) is a model-free learner's: its
+/// config names an `algo` (a Dreamer's has none).
+pub fn is_model_free(path: &Path) -> bool {
+    resolve(path)
+        .ok()
+        .and_then(|ckpt| std::fs::read_to_string(ckpt.join("config.toml")).ok())
+        .and_then(|text| text.parse::<toml::Table>().ok())
+        .is_some_and(|table| table.contains_key("algo"))
 }
 
 /// Whether a checkpoint tensor is optimiser state (`{name}_opt/m/…`, `opt/v/…`) rather than a
@@ -190,8 +118,8 @@ fn is_optimiser_state(name: &str) -> bool {
     )
 }
 
-/// Writes the policy of checkpoint `ckpt` to `out`: its `config.toml`, `run.json` and the
-/// weights without optimiser moments, target networks or replay, a folder `model-free eval
+/// Writes the policy of checkpoint `ckpt` to `out`: its `config.toml`, its run state (as
+/// `state.json`) and the weights without optimiser moments, target networks or replay, a folder `model-free eval
 /// --checkpoint` accepts (a few MB instead of the replay's hundreds). Returns the bytes of the
 /// weights file.
 ///
@@ -199,10 +127,11 @@ fn is_optimiser_state(name: &str) -> bool {
 /// I/O or checkpoint errors naming the file.
 pub fn export_policy(ckpt: &Path, out: &Path) -> Result<u64, MfError> {
     std::fs::create_dir_all(out).map_err(MfError::io(out))?;
-    for file in ["config.toml", "run.json"] {
-        let (from, to) = (ckpt.join(file), out.join(file));
-        std::fs::copy(&from, &to).map_err(MfError::io(&from))?;
-    }
+    let (from, to) = (ckpt.join("config.toml"), out.join("config.toml"));
+    std::fs::copy(&from, &to).map_err(MfError::io(&from))?;
+    let state = run::checkpoint::state_path(ckpt);
+    let to = out.join(run::checkpoint::STATE);
+    std::fs::copy(&state, &to).map_err(MfError::io(&state))?;
     let tensors = nn::checkpoint::load_tensors(&ckpt.join("weights.safetensors"))?;
     let mut store = ParamStore::new();
     for (name, t) in tensors {

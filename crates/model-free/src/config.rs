@@ -7,9 +7,7 @@
 //! overrides are merged as TOML first and read once, so an unknown key anywhere is an error that
 //! names it. A run's resolved `config.toml` spells out every value.
 
-use std::path::Path;
-
-use eval::config_text::{apply_override, non_finite_key};
+use eval::config_text::non_finite_key;
 use racing_sim::EnvParams;
 use serde::{Deserialize, Serialize};
 
@@ -162,41 +160,36 @@ impl MfConfig {
     /// [`MfError::Config`] naming the file, the unknown preset, the malformed override or the
     /// unknown/invalid key.
     pub fn load(source: &str, overrides: &[String]) -> Result<Self, MfError> {
-        let (origin, text) = match PRESETS.iter().find(|(name, _)| *name == source) {
-            Some((name, text)) => (format!("preset `{name}`"), (*text).to_string()),
-            None => {
-                let path = Path::new(source);
-                if path.extension().is_none() && !path.exists() {
-                    return Err(MfError::Config(format!(
-                        "`{source}` is neither a preset ({}) nor a file",
-                        PRESETS.map(|(n, _)| n).join(", ")
-                    )));
-                }
-                let text = std::fs::read_to_string(path).map_err(|e| {
-                    MfError::Config(format!("cannot read config {}: {e}", path.display()))
-                })?;
-                (path.display().to_string(), text)
-            }
-        };
-        Self::from_toml(&text, &origin, overrides)
+        Self::load_stack(&[source.to_string()], overrides)
     }
 
-    /// Parses `text` (from `origin`, for messages) and applies `overrides`.
+    /// Presets or files applied in order, each after the sources its `base` key names
+    /// ([`run::preset`]), then `overrides`.
+    ///
+    /// # Errors
+    /// As [`MfConfig::load`].
+    pub fn load_stack(sources: &[String], overrides: &[String]) -> Result<Self, MfError> {
+        let resolved = run::preset::resolve(&PRESETS, sources, overrides)?;
+        Self::from_table(resolved.table, &resolved.origin)
+    }
+
+    /// Parses `text` (from `origin`, for messages; its `base` sources applied beneath it) and
+    /// applies `overrides`.
     ///
     /// # Errors
     /// As [`MfConfig::load`].
     pub fn from_toml(text: &str, origin: &str, overrides: &[String]) -> Result<Self, MfError> {
-        let mut table: toml::Table = text
-            .parse()
-            .map_err(|e| MfError::Config(format!("{origin}: {e}")))?;
-        for o in overrides {
-            apply_override(&mut table, o).map_err(MfError::Config)?;
-        }
+        let mut table = run::preset::resolve_text(&PRESETS, text, origin, None)?;
+        run::preset::apply_overrides(&mut table, overrides)?;
         let origin = if overrides.is_empty() {
             origin.to_string()
         } else {
             format!("{origin} with --set {}", overrides.join(" "))
         };
+        Self::from_table(table, &origin)
+    }
+
+    fn from_table(table: toml::Table, origin: &str) -> Result<Self, MfError> {
         if let Some(key) = non_finite_key(&table, "") {
             return Err(MfError::Config(format!(
                 "{origin}: {key}: must be a finite number"

@@ -331,6 +331,8 @@ fn mean(t: &Tensor) -> f64 {
     t.sum_all() / t.numel().max(1) as f64
 }
 
+run::impl_learner!(D4pg, store, [actor_opt, critic_opt]);
+
 impl Algorithm for D4pg {
     fn act(&mut self, obs: &Tensor, mode: ActMode) -> Vec<[f32; 2]> {
         let a = {
@@ -372,20 +374,12 @@ impl Algorithm for D4pg {
     }
 
     fn save(&self, dir: &Path) -> Result<(), MfError> {
-        let opts = [
-            ("actor_opt", &self.actor_opt),
-            ("critic_opt", &self.critic_opt),
-        ];
-        save_learner(dir, &self.store, &opts, &self.exp, &self.rng, self.updates)
+        save_learner(dir, self, &self.exp, &self.rng, self.updates)
     }
 
     fn load(&mut self, dir: &Path, weights_only: bool) -> Result<(), MfError> {
-        let mut opts = [
-            ("actor_opt", &mut self.actor_opt),
-            ("critic_opt", &mut self.critic_opt),
-        ];
-        let restored = load_learner(dir, &mut self.store, &mut opts, &mut self.exp, weights_only)?;
-        if let Some((rng, updates)) = restored {
+        if let Some((rng, updates)) = load_learner(dir, self, weights_only)? {
+            self.exp.load(dir)?;
             (self.rng, self.updates) = (rng, updates);
         }
         Ok(())

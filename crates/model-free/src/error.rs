@@ -43,3 +43,15 @@ impl MfError {
         move |source| Self::Io { path, source }
     }
 }
+
+impl From<run::RunError> for MfError {
+    fn from(e: run::RunError) -> Self {
+        match e {
+            run::RunError::Config(m) => MfError::Config(m),
+            run::RunError::Checkpoint(m) => MfError::Checkpoint(m),
+            run::RunError::Io { path, source } => MfError::Io { path, source },
+            run::RunError::Nn(e) => MfError::Nn(e),
+            run::RunError::Eval(e) => MfError::Eval(e),
+        }
+    }
+}

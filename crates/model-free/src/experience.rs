@@ -14,14 +14,13 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use eval::RngState;
-use nn::optim::Adam;
-use nn::ParamStore;
 use rand_chacha::ChaCha8Rng;
 
-use crate::checkpoint::{load_json, load_policy_weights, load_weights, save_json, save_weights};
+use crate::checkpoint::{load_json, load_policy_weights, save_json};
 use crate::collect::Transition;
 use crate::replay::{Batch, NStep, Replay};
 use crate::MfError;
+use run::Learner;
 
 /// Replay, n-step adder and update schedule of an off-policy learner.
 #[derive(Clone, Debug)]
@@ -150,20 +149,19 @@ struct LearnerState {
     updates: u64,
 }
 
-/// Writes an off-policy learner into a checkpoint folder: weights and optimisers, the replay,
-/// the generator and the update count.
+/// Writes an off-policy learner into a checkpoint folder: weights and optimisers
+/// ([`Learner`]), the replay, the generator and the update count.
 ///
 /// # Errors
 /// I/O errors naming the file.
 pub fn save_learner(
     dir: &Path,
-    store: &ParamStore,
-    opts: &[(&str, &Adam)],
+    learner: &impl Learner,
     exp: &Experience,
     rng: &ChaCha8Rng,
     updates: u64,
 ) -> Result<(), MfError> {
-    save_weights(dir, store, opts)?;
+    learner.save_weights(dir)?;
     exp.save(dir)?;
     let state = LearnerState {
         rng: RngState::of(rng),
@@ -172,24 +170,22 @@ pub fn save_learner(
     save_json(dir, "learner.json", &state)
 }
 
-/// Reads what [`save_learner`] wrote: the weights into `store`, and unless `weights_only` the
-/// optimisers and the replay too, returning the generator and the update count.
+/// Reads the weights [`save_learner`] wrote into `learner`; unless `weights_only`, the
+/// optimisers too, returning the generator and the update count (the caller reads its replay
+/// with [`Experience::load`]).
 ///
 /// # Errors
 /// [`MfError::Checkpoint`] or I/O errors naming the file.
 pub fn load_learner(
     dir: &Path,
-    store: &mut ParamStore,
-    opts: &mut [(&str, &mut Adam)],
-    exp: &mut Experience,
+    learner: &mut impl Learner,
     weights_only: bool,
 ) -> Result<Option<(ChaCha8Rng, u64)>, MfError> {
     if weights_only {
-        load_policy_weights(dir, store)?;
+        load_policy_weights(dir, learner.params_and_optimisers_mut().0)?;
         return Ok(None);
     }
-    load_weights(dir, store, opts)?;
-    exp.load(dir)?;
+    learner.load_weights(dir, true)?;
     let s: LearnerState = load_json(dir, "learner.json")?;
     Ok(Some((
         s.rng.restore().map_err(MfError::Checkpoint)?,

@@ -19,7 +19,7 @@
 //! let config = MfConfig::load("ppo", &["run.steps=20000".into()])?;
 //! let track = Arc::new(racing_sim::Track::load("columbia")?);
 //! let steps = config.run.steps;
-//! let mut trainer = Trainer::new(config, track, "columbia", 0, "runs/ppo".as_ref(), false, steps)?;
+//! let mut trainer = Trainer::new(config, track, ("columbia", None), 0, "runs/ppo".as_ref(), false, steps)?;
 //! trainer.run(steps, |_| {})?;
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```

@@ -389,6 +389,8 @@ impl Mpo {
     }
 }
 
+run::impl_learner!(Mpo, store, [policy_opt, critic_opt, dual_opt]);
+
 impl Algorithm for Mpo {
     fn act(&mut self, obs: &Tensor, mode: ActMode) -> Vec<[f32; 2]> {
         let (mean, std) = {
@@ -421,22 +423,12 @@ impl Algorithm for Mpo {
     }
 
     fn save(&self, dir: &Path) -> Result<(), MfError> {
-        let opts = [
-            ("policy_opt", &self.policy_opt),
-            ("critic_opt", &self.critic_opt),
-            ("dual_opt", &self.dual_opt),
-        ];
-        save_learner(dir, &self.store, &opts, &self.exp, &self.rng, self.updates)
+        save_learner(dir, self, &self.exp, &self.rng, self.updates)
     }
 
     fn load(&mut self, dir: &Path, weights_only: bool) -> Result<(), MfError> {
-        let mut opts = [
-            ("policy_opt", &mut self.policy_opt),
-            ("critic_opt", &mut self.critic_opt),
-            ("dual_opt", &mut self.dual_opt),
-        ];
-        let restored = load_learner(dir, &mut self.store, &mut opts, &mut self.exp, weights_only)?;
-        if let Some((rng, updates)) = restored {
+        if let Some((rng, updates)) = load_learner(dir, self, weights_only)? {
+            self.exp.load(dir)?;
             (self.rng, self.updates) = (rng, updates);
         }
         Ok(())

@@ -24,12 +24,13 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::algorithm::{check_finite, mean_metrics, Algorithm, Metrics};
-use crate::checkpoint::{load_json, load_policy_weights, load_weights, save_json, save_weights};
+use crate::checkpoint::{load_json, load_policy_weights, save_json};
 use crate::collect::Collector;
 pub use crate::hyperparams::PpoParams;
 use crate::nets::mlp;
 use crate::obs::RunningNorm;
 use crate::MfError;
+use run::Learner;
 
 /// ln √(2π).
 const HALF_LN_2PI: f32 = 0.918_938_5;
@@ -333,6 +334,8 @@ fn rows(src: &[f32], idx: &[usize], w: usize) -> Tensor {
     Tensor::from_vec(data, [idx.len(), w])
 }
 
+run::impl_learner!(Ppo, store, [opt]);
+
 impl Algorithm for Ppo {
     fn act(&mut self, obs: &Tensor, mode: ActMode) -> Vec<[f32; 2]> {
         let (mean, _) = self.evaluate(obs);
@@ -395,7 +398,7 @@ impl Algorithm for Ppo {
     }
 
     fn save(&self, dir: &Path) -> Result<(), MfError> {
-        save_weights(dir, &self.store, &[("opt", &self.opt)])?;
+        self.save_weights(dir)?;
         save_json(
             dir,
             "learner.json",
@@ -412,7 +415,7 @@ impl Algorithm for Ppo {
         if weights_only {
             return load_policy_weights(dir, &mut self.store);
         }
-        load_weights(dir, &mut self.store, &mut [("opt", &mut self.opt)])?;
+        self.load_weights(dir, true)?;
         let s: PpoState = load_json(dir, "learner.json")?;
         self.rng = s.rng.restore().map_err(MfError::Checkpoint)?;
         if s.returns.len() != self.returns.len() {

@@ -308,6 +308,8 @@ fn pairs(t: &Tensor) -> Vec<[f32; 2]> {
     t.data().chunks_exact(2).map(|a| [a[0], a[1]]).collect()
 }
 
+run::impl_learner!(Sac, store, [actor_opt, q_opt, alpha_opt]);
+
 impl Algorithm for Sac {
     fn act(&mut self, obs: &Tensor, mode: ActMode) -> Vec<[f32; 2]> {
         let n = obs.dims()[0];
@@ -352,22 +354,12 @@ impl Algorithm for Sac {
     }
 
     fn save(&self, dir: &Path) -> Result<(), MfError> {
-        let opts = [
-            ("actor_opt", &self.actor_opt),
-            ("q_opt", &self.q_opt),
-            ("alpha_opt", &self.alpha_opt),
-        ];
-        save_learner(dir, &self.store, &opts, &self.exp, &self.rng, self.updates)
+        save_learner(dir, self, &self.exp, &self.rng, self.updates)
     }
 
     fn load(&mut self, dir: &Path, weights_only: bool) -> Result<(), MfError> {
-        let mut opts = [
-            ("actor_opt", &mut self.actor_opt),
-            ("q_opt", &mut self.q_opt),
-            ("alpha_opt", &mut self.alpha_opt),
-        ];
-        let restored = load_learner(dir, &mut self.store, &mut opts, &mut self.exp, weights_only)?;
-        if let Some((rng, updates)) = restored {
+        if let Some((rng, updates)) = load_learner(dir, self, weights_only)? {
+            self.exp.load(dir)?;
             (self.rng, self.updates) = (rng, updates);
         }
         Ok(())

@@ -5,8 +5,9 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
-use eval::{EvalProtocol, EvalRecord, Evaluation, Provenance, RunDir};
+use eval::{EvalProtocol, EvalRecord, Evaluation, RunDir};
 use racing_sim::{RacingEnv, Track};
+use run::Invocation;
 use serde::{Deserialize, Serialize};
 
 use crate::algorithm::{build, mean_metrics, Algorithm, Metrics};
@@ -29,21 +30,6 @@ pub struct MetricsRecord {
     pub learner: Metrics,
     /// Seconds since this process started training (not reproducible, unlike the rest).
     pub wall_s: f64,
-}
-
-/// One line of `invocations.jsonl`: who started or resumed the run, and how.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Invocation {
-    /// Commit, command line, time.
-    pub provenance: Provenance,
-    /// The track, as given.
-    pub track: String,
-    /// The run seed.
-    pub seed: u64,
-    /// The agent-step budget of this invocation.
-    pub budget: u64,
-    /// Whether it resumed a checkpoint (the step it resumed from).
-    pub resumed_from: Option<u64>,
 }
 
 /// What [`Trainer::run`] reports after each iteration.
@@ -89,8 +75,10 @@ fn crossed(before: u64, now: u64, every: u64) -> bool {
 }
 
 impl Trainer {
-    /// Starts a run in `out`, or with `resume` continues it from its newest checkpoint (then
-    /// `config` must be the run's own, as `MfConfig::load` reads it from `out/config.toml`).
+    /// Starts a run in `out` on `track` (given as `track_spec` and `--start`, for
+    /// `invocations.jsonl`), or with `resume` continues it from its newest checkpoint that loads
+    /// (then `config` must be the run's own, as `MfConfig::load` reads it from
+    /// `out/config.toml`).
     ///
     /// # Errors
     /// [`MfError::Checkpoint`] when starting over a run that has records (without `resume`), or
@@ -98,7 +86,7 @@ impl Trainer {
     pub fn new(
         config: MfConfig,
         track: Arc<Track>,
-        track_spec: &str,
+        (track_spec, start): (&str, Option<&str>),
         seed: u64,
         out: &Path,
         resume: bool,
@@ -122,36 +110,32 @@ impl Trainer {
             checkpoints: 0,
             norm: collector.norm().cloned(),
         };
-        let resumed_from = match checkpoints.last() {
-            Some((step, dir)) if resume => {
-                state = checkpoint::load_json(dir, "run.json")?;
-                algo.load(dir, false)?;
-                collector.restore(state.steps, state.norm.clone());
-                truncate_after(&run.metrics_path(), *step)?;
-                truncate_after(&run.eval_path(), *step)?;
-                Some(*step)
-            }
-            _ if resume && has_records => {
-                return Err(MfError::Checkpoint(format!(
-                    "{} has records but no checkpoint to resume from; start it over in a new --out",
-                    out.display()
-                )))
-            }
-            _ => None,
+        let resumed_from = if resume && !checkpoints.is_empty() {
+            // The newest checkpoint that loads completely; newer ones are set aside, named.
+            let ((loaded, loaded_state), dir) =
+                run::checkpoint::resume_point(&run.checkpoints_dir(), |dir| {
+                    load_checked(&config, collector.dim(), seed, dir)
+                })?;
+            let step = run::checkpoint::step_of(&dir).unwrap_or(loaded_state.steps);
+            (algo, state) = (loaded, loaded_state);
+            collector.restore(state.steps, state.norm.clone());
+            truncate_after(&run.metrics_path(), step)?;
+            truncate_after(&run.eval_path(), step)?;
+            Some(step)
+        } else if resume && has_records {
+            return Err(MfError::Checkpoint(format!(
+                "{} has records but no checkpoint to resume from; start it over in a new --out",
+                out.display()
+            )));
+        } else {
+            None
         };
         // Every run, fresh or resumed, starts its episodes here as a checkpoint does.
         collector.reset(reset_seed(seed, state.checkpoints))?;
         algo.on_reset();
-        eval::append_jsonl(
-            &run.path().join("invocations.jsonl"),
-            &Invocation {
-                provenance: Provenance::capture(),
-                track: track_spec.to_string(),
-                seed,
-                budget,
-                resumed_from,
-            },
-        )?;
+        let mut invocation = Invocation::capture(track_spec, start, seed, resume);
+        (invocation.budget, invocation.resumed_from) = (Some(budget), resumed_from);
+        invocation.append(run.path())?;
         let protocol = EvalProtocol {
             episodes: config.run.eval_episodes,
             ..EvalProtocol::default()
@@ -269,18 +253,14 @@ impl Trainer {
         self.state.norm = self.collector.norm().cloned();
         // Counted before it is saved: a resumed run must reset with the same seed as this one.
         self.state.checkpoints += 1;
-        let toml = self.config.to_toml();
-        let (algo, state) = (&self.algo, &self.state);
-        checkpoint::commit(
+        let algo = &self.algo;
+        run::checkpoint::commit(
             &self.run.checkpoints_dir(),
             self.state.steps,
             self.config.run.keep_checkpoints,
-            |dir| {
-                algo.save(dir)?;
-                nn::checkpoint::write_atomic(&dir.join("config.toml"), toml.as_bytes())?;
-                // `run.json` last: a folder with it is complete (see `checkpoint::list`).
-                checkpoint::save_json(dir, "run.json", state)
-            },
+            &self.config.to_toml(),
+            &self.state,
+            |dir| algo.save(dir),
         )?;
         self.last_checkpoint = Some(self.state.steps);
         self.collector
@@ -293,6 +273,26 @@ impl Trainer {
     pub fn track(&self) -> &Arc<Track> {
         &self.track
     }
+}
+
+/// A learner for `config` with checkpoint `dir` loaded completely (weights, optimisers,
+/// replay, generators), and the run state; refuses one whose weights are not finite.
+fn load_checked(
+    config: &MfConfig,
+    dim: usize,
+    seed: u64,
+    dir: &Path,
+) -> Result<(Box<dyn Algorithm>, RunState), MfError> {
+    let state = checkpoint::run_state(dir)?;
+    let mut algo = build(config, dim, seed)?;
+    algo.load(dir, false)?;
+    if let Some(name) = algo.non_finite_param() {
+        return Err(MfError::Checkpoint(format!(
+            "{}: parameter `{name}` holds a NaN or infinity",
+            dir.join(run::checkpoint::WEIGHTS).display()
+        )));
+    }
+    Ok((algo, state))
 }
 
 /// Evaluates `algo` with `protocol` in `env` (an evaluation environment), seeing scans as the
@@ -361,7 +361,7 @@ impl Loaded {
         let config_path = ckpt.join("config.toml");
         let text = std::fs::read_to_string(&config_path).map_err(MfError::io(&config_path))?;
         let config = MfConfig::from_resolved_toml(&text, &config_path.display().to_string())?;
-        let state: RunState = checkpoint::load_json(&ckpt, "run.json")?;
+        let state = checkpoint::run_state(&ckpt)?;
         let dim = crate::obs::ObsEncoder::new(&config.env, &config.obs)?.dim();
         let mut algo = build(&config, dim, 0)?;
         algo.load(&ckpt, true)?;

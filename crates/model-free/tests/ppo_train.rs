@@ -71,7 +71,8 @@ fn starting_over_a_run_without_resume_is_refused() {
         "run.eval_episodes=1",
     ];
     train(config(&sets), &out, false, 16);
-    let again = model_free::train::Trainer::new(config(&sets), ring(), "ring", 0, &out, false, 16);
+    let again =
+        model_free::train::Trainer::new(config(&sets), ring(), ("ring", None), 0, &out, false, 16);
     let e = again.err().expect("refused").to_string();
     assert!(e.contains("--resume"), "{e}");
     std::fs::remove_dir_all(&out).ok();

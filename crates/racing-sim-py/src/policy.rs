@@ -45,10 +45,9 @@ fn load_err(path: &Path, e: impl std::fmt::Display) -> PyErr {
     PyEnvError::Argument(format!("Policy.load({}): {e}", path.display())).into()
 }
 
-/// Whether `path` holds a model-free checkpoint or policy (they have a `run.json`; a Dreamer's
-/// have `state.json` or `policy.json`).
+/// Whether `path` holds a model-free checkpoint or policy (its config names an `algo`).
 fn is_model_free(path: &Path) -> bool {
-    model_free::checkpoint::resolve(path).is_ok_and(|p| p.join("run.json").exists())
+    model_free::checkpoint::is_model_free(path)
 }
 
 fn eval_action(name: &str) -> Result<EvalAction, PyEnvError> {

@@ -15,14 +15,16 @@ mod soak;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use anyhow::{bail, Context, Result};
-use clap::{Args, Parser, Subcommand};
+use anyhow::{Context, Result};
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand};
 use dreamer_agent::checkpoint::{self, Counters};
 use dreamer_agent::train::{eval_protocol, MetricsRecord, Progress, TrainOptions, Trainer};
 use dreamer_agent::{Agent, DreamerConfig, EvalAction};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use racing_sim::record::{render_top_view, write_mcap, EpisodeLog, TopViewParams};
 use racing_sim::{run_episode, Track};
+use run::cli::{ExportArgs, PolicyArgs, TrainArgs};
+use run::Invocation;
 
 #[derive(Parser)]
 #[command(
@@ -52,17 +54,6 @@ enum Command {
     Soak(soak::SoakArgs),
 }
 
-#[derive(Args)]
-struct ExportArgs {
-    /// A run directory or a checkpoint folder.
-    #[arg(long)]
-    checkpoint: PathBuf,
-    /// Output folder (`dreamer eval --checkpoint` accepts it, or the run directory holding it
-    /// as `policy/`).
-    #[arg(long)]
-    out: PathBuf,
-}
-
 /// How `dreamer eval` and `dreamer record` act.
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum ActionArg {
@@ -86,50 +77,9 @@ impl ActionArg {
 }
 
 #[derive(Args)]
-struct TrainArgs {
-    /// A preset (paper, cpu, debug, dreamerv2, dreamerv2-cpu, dreamerv3, dreamerv3-cpu) or a TOML
-    /// file.
-    #[arg(long, default_value = "cpu")]
-    config: String,
-    /// A shipped track's name, or a path: a racecar_gym track folder, a ROS map .yaml, or a
-    /// centreline .csv.
-    #[arg(long, default_value = "austria")]
-    track: String,
-    /// Start pose `X,Y,YAW` (m, m, rad) for a ROS map without a `start_pose` key.
-    #[arg(long, value_name = "X,Y,YAW")]
-    start: Option<String>,
-    /// Run seed.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Run directory.
-    #[arg(long)]
-    out: PathBuf,
-    /// Overrides train.steps.
-    #[arg(long)]
-    steps: Option<u64>,
-    /// Config overrides, `section.key=value` (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    sets: Vec<String>,
-    /// Continue the run in --out from its newest checkpoint.
-    #[arg(long)]
-    resume: bool,
-    /// No progress bar.
-    #[arg(long)]
-    quiet: bool,
-}
-
-#[derive(Args)]
 struct EvalArgs {
-    /// A run directory or a checkpoint folder.
-    #[arg(long)]
-    checkpoint: PathBuf,
-    /// Track to evaluate on (any track, not only the one trained on): a shipped name or a path
-    /// (racecar_gym folder, ROS map .yaml, centreline .csv).
-    #[arg(long, default_value = "austria")]
-    track: String,
-    /// Start pose `X,Y,YAW` (m, m, rad) for a ROS map without a `start_pose` key.
-    #[arg(long, value_name = "X,Y,YAW")]
-    start: Option<String>,
+    #[command(flatten)]
+    policy: PolicyArgs,
     /// Episodes (default: the run's schedule.eval_episodes).
     #[arg(long)]
     episodes: Option<usize>,
@@ -143,15 +93,8 @@ struct EvalArgs {
 
 #[derive(Args)]
 struct RecordArgs {
-    /// A run directory or a checkpoint folder.
-    #[arg(long)]
-    checkpoint: PathBuf,
-    /// Track: a shipped name or a path (racecar_gym folder, ROS map .yaml, centreline .csv).
-    #[arg(long, default_value = "austria")]
-    track: String,
-    /// Start pose `X,Y,YAW` (m, m, rad) for a ROS map without a `start_pose` key.
-    #[arg(long, value_name = "X,Y,YAW")]
-    start: Option<String>,
+    #[command(flatten)]
+    policy: PolicyArgs,
     /// Output folder for episode.mcap and trajectory.png.
     #[arg(long)]
     out: PathBuf,
@@ -164,7 +107,8 @@ fn main() -> Result<()> {
     nn::reuse_freed_memory();
     // Late in a run subnormal gradients made every update 4x slower (see `nn::flush_subnormals`).
     nn::flush_subnormals();
-    let cli = Cli::parse();
+    let matches = run::cli::with_defaults(Cli::command(), "cpu", "austria").get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     if cli.threads > 0 {
         nn::threads::set_threads(cli.threads);
     }
@@ -227,18 +171,18 @@ impl Progress for Bar {
 }
 
 fn train(a: TrainArgs) -> Result<()> {
+    a.check_resume_flags().map_err(anyhow::Error::msg)?;
     let config = if a.resume {
         DreamerConfig::default() // replaced by the run's saved config
     } else {
-        DreamerConfig::load(&a.config, &a.sets)?
+        DreamerConfig::load_stack(&a.config.config, &a.config.sets)?
     };
-    if a.resume && !a.sets.is_empty() {
-        bail!("--set cannot change a run being resumed (its config.toml is used)");
+    if a.resume {
+        run::invocation::check_resume(&a.out, &a.track.track, a.track.start.as_deref(), a.seed)?;
     }
-    check_resume(&a)?;
     let opts = TrainOptions {
         config,
-        track: load_track(&a.track, a.start.as_deref())?,
+        track: load_track(&a.track.track, a.track.start.as_deref())?,
         seed: a.seed,
         out: a.out.clone(),
         resume: a.resume,
@@ -246,7 +190,10 @@ fn train(a: TrainArgs) -> Result<()> {
         stop_after: None,
     };
     let mut trainer = Trainer::new(&opts)?;
-    record_invocation(&a)?;
+    let mut invocation =
+        Invocation::capture(&a.track.track, a.track.start.as_deref(), a.seed, a.resume);
+    invocation.budget = a.steps;
+    invocation.append(&a.out)?;
     let [wm, actor, value] = trainer.agent.param_counts();
     let cfg = &trainer.agent.config;
     eprintln!(
@@ -255,7 +202,7 @@ fn train(a: TrainArgs) -> Result<()> {
         cfg.model.obs.name(),
         cfg.rssm.cell,
         cfg.rssm.divergence,
-        a.track,
+        a.track.track,
         a.seed,
         nn::compute::active()
     );
@@ -296,8 +243,8 @@ fn load_agent(path: &Path, track: Arc<Track>) -> Result<Agent> {
 }
 
 fn evaluate(a: EvalArgs) -> Result<()> {
-    let track = load_track(&a.track, a.start.as_deref())?;
-    let mut agent = load_agent(&a.checkpoint, track.clone())?;
+    let track = load_track(&a.policy.track.track, a.policy.track.start.as_deref())?;
+    let mut agent = load_agent(&a.policy.checkpoint, track.clone())?;
     let mut protocol = eval_protocol(&agent.config);
     if let Some(n) = a.episodes {
         protocol.episodes = n;
@@ -316,7 +263,11 @@ fn evaluate(a: EvalArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&json)?);
         return Ok(());
     }
-    println!("{} on {}:", a.checkpoint.display(), a.track);
+    println!(
+        "{} on {}:",
+        a.policy.checkpoint.display(),
+        a.policy.track.track
+    );
     for (mode, result) in &results {
         println!(" acting {}:", mode.name());
         for e in &result.episodes {
@@ -356,79 +307,9 @@ fn export(a: ExportArgs) -> Result<()> {
     Ok(())
 }
 
-/// One line of a run's `invocations.jsonl`: how each `dreamer train` on it was started.
-#[derive(serde::Serialize, serde::Deserialize)]
-struct Invocation {
-    argv: Vec<String>,
-    cwd: String,
-    git_commit: String,
-    git_dirty: bool,
-    track: String,
-    /// `--start`, for a ROS map track.
-    #[serde(default)]
-    start: Option<String>,
-    seed: u64,
-    resume: bool,
-    unix_time: u64,
-    /// The arithmetic the products ran in (`train.compute` resolved on this machine).
-    #[serde(default)]
-    compute: String,
-}
-
-/// On resume, refuses a track or seed other than the run's first invocation's.
-fn check_resume(a: &TrainArgs) -> Result<()> {
-    let path = a.out.join("invocations.jsonl");
-    if a.resume && path.exists() {
-        let first: Invocation = eval::read_jsonl(&path)?
-            .records
-            .into_iter()
-            .next()
-            .context("invocations.jsonl is empty")?;
-        if first.track != a.track || first.seed != a.seed || first.start != a.start {
-            let start = |s: &Option<String>| {
-                s.as_ref()
-                    .map_or(String::new(), |s| format!(" --start {s}"))
-            };
-            bail!(
-                "{} was started with --track {}{} --seed {}; resume it with the same (got --track {}{} --seed {})",
-                a.out.display(),
-                first.track,
-                start(&first.start),
-                first.seed,
-                a.track,
-                start(&a.start),
-                a.seed
-            );
-        }
-    }
-    Ok(())
-}
-
-/// Appends this invocation (command line, commit, track, seed, compute mode) to
-/// `<out>/invocations.jsonl`; called once the agent exists (it sets the compute mode).
-fn record_invocation(a: &TrainArgs) -> Result<()> {
-    let path = a.out.join("invocations.jsonl");
-    let origin = eval::Provenance::capture();
-    let line = Invocation {
-        argv: origin.argv,
-        cwd: origin.cwd,
-        git_commit: origin.git_commit,
-        git_dirty: origin.git_dirty,
-        track: a.track.clone(),
-        start: a.start.clone(),
-        seed: a.seed,
-        resume: a.resume,
-        unix_time: origin.unix_time,
-        compute: nn::compute::active().name().to_string(),
-    };
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    eval::append_jsonl(&path, &line)?;
-    Ok(())
-}
-
 fn record(a: RecordArgs) -> Result<()> {
-    let track = load_track(&a.track, a.start.as_deref())?;
-    let mut agent = load_agent(&a.checkpoint, track.clone())?;
+    let track = load_track(&a.policy.track.track, a.policy.track.start.as_deref())?;
+    let mut agent = load_agent(&a.policy.checkpoint, track.clone())?;
     agent.set_eval_action(a.action.modes()[0]);
     let protocol = eval_protocol(&agent.config);
     let mut env = protocol.env(track.clone(), &agent.config.env)?;

@@ -40,8 +40,3 @@ pub(super) fn strip_prefix(e: &AgentError) -> String {
         other => other.to_string(),
     }
 }
-
-/// Sets `a.b.c = value` in `table`, creating tables on the way.
-pub(super) fn apply_override(table: &mut toml::Table, text: &str) -> Result<(), AgentError> {
-    eval::config_text::apply_override(table, text).map_err(AgentError::Config)
-}

@@ -10,14 +10,15 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use anyhow::{bail, Context, Result};
-use clap::{Args, Parser, Subcommand};
+use anyhow::{Context, Result};
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand};
 use eval::EvalProtocol;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use model_free::train::{Loaded, Trainer};
 use model_free::MfConfig;
 use racing_sim::record::{render_top_view, write_mcap, EpisodeLog, TopViewParams};
 use racing_sim::{run_episode, Track};
+use run::cli::{ExportArgs, PolicyArgs, TrainArgs};
 
 #[derive(Parser)]
 #[command(
@@ -46,76 +47,16 @@ enum Command {
     Export(ExportArgs),
 }
 
-#[derive(Args)]
-struct ExportArgs {
-    /// A run directory (its newest checkpoint) or a checkpoint folder.
-    #[arg(long)]
-    checkpoint: PathBuf,
-    /// Output folder.
-    #[arg(long)]
-    out: PathBuf,
-}
-
-#[derive(Args)]
-struct TrainArgs {
-    /// A preset (ppo, sac, d4pg, mpo) or a TOML file.
-    #[arg(long, default_value = "ppo")]
-    config: String,
-    /// A shipped track's name, or a path: a racecar_gym track folder, a ROS map .yaml, or a
-    /// centreline .csv.
-    #[arg(long, default_value = "columbia")]
-    track: String,
-    /// Start pose `X,Y,YAW` (m, m, rad) for a ROS map without a `start_pose` key.
-    #[arg(long, value_name = "X,Y,YAW")]
-    start: Option<String>,
-    /// Run seed.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Run directory.
-    #[arg(long)]
-    out: PathBuf,
-    /// Agent-step budget of this invocation (default `run.steps`); a resumed run continues up
-    /// to it. Schedules such as PPO's learning-rate annealing follow `run.steps`, not this.
-    #[arg(long)]
-    steps: Option<u64>,
-    /// Config overrides, `section.key=value` (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    sets: Vec<String>,
-    /// Continue the run in --out from its newest checkpoint (with the run's own config).
-    #[arg(long)]
-    resume: bool,
-    /// No progress bar.
-    #[arg(long)]
-    quiet: bool,
-}
-
-/// A trained policy and the track it drives on (`eval`, `record`).
-#[derive(Args)]
-struct PolicyOnTrack {
-    /// A run directory (its newest checkpoint, else its exported `policy/`) or a checkpoint
-    /// folder.
-    #[arg(long)]
-    checkpoint: PathBuf,
-    /// The track (name or path, as for train).
-    #[arg(long, default_value = "columbia")]
-    track: String,
-    /// Start pose for a ROS map without a `start_pose` key.
-    #[arg(long, value_name = "X,Y,YAW")]
-    start: Option<String>,
-}
-
-impl PolicyOnTrack {
-    /// The track and the policy read back from its checkpoint.
-    fn load(&self) -> Result<(Arc<Track>, Loaded)> {
-        let track = load_track(&self.track, self.start.as_deref())?;
-        Ok((track, Loaded::read(&self.checkpoint)?))
-    }
+/// The track and the policy read back from its checkpoint (`eval`, `record`).
+fn load_policy(p: &PolicyArgs) -> Result<(Arc<Track>, Loaded)> {
+    let track = load_track(&p.track.track, p.track.start.as_deref())?;
+    Ok((track, Loaded::read(&p.checkpoint)?))
 }
 
 #[derive(Args)]
 struct EvalArgs {
     #[command(flatten)]
-    policy: PolicyOnTrack,
+    policy: PolicyArgs,
     /// Episodes.
     #[arg(long, default_value_t = 5)]
     episodes: usize,
@@ -127,7 +68,7 @@ struct EvalArgs {
 #[derive(Args)]
 struct RecordArgs {
     #[command(flatten)]
-    policy: PolicyOnTrack,
+    policy: PolicyArgs,
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
@@ -136,7 +77,8 @@ struct RecordArgs {
 fn main() -> Result<()> {
     // Subnormal gradients make f32 products microcode-slow (see `nn::flush_subnormals`).
     nn::flush_subnormals();
-    let cli = Cli::parse();
+    let matches = run::cli::with_defaults(Cli::command(), "ppo", "columbia").get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     nn::threads::set_threads(cli.threads);
     match cli.command {
         Command::Train(a) => train(a),
@@ -162,25 +104,27 @@ fn load_track(spec: &str, start: Option<&str>) -> Result<Arc<Track>> {
 }
 
 fn train(a: TrainArgs) -> Result<()> {
+    a.check_resume_flags().map_err(anyhow::Error::msg)?;
+    if a.resume {
+        run::invocation::check_resume(&a.out, &a.track.track, a.track.start.as_deref(), a.seed)?;
+    }
     let config = if a.resume {
-        if !a.sets.is_empty() {
-            bail!("--set cannot change a run being resumed (its config.toml is used)");
-        }
         let path = a.out.join("config.toml");
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("--resume: {} is not a run directory", a.out.display()))?;
         MfConfig::from_resolved_toml(&text, &path.display().to_string())?
     } else {
-        MfConfig::load(&a.config, &a.sets)?
+        MfConfig::load_stack(&a.config.config, &a.config.sets)?
     };
     let budget = a.steps.unwrap_or(config.run.steps);
-    let track = load_track(&a.track, a.start.as_deref())?;
+    let track = load_track(&a.track.track, a.track.start.as_deref())?;
     let algo = config.algo.name();
-    let mut trainer = Trainer::new(config, track, &a.track, a.seed, &a.out, a.resume, budget)?;
+    let spec = (a.track.track.as_str(), a.track.start.as_deref());
+    let mut trainer = Trainer::new(config, track, spec, a.seed, &a.out, a.resume, budget)?;
     eprintln!(
         "{}: {algo} on {}, seed {}, {budget} agent steps",
         a.out.display(),
-        a.track,
+        a.track.track,
         a.seed
     );
     let bar = if a.quiet {
@@ -211,7 +155,7 @@ fn train(a: TrainArgs) -> Result<()> {
 }
 
 fn evaluate(a: EvalArgs) -> Result<()> {
-    let (track, mut loaded) = a.policy.load()?;
+    let (track, mut loaded) = load_policy(&a.policy)?;
     let protocol = EvalProtocol {
         episodes: a.episodes,
         ..EvalProtocol::default()
@@ -241,7 +185,7 @@ fn evaluate(a: EvalArgs) -> Result<()> {
 }
 
 fn record(a: RecordArgs) -> Result<()> {
-    let (track, mut loaded) = a.policy.load()?;
+    let (track, mut loaded) = load_policy(&a.policy)?;
     let protocol = EvalProtocol::default();
     let mut env = protocol.env(track.clone(), &loaded.config.env)?;
     let p = loaded.config.env.clone();

@@ -37,7 +37,8 @@ pub fn ring_preset(name: &str, sets: &[&str]) -> MfConfig {
 
 /// Trains `config` on the ring (seed 0) into `out` up to `budget` agent steps.
 pub fn train(config: MfConfig, out: &Path, resume: bool, budget: u64) {
-    let mut t = Trainer::new(config, ring(), "ring", 0, out, resume, budget).expect("trainer");
+    let mut t =
+        Trainer::new(config, ring(), ("ring", None), 0, out, resume, budget).expect("trainer");
     t.run(budget, |_| {}).expect("run");
 }
 
@@ -80,7 +81,8 @@ pub fn assert_resume_is_exact(
     let parts = scratch(&format!("{name}-parts"));
     train(config(), &parts, false, budget / 2);
     train(config(), &parts, true, budget);
-    let last = format!("checkpoints/step-{budget}");
+    // The shared layout: `checkpoints/step-NNNNNNNNNN/`.
+    let last = format!("checkpoints/step-{budget:010}");
     let tensors = |dir: &Path| {
         nn::checkpoint::load_tensors(&dir.join(&last).join("weights.safetensors"))
             .unwrap()
