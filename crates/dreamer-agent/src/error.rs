@@ -57,6 +57,7 @@ impl From<run::RunError> for AgentError {
             run::RunError::Io { path, source } => AgentError::io(&path, source),
             run::RunError::Nn(e) => AgentError::Nn(e),
             run::RunError::Eval(e) => AgentError::Eval(e),
+            run::RunError::Track(e) => AgentError::Sim(e.into()),
         }
     }
 }

@@ -52,6 +52,7 @@ impl From<run::RunError> for MfError {
             run::RunError::Io { path, source } => MfError::Io { path, source },
             run::RunError::Nn(e) => MfError::Nn(e),
             run::RunError::Eval(e) => MfError::Eval(e),
+            run::RunError::Track(e) => MfError::Sim(e.into()),
         }
     }
 }

@@ -24,10 +24,9 @@ use serde::Serialize;
 
 use crate::RunError;
 
-/// The folder of the checkpoints inside a run directory.
-pub const CHECKPOINTS: &str = "checkpoints";
-/// The resolved configuration.
-pub const CONFIG: &str = "config.toml";
+/// The checkpoints' folder inside a run directory, and the resolved configuration's file name
+/// (the run directory's own names).
+pub use eval::run_dir::{CHECKPOINTS, CONFIG};
 /// The run's state; a `step-*` folder holding it is complete.
 pub const STATE: &str = "state.json";
 /// The state file of model-free runs written before the shared layout.

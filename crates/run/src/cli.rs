@@ -4,13 +4,60 @@
 //! `--help` shows them.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
-use clap::Args;
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand};
+use racing_sim::Track;
+
+use crate::RunError;
+
+/// A learner's binary: its subcommands, and the compute threads every one of them takes.
+#[derive(Parser, Debug)]
+pub struct Cli<C: Subcommand> {
+    /// The subcommand.
+    #[command(subcommand)]
+    pub command: C,
+    /// Compute threads (0 = all cores). Same seed and thread count give the same numbers.
+    #[arg(long, global = true, default_value_t = 0)]
+    pub threads: usize,
+}
+
+impl<C: Subcommand> Cli<C> {
+    /// Parses this process's arguments for the binary `name` (described by `about`), with its
+    /// default preset and track ([`with_defaults`]); prints the help or the error and exits
+    /// where clap would.
+    pub fn parse_for(
+        name: &'static str,
+        about: &'static str,
+        config: &'static str,
+        track: &'static str,
+    ) -> Self {
+        let command = with_defaults(Self::command().name(name).about(about), config, track);
+        Self::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit())
+    }
+}
+
+/// The subcommands every learner's binary has; `eval` and `record` take the binary's own
+/// arguments (`E`, `R`), which flatten [`EvalArgs`] and [`RecordArgs`] or are them. A binary with
+/// more subcommands flattens this into its own enum (`#[command(flatten)]`).
+#[derive(Subcommand, Debug)]
+pub enum LearnerCommand<E: Args, R: Args> {
+    /// Train; writes config.toml, metrics.jsonl, eval.jsonl, invocations.jsonl and checkpoints/
+    /// to --out.
+    Train(TrainArgs),
+    /// Evaluate a checkpoint with the paper's protocol (grid start, 40 s, mode action).
+    Eval(E),
+    /// Record one evaluation episode of a checkpoint: an .mcap log and a PNG of the line.
+    Record(R),
+    /// Write a checkpoint's policy: the weights it acts with and its config (no optimiser state,
+    /// replay or training-only networks), a folder `eval` and `record` accept.
+    Export(ExportArgs),
+}
 
 /// `--config` and `--set`: what the run is.
 #[derive(Args, Clone, Debug, Default, PartialEq)]
 pub struct ConfigArgs {
-    /// Presets or TOML files, applied in order (`--config dreamerv3 cpu`), each after the
+    /// Presets or TOML files, applied in order (`--config cpu mine.toml`), each after the
     /// sources its `base` key names.
     #[arg(long, num_args = 1.., value_name = "PRESET|FILE")]
     pub config: Vec<String>,
@@ -29,6 +76,25 @@ pub struct TrackArgs {
     /// Start pose `X,Y,YAW` (m, m, rad) for a ROS map without a `start_pose` key.
     #[arg(long, value_name = "X,Y,YAW")]
     pub start: Option<String>,
+}
+
+impl TrackArgs {
+    /// The track that `--track` names (a shipped name, a racecar_gym folder, a ROS map `.yaml`
+    /// or a centreline `.csv`), started at `--start` when given.
+    ///
+    /// # Errors
+    /// [`RunError::Track`] naming the track or the malformed pose.
+    pub fn load(&self) -> Result<Arc<Track>, RunError> {
+        let start = self
+            .start
+            .as_deref()
+            .map(racing_sim::track::parse_pose)
+            .transpose()?;
+        Ok(Arc::new(racing_sim::track::resolve_track(
+            &self.track,
+            start,
+        )?))
+    }
 }
 
 /// `train`'s arguments.
@@ -69,6 +135,31 @@ pub struct PolicyArgs {
     /// The track (any track, not only the one trained on).
     #[command(flatten)]
     pub track: TrackArgs,
+}
+
+/// `eval`'s arguments.
+#[derive(Args, Clone, Debug, Default, PartialEq)]
+pub struct EvalArgs {
+    /// The policy and the track.
+    #[command(flatten)]
+    pub policy: PolicyArgs,
+    /// Episodes (default: the run's evaluation episodes).
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Print the evaluation as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `record`'s arguments.
+#[derive(Args, Clone, Debug, Default, PartialEq)]
+pub struct RecordArgs {
+    /// The policy and the track.
+    #[command(flatten)]
+    pub policy: PolicyArgs,
+    /// Output folder for episode.mcap and trajectory.png.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// `export`'s arguments.

@@ -26,6 +26,9 @@ pub enum RunError {
     /// A run-directory record's error.
     #[error(transparent)]
     Eval(#[from] eval::EvalError),
+    /// A `--track` or `--start` that does not name a track.
+    #[error(transparent)]
+    Track(#[from] racing_sim::track::TrackError),
 }
 
 impl RunError {

@@ -19,10 +19,10 @@ mod claims;
 mod demo;
 pub(crate) mod exec;
 pub(crate) mod grid;
-mod metrics;
-mod report;
+pub(crate) mod metrics;
+pub(crate) mod report;
 mod slurm;
-mod summary;
+pub(crate) mod summary;
 
 use std::path::Path;
 use std::time::Duration;

@@ -253,7 +253,7 @@ fn over_seeds_row(label: &str, seeds: &[&Summary]) -> String {
 
 /// The full configurations of claim (iv), which no figure holds together (the proposed one is in
 /// none): `(label, input, cell, divergence)`.
-const HEADLINE: [(&str, &str, &str, &str); 2] = [
+pub(crate) const HEADLINE: [(&str, &str, &str, &str); 2] = [
     (
         "polarbarchart-ls3c-dcd (proposed)",
         "polarbarchart",

@@ -40,6 +40,7 @@
 
 mod cells;
 mod classical;
+mod grid_table;
 mod render;
 mod sources;
 
@@ -226,6 +227,12 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
 
     std::fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
     let mut md = markdown(&names, &rows, &details, &protocol, budget, &only, wall);
+    // The grid's rows at its own budget: from --ablate-dir, else the committed sweep.
+    let grid_dir = dirs
+        .ablate
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("experiments/results/ablate"));
+    md += &grid_table::section(&grid_dir, &names);
     md += &sources_markdown(&sources);
     let md_path = out_dir.join("table5.md");
     std::fs::write(&md_path, &md).with_context(|| format!("writing {}", md_path.display()))?;

@@ -12,43 +12,24 @@
 #[path = "dreamer/soak.rs"]
 mod soak;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
-use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand};
+use clap::{Args, Subcommand};
 use dreamer_agent::checkpoint::{self, Counters};
 use dreamer_agent::train::{eval_protocol, MetricsRecord, Progress, TrainOptions, Trainer};
 use dreamer_agent::{Agent, DreamerConfig, EvalAction};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use racing_sim::record::{render_top_view, write_mcap, EpisodeLog, TopViewParams};
-use racing_sim::{run_episode, Track};
-use run::cli::{ExportArgs, PolicyArgs, TrainArgs};
+use racing_sim::record::record_episode;
+use racing_sim::Track;
+use run::cli::{Cli, ExportArgs, LearnerCommand, TrainArgs};
 use run::Invocation;
-
-#[derive(Parser)]
-#[command(
-    name = "dreamer",
-    about = "Train, evaluate and record Dreamer agents on racing-sim"
-)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-    /// Compute threads (0 = all cores). Same seed and thread count give the same numbers.
-    #[arg(long, global = true, default_value_t = 0)]
-    threads: usize,
-}
 
 #[derive(Subcommand)]
 enum Command {
-    /// Train an agent; writes config.toml, metrics.jsonl, eval.jsonl and checkpoints/ to --out.
-    Train(TrainArgs),
-    /// Evaluate a checkpoint with the paper's protocol (grid start, 40 s, mode action).
-    Eval(EvalArgs),
-    /// Record one evaluation episode of a checkpoint: an .mcap log and a PNG of the line.
-    Record(RecordArgs),
-    /// Write a checkpoint's policy (weights and config, no replay or optimiser state).
-    Export(ExportArgs),
+    #[command(flatten)]
+    Learner(LearnerCommand<DreamerEvalArgs, DreamerRecordArgs>),
     /// Crash safety: kill a small training run with SIGKILL again and again, resume it each
     /// time, and compare it with an uninterrupted run of the same seed.
     Soak(soak::SoakArgs),
@@ -77,27 +58,18 @@ impl ActionArg {
 }
 
 #[derive(Args)]
-struct EvalArgs {
+struct DreamerEvalArgs {
     #[command(flatten)]
-    policy: PolicyArgs,
-    /// Episodes (default: the run's schedule.eval_episodes).
-    #[arg(long)]
-    episodes: Option<usize>,
+    common: run::cli::EvalArgs,
     /// How the agent acts.
     #[arg(long, value_enum, default_value = "all")]
     action: ActionArg,
-    /// Print the evaluation as JSON.
-    #[arg(long)]
-    json: bool,
 }
 
 #[derive(Args)]
-struct RecordArgs {
+struct DreamerRecordArgs {
     #[command(flatten)]
-    policy: PolicyArgs,
-    /// Output folder for episode.mcap and trajectory.png.
-    #[arg(long)]
-    out: PathBuf,
+    common: run::cli::RecordArgs,
     /// How the agent acts.
     #[arg(long, value_enum, default_value = "best_of_100")]
     action: ActionArg,
@@ -107,24 +79,22 @@ fn main() -> Result<()> {
     nn::reuse_freed_memory();
     // Late in a run subnormal gradients made every update 4x slower (see `nn::flush_subnormals`).
     nn::flush_subnormals();
-    let matches = run::cli::with_defaults(Cli::command(), "cpu", "austria").get_matches();
-    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    let cli = Cli::<Command>::parse_for(
+        "dreamer",
+        "Train, evaluate and record Dreamer agents on racing-sim",
+        "cpu",
+        "austria",
+    );
     if cli.threads > 0 {
         nn::threads::set_threads(cli.threads);
     }
     match cli.command {
-        Command::Train(a) => train(a),
-        Command::Eval(a) => evaluate(a),
-        Command::Record(a) => record(a),
-        Command::Export(a) => export(a),
+        Command::Learner(LearnerCommand::Train(a)) => train(a),
+        Command::Learner(LearnerCommand::Eval(a)) => evaluate(a),
+        Command::Learner(LearnerCommand::Record(a)) => record(a),
+        Command::Learner(LearnerCommand::Export(a)) => export(a),
         Command::Soak(a) => soak::soak(a),
     }
-}
-
-/// The track a `--track` value names (see `racing_track::TrackSource`), with `--start`.
-fn load_track(spec: &str, start: Option<&str>) -> Result<Arc<Track>> {
-    let start = start.map(racing_sim::track::parse_pose).transpose()?;
-    Ok(Arc::new(racing_sim::track::resolve_track(spec, start)?))
 }
 
 /// The indicatif bar: agent steps, updates, last evaluation, steps/s, and the latest round's
@@ -182,7 +152,7 @@ fn train(a: TrainArgs) -> Result<()> {
     }
     let opts = TrainOptions {
         config,
-        track: load_track(&a.track.track, a.track.start.as_deref())?,
+        track: a.track.load()?,
         seed: a.seed,
         out: a.out.clone(),
         resume: a.resume,
@@ -242,11 +212,11 @@ fn load_agent(path: &Path, track: Arc<Track>) -> Result<Agent> {
     Ok(agent)
 }
 
-fn evaluate(a: EvalArgs) -> Result<()> {
-    let track = load_track(&a.policy.track.track, a.policy.track.start.as_deref())?;
-    let mut agent = load_agent(&a.policy.checkpoint, track.clone())?;
+fn evaluate(a: DreamerEvalArgs) -> Result<()> {
+    let track = a.common.policy.track.load()?;
+    let mut agent = load_agent(&a.common.policy.checkpoint, track.clone())?;
     let mut protocol = eval_protocol(&agent.config);
-    if let Some(n) = a.episodes {
+    if let Some(n) = a.common.episodes {
         protocol.episodes = n;
     }
     let mut env = protocol.env(track, &agent.config.env)?;
@@ -255,7 +225,7 @@ fn evaluate(a: EvalArgs) -> Result<()> {
         agent.set_eval_action(mode);
         results.push((mode, protocol.run_in_mode(&mut env, &mut agent)?));
     }
-    if a.json {
+    if a.common.json {
         let json: serde_json::Map<String, serde_json::Value> = results
             .iter()
             .map(|(m, r)| Ok((m.name().to_string(), serde_json::to_value(r)?)))
@@ -265,8 +235,8 @@ fn evaluate(a: EvalArgs) -> Result<()> {
     }
     println!(
         "{} on {}:",
-        a.policy.checkpoint.display(),
-        a.policy.track.track
+        a.common.policy.checkpoint.display(),
+        a.common.policy.track.track
     );
     for (mode, result) in &results {
         println!(" acting {}:", mode.name());
@@ -295,8 +265,9 @@ fn evaluate(a: EvalArgs) -> Result<()> {
 
 fn export(a: ExportArgs) -> Result<()> {
     // The track only sizes the observation codec; the weights do not depend on it.
-    let (agent, ckpt) = checkpoint::load_for_acting(&a.checkpoint, load_track("austria", None)?)
-        .with_context(|| format!("loading {}", a.checkpoint.display()))?;
+    let (agent, ckpt) =
+        checkpoint::load_for_acting(&a.checkpoint, Arc::new(Track::load("austria")?))
+            .with_context(|| format!("loading {}", a.checkpoint.display()))?;
     let bytes = checkpoint::export_policy(&agent, &ckpt, &a.out)?;
     println!(
         "wrote {} ({:.1} MB of acting weights) from {}",
@@ -307,29 +278,28 @@ fn export(a: ExportArgs) -> Result<()> {
     Ok(())
 }
 
-fn record(a: RecordArgs) -> Result<()> {
-    let track = load_track(&a.policy.track.track, a.policy.track.start.as_deref())?;
-    let mut agent = load_agent(&a.policy.checkpoint, track.clone())?;
+fn record(a: DreamerRecordArgs) -> Result<()> {
+    let track = a.common.policy.track.load()?;
+    let mut agent = load_agent(&a.common.policy.checkpoint, track.clone())?;
     agent.set_eval_action(a.action.modes()[0]);
     let protocol = eval_protocol(&agent.config);
-    let mut env = protocol.env(track.clone(), &agent.config.env)?;
-    let mut log = EpisodeLog::default();
-    let summary = run_episode(&mut env, &mut agent, Some(protocol.seed), |action, step| {
-        log.push(action, step)
-    })?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let mcap = a.out.join("episode.mcap");
-    let png = a.out.join("trajectory.png");
-    let p = &agent.config.env;
-    write_mcap(&mcap, &log, &p.lidar, p.vehicle.lidar_offset)?;
-    render_top_view(&png, &track, &log, &TopViewParams::default())?;
+    let mut env = protocol.env(track, &agent.config.env)?;
     println!(
-        "progress {:.3}, laps {}, collision {}; wrote {} and {}",
-        summary.best_lap_progress,
-        summary.laps,
-        summary.collision,
-        mcap.display(),
-        png.display()
+        "{}",
+        record_episode(&mut env, &mut agent, Some(protocol.seed), &a.common.out)?
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// clap's own consistency checks (unique names and groups, defaults that parse), on the
+    /// command as `main` builds it.
+    #[test]
+    fn the_command_line_is_well_formed() {
+        use clap::CommandFactory;
+        run::cli::with_defaults(Cli::<Command>::command(), "cpu", "austria").debug_assert();
+    }
 }

@@ -7,78 +7,35 @@
 //! model-free export --checkpoint runs/NAME --out runs/NAME/policy
 //! ```
 
-use std::path::PathBuf;
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
-use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand};
 use eval::EvalProtocol;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use model_free::train::{Loaded, Trainer};
 use model_free::MfConfig;
-use racing_sim::record::{render_top_view, write_mcap, EpisodeLog, TopViewParams};
-use racing_sim::{run_episode, Track};
-use run::cli::{ExportArgs, PolicyArgs, TrainArgs};
+use racing_sim::record::record_episode;
+use racing_sim::Track;
+use run::cli::{Cli, EvalArgs, LearnerCommand, PolicyArgs, RecordArgs, TrainArgs};
 
-#[derive(Parser)]
-#[command(
-    name = "model-free",
-    about = "Train, evaluate and record PPO, SAC, D4PG and MPO on racing-sim"
-)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-    /// Compute threads of the networks (0 = all cores). Same seed and thread count give the
-    /// same numbers.
-    #[arg(long, global = true, default_value_t = 0)]
-    threads: usize,
-}
-
-#[derive(Subcommand)]
-enum Command {
-    /// Train a learner; writes config.toml, metrics.jsonl, eval.jsonl and checkpoints/ to --out.
-    Train(TrainArgs),
-    /// Evaluate a checkpoint with the paper's protocol (grid start, 40 s, mode action).
-    Eval(EvalArgs),
-    /// Record one evaluation episode of a checkpoint: an .mcap log and a PNG of the line.
-    Record(RecordArgs),
-    /// Write a checkpoint's policy (weights, config, observation statistics; no optimiser state
-    /// or replay): a folder `eval` and `record` accept.
-    Export(ExportArgs),
-}
+/// The learner's subcommands, with the shared arguments.
+type Command = LearnerCommand<EvalArgs, RecordArgs>;
 
 /// The track and the policy read back from its checkpoint (`eval`, `record`).
 fn load_policy(p: &PolicyArgs) -> Result<(Arc<Track>, Loaded)> {
-    let track = load_track(&p.track.track, p.track.start.as_deref())?;
+    let track = p.track.load()?;
     Ok((track, Loaded::read(&p.checkpoint)?))
-}
-
-#[derive(Args)]
-struct EvalArgs {
-    #[command(flatten)]
-    policy: PolicyArgs,
-    /// Episodes.
-    #[arg(long, default_value_t = 5)]
-    episodes: usize,
-    /// Print the evaluation as JSON.
-    #[arg(long)]
-    json: bool,
-}
-
-#[derive(Args)]
-struct RecordArgs {
-    #[command(flatten)]
-    policy: PolicyArgs,
-    /// Output folder.
-    #[arg(long)]
-    out: PathBuf,
 }
 
 fn main() -> Result<()> {
     // Subnormal gradients make f32 products microcode-slow (see `nn::flush_subnormals`).
     nn::flush_subnormals();
-    let matches = run::cli::with_defaults(Cli::command(), "ppo", "columbia").get_matches();
-    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    let cli = Cli::<Command>::parse_for(
+        "model-free",
+        "Train, evaluate and record PPO, SAC, D4PG and MPO on racing-sim",
+        "ppo",
+        "columbia",
+    );
     nn::threads::set_threads(cli.threads);
     match cli.command {
         Command::Train(a) => train(a),
@@ -97,12 +54,6 @@ fn main() -> Result<()> {
     }
 }
 
-/// The track a `--track` value names (see `racing_track::TrackSource`), with `--start`.
-fn load_track(spec: &str, start: Option<&str>) -> Result<Arc<Track>> {
-    let start = start.map(racing_sim::track::parse_pose).transpose()?;
-    Ok(Arc::new(racing_sim::track::resolve_track(spec, start)?))
-}
-
 fn train(a: TrainArgs) -> Result<()> {
     a.check_resume_flags().map_err(anyhow::Error::msg)?;
     if a.resume {
@@ -117,7 +68,7 @@ fn train(a: TrainArgs) -> Result<()> {
         MfConfig::load_stack(&a.config.config, &a.config.sets)?
     };
     let budget = a.steps.unwrap_or(config.run.steps);
-    let track = load_track(&a.track.track, a.track.start.as_deref())?;
+    let track = a.track.load()?;
     let algo = config.algo.name();
     let spec = (a.track.track.as_str(), a.track.start.as_deref());
     let mut trainer = Trainer::new(config, track, spec, a.seed, &a.out, a.resume, budget)?;
@@ -157,7 +108,7 @@ fn train(a: TrainArgs) -> Result<()> {
 fn evaluate(a: EvalArgs) -> Result<()> {
     let (track, mut loaded) = load_policy(&a.policy)?;
     let protocol = EvalProtocol {
-        episodes: a.episodes,
+        episodes: a.episodes.unwrap_or(loaded.config.run.eval_episodes),
         ..EvalProtocol::default()
     };
     let mut env = protocol.env(track, &loaded.config.env)?;
@@ -187,28 +138,23 @@ fn evaluate(a: EvalArgs) -> Result<()> {
 fn record(a: RecordArgs) -> Result<()> {
     let (track, mut loaded) = load_policy(&a.policy)?;
     let protocol = EvalProtocol::default();
-    let mut env = protocol.env(track.clone(), &loaded.config.env)?;
-    let p = loaded.config.env.clone();
+    let mut env = protocol.env(track, &loaded.config.env)?;
     let mut driver = loaded.driver()?;
-    let mut log = EpisodeLog::default();
-    let summary = run_episode(
-        &mut env,
-        &mut driver,
-        Some(protocol.seed),
-        |action, step| log.push(action, step),
-    )?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let mcap = a.out.join("episode.mcap");
-    let png = a.out.join("trajectory.png");
-    write_mcap(&mcap, &log, &p.lidar, p.vehicle.lidar_offset)?;
-    render_top_view(&png, &track, &log, &TopViewParams::default())?;
     println!(
-        "progress {:.3}, laps {}, collision {}; wrote {} and {}",
-        summary.best_lap_progress,
-        summary.laps,
-        summary.collision,
-        mcap.display(),
-        png.display()
+        "{}",
+        record_episode(&mut env, &mut driver, Some(protocol.seed), &a.out)?
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// clap's own consistency checks, on the command as `main` builds it.
+    #[test]
+    fn the_command_line_is_well_formed() {
+        use clap::CommandFactory;
+        run::cli::with_defaults(Cli::<Command>::command(), "ppo", "columbia").debug_assert();
+    }
 }

@@ -6,8 +6,63 @@ mod top_view;
 pub use mcap_log::{write_mcap, McapChannels};
 pub use top_view::{render_top_view, TopViewParams};
 
-use crate::env::{Action, Step};
+use std::path::{Path, PathBuf};
+
+use crate::env::{Action, RacingEnv, Step};
+use crate::policy::{run_episode, EpisodeSummary, Policy};
 use crate::track::Pose;
+use crate::SimError;
+
+/// What [`record_episode`] drove and wrote.
+#[derive(Clone, Debug)]
+pub struct Recorded {
+    /// The episode.
+    pub summary: EpisodeSummary,
+    /// The `.mcap` log.
+    pub mcap: PathBuf,
+    /// The PNG of the driven line.
+    pub png: PathBuf,
+}
+
+impl std::fmt::Display for Recorded {
+    /// `progress 1.234, laps 1, collision false; wrote A and B`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = &self.summary;
+        write!(
+            f,
+            "progress {:.3}, laps {}, collision {}; wrote {} and {}",
+            s.best_lap_progress,
+            s.laps,
+            s.collision,
+            self.mcap.display(),
+            self.png.display()
+        )
+    }
+}
+
+/// Drives one episode of `policy` in `env` (from `seed`) and writes `out/episode.mcap` and
+/// `out/trajectory.png`, creating `out`: what `dreamer record` and `model-free record` do.
+///
+/// # Errors
+/// The simulator's errors; [`SimError::Record`] naming a file that cannot be written.
+pub fn record_episode(
+    env: &mut RacingEnv,
+    policy: &mut dyn Policy,
+    seed: Option<u64>,
+    out: &Path,
+) -> Result<Recorded, SimError> {
+    let mut log = EpisodeLog::default();
+    let summary = run_episode(env, policy, seed, |action, step| log.push(action, step))?;
+    std::fs::create_dir_all(out).map_err(|e| SimError::Record {
+        path: out.to_path_buf(),
+        why: e.to_string(),
+    })?;
+    let (mcap, png) = (out.join("episode.mcap"), out.join("trajectory.png"));
+    let p = env.params();
+    write_mcap(&mcap, &log, &p.lidar, p.vehicle.lidar_offset)?;
+    render_top_view(&png, env.track(), &log, &TopViewParams::default())?;
+    Ok(Recorded { summary, mcap, png })
+}
 
 /// One recorded agent step.
 #[derive(Clone, Debug, PartialEq)]
