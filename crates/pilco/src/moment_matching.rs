@@ -1,0 +1,213 @@
+//! Exact moment matching of a Gaussian input through squared-exponential GPs (PILCO paper §2.2,
+//! eqs. 10–23; thesis §2.3.2–2.3.3): for x ~ N(m, S) and independent outputs f_a, the exact mean,
+//! covariance and input–output covariance of f(x), where f is either a GP's full predictive
+//! distribution (dynamics model, latent variance included) or only its mean function (the RBF
+//! policy, thesis §3.5.2).
+//!
+//! Notation as in the thesis: νᵢ = xᵢ − m, Λ_a = diag(ℓ_a²), β_a = (K_a + σ_ε,a² I)⁻¹ y_a.
+//! * mean (eq. 2.43–2.45): μ_a = β_aᵀ q_a, q_ai = σ_a² |SΛ_a⁻¹ + I|^{-½} exp(−½ νᵢᵀ(S + Λ_a)⁻¹νᵢ);
+//! * input–output covariance (eq. 2.70): Cov[x, f_a] = S Σᵢ β_ai q_ai (S + Λ_a)⁻¹ νᵢ;
+//! * covariance (eqs. 2.53–2.55): E[f_a f_b] = β_aᵀ Q β_b with
+//!   Q_ij = k_a(xᵢ, m) k_b(xⱼ, m) |R|^{-½} exp(½ z_ijᵀ R⁻¹ S z_ij), R = S(Λ_a⁻¹ + Λ_b⁻¹) + I,
+//!   z_ij = Λ_a⁻¹νᵢ + Λ_b⁻¹νⱼ; for a = b the expected latent variance σ_a² − tr(K_a⁻¹ Q) is added.
+//!
+//! Following PILCO's code, the input–output covariance is returned premultiplied by S⁻¹ (the
+//! quantity the formulas give without inverting S), so chaining maps through a Gaussian needs no
+//! inverse: Cov[x, g(f(x))] ≈ S · C_f · C_g.
+
+use crate::error::{PilcoError, Result};
+use crate::gp::Gp;
+use crate::linalg::{cholesky, cholesky_logdet, cholesky_solve, dot, Lu, Mat};
+use crate::scalar::Scalar;
+
+/// The moment-matched Gaussian of y = f(x) for x ~ N(m, S).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GaussianMap<T> {
+    /// E[y] (length E).
+    pub mean: Vec<T>,
+    /// Cov[y] (E × E).
+    pub cov: Mat<T>,
+    /// C = S⁻¹ Cov[x, y] (D × E); see [`GaussianMap::cross_covariance`].
+    pub io: Mat<T>,
+}
+
+impl<T: Scalar> GaussianMap<T> {
+    /// The input–output covariance Cov[x, y] = S · C for the input covariance `s` the map was
+    /// computed at.
+    pub fn cross_covariance(&self, s: &Mat<T>) -> Mat<T> {
+        s.mul(&self.io)
+    }
+}
+
+/// The parts of a set of SE GPs that moment matching needs, over the scalar the caller
+/// differentiates in (policy parameters are duals, dynamics-model parameters constants).
+pub(crate) struct SeGpParts<'a, T> {
+    /// Training inputs (N × D).
+    pub inputs: &'a Mat<T>,
+    /// β, one row per output (E × N).
+    pub beta: &'a Mat<T>,
+    /// 1/ℓ_{a,d}, one row per output (E × D).
+    pub inv_lengthscales: &'a Mat<T>,
+    /// σ_a² per output.
+    pub signal_variance: &'a [T],
+    /// (K_a + σ_ε²I)⁻¹ per output for the full predictive distribution; `None` for the mean
+    /// function only (a deterministic map such as the RBF policy).
+    pub inv_k: Option<&'a [Mat<f64>]>,
+}
+
+/// Errors unless `m` has length `dim` and `s` is `dim × dim` and finite.
+pub(crate) fn check_gaussian<T: Scalar>(what: &str, m: &[T], s: &Mat<T>, dim: usize) -> Result<()> {
+    if m.len() != dim {
+        return Err(PilcoError::dim(format!("{what} mean"), dim, m.len()));
+    }
+    s.check_shape(&format!("{what} covariance"), dim, dim)?;
+    if m.iter().chain(s.as_slice()).any(|v| !v.re().is_finite()) {
+        return Err(PilcoError::invalid(
+            format!("{what} mean or covariance"),
+            "not finite",
+        ));
+    }
+    Ok(())
+}
+
+/// Moment matching of N(m, S) through the SE GPs in `gp` (equations in the module doc).
+pub(crate) fn moment_match_se<T: Scalar>(
+    gp: &SeGpParts<'_, T>,
+    m: &[T],
+    s: &Mat<T>,
+) -> Result<GaussianMap<T>> {
+    let (n, d, e) = (gp.inputs.rows(), gp.inputs.cols(), gp.beta.rows());
+    // νᵢ = xᵢ − m.
+    let mut nu = gp.inputs.clone();
+    for i in 0..n {
+        for q in 0..d {
+            nu[(i, q)] -= m[q];
+        }
+    }
+    let mut mean = vec![T::zero(); e];
+    let mut io = Mat::zeros(d, e);
+    // log k_a(xᵢ, m) = log σ_a² − ½ νᵢᵀΛ_a⁻¹νᵢ, reused by the covariance.
+    let mut log_k = Mat::zeros(e, n);
+    for a in 0..e {
+        let il = gp.inv_lengthscales.row(a);
+        // B = Λ^{-½} S Λ^{-½} + I is SPD, and (S + Λ)⁻¹ = Λ^{-½} B⁻¹ Λ^{-½}.
+        let mut b: Mat<T> = Mat::identity(d);
+        for p in 0..d {
+            for q in 0..d {
+                b[(p, q)] += il[p] * s[(p, q)] * il[q];
+            }
+        }
+        let lb_chol = cholesky(&b, "moment matching B = Λ^-½ S Λ^-½ + I")?;
+        let mut scaled = Mat::zeros(d, n);
+        for i in 0..n {
+            for q in 0..d {
+                scaled[(q, i)] = nu[(i, q)] * il[q];
+            }
+        }
+        let t = cholesky_solve(&lb_chol, &scaled);
+        let c = gp.signal_variance[a] * (cholesky_logdet(&lb_chol) * -0.5).exp();
+        for i in 0..n {
+            let mut quad = T::zero();
+            let mut sq = T::zero();
+            for q in 0..d {
+                quad += scaled[(q, i)] * t[(q, i)];
+                sq += scaled[(q, i)] * scaled[(q, i)];
+            }
+            log_k[(a, i)] = gp.signal_variance[a].ln() - sq * 0.5;
+            let lb = (quad * -0.5).exp() * gp.beta[(a, i)] * c;
+            mean[a] += lb;
+            for q in 0..d {
+                io[(q, a)] += lb * t[(q, i)] * il[q];
+            }
+        }
+    }
+    let mut cov = Mat::zeros(e, e);
+    for a in 0..e {
+        for b in a..e {
+            let (ila, ilb) = (gp.inv_lengthscales.row(a), gp.inv_lengthscales.row(b));
+            let mut r: Mat<T> = Mat::identity(d);
+            for p in 0..d {
+                for q in 0..d {
+                    r[(p, q)] += s[(p, q)] * (ila[q] * ila[q] + ilb[q] * ilb[q]);
+                }
+            }
+            let r_lu: Lu<T> = Lu::new(&r, "moment matching R = S(Λa⁻¹+Λb⁻¹) + I")?;
+            let det_r = r_lu.det();
+            if !(det_r.re() > 0.0) {
+                return Err(PilcoError::invalid("moment matching det R", "not positive"));
+            }
+            let half_q = r_lu.solve(s);
+            // zᵀ(R⁻¹S/2)z with z = xa + xb, xa = Λa⁻¹νᵢ, xb = Λb⁻¹νⱼ, split into three parts.
+            let za: Vec<Vec<T>> = (0..n)
+                .map(|i| (0..d).map(|q| nu[(i, q)] * ila[q] * ila[q]).collect())
+                .collect();
+            let zb: Vec<Vec<T>> = (0..n)
+                .map(|j| (0..d).map(|q| nu[(j, q)] * ilb[q] * ilb[q]).collect())
+                .collect();
+            let qa: Vec<Vec<T>> = za.iter().map(|z| half_times(&half_q, z)).collect();
+            let sa: Vec<T> = (0..n)
+                .map(|i| dot(&qa[i], &za[i]) + log_k[(a, i)])
+                .collect();
+            let sb: Vec<T> = (0..n)
+                .map(|j| dot(&half_times(&half_q, &zb[j]), &zb[j]) + log_k[(b, j)])
+                .collect();
+            let inv_sqrt_det = T::one() / det_r.sqrt();
+            let mut beta_q_beta = T::zero();
+            let mut trace_inv_k_q = T::zero();
+            let inv_k = gp.inv_k.filter(|_| a == b).map(|ks| &ks[a]);
+            for i in 0..n {
+                let mut row = T::zero();
+                for j in 0..n {
+                    let qij = (sa[i] + sb[j] + dot(&qa[i], &zb[j]) * 2.0).exp();
+                    row += qij * gp.beta[(b, j)];
+                    if let Some(ik) = inv_k {
+                        trace_inv_k_q += qij * ik[(j, i)];
+                    }
+                }
+                beta_q_beta += row * gp.beta[(a, i)];
+            }
+            let mut v = (beta_q_beta - trace_inv_k_q) * inv_sqrt_det - mean[a] * mean[b];
+            if inv_k.is_some() {
+                v += gp.signal_variance[a];
+            }
+            cov[(a, b)] = v;
+            cov[(b, a)] = v;
+        }
+    }
+    Ok(GaussianMap { mean, cov, io })
+}
+
+/// (R⁻¹S/2) z for the precomputed R⁻¹S.
+fn half_times<T: Scalar>(r_inv_s: &Mat<T>, z: &[T]) -> Vec<T> {
+    r_inv_s.mul_vec(z).into_iter().map(|v| v * 0.5).collect()
+}
+
+impl Gp {
+    /// Moment matches x ~ N(m, S) through the GP's full predictive distribution (latent f, no
+    /// observation noise): the mean, covariance and S⁻¹-premultiplied input–output covariance of
+    /// f(x). Generic over [`Scalar`] so the policy gradient can differentiate through it.
+    pub fn moment_match<T: Scalar>(&self, m: &[T], s: &Mat<T>) -> Result<GaussianMap<T>> {
+        check_gaussian("GP input", m, s, self.input_dim())?;
+        let inputs = self.inputs().lift::<T>();
+        let beta = self.beta.lift::<T>();
+        let hypers = self.hyperparameters();
+        let mut inv_ls = Mat::zeros(hypers.len(), self.input_dim());
+        for (a, h) in hypers.iter().enumerate() {
+            for (q, l) in h.log_lengthscales.iter().enumerate() {
+                inv_ls[(a, q)] = T::cst((-l).exp());
+            }
+        }
+        let signal: Vec<T> = hypers.iter().map(|h| T::cst(h.signal_variance())).collect();
+        let parts = SeGpParts {
+            inputs: &inputs,
+            beta: &beta,
+            inv_lengthscales: &inv_ls,
+            signal_variance: &signal,
+            inv_k: Some(&self.inv_k),
+        };
+        moment_match_se(&parts, m, s)
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,144 @@
+use crate::gp::{Gp, GpHyperparameters};
+use crate::linalg::Mat;
+use crate::testutil::{assert_within_se, chol, sample_gaussian, standard_normal, SampleMoments};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A 2-output GP on 3-D inputs with hand-set hyperparameters (different length-scales per output,
+/// so the cross-output terms with Λa ≠ Λb are exercised).
+fn test_gp() -> Gp {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let n = 30;
+    let mut x = Vec::new();
+    let mut y = Vec::new();
+    for _ in 0..n {
+        let p: Vec<f64> = (0..3).map(|_| 3.0 * rng.random::<f64>() - 1.5).collect();
+        y.push(p[0].sin() + 0.5 * p[1] * p[2] + 0.05 * standard_normal(&mut rng));
+        y.push((p[1] - p[0]).cos() + 0.05 * standard_normal(&mut rng));
+        x.extend(p);
+    }
+    let hyp = |ls: [f64; 3], sf: f64, sn: f64| GpHyperparameters {
+        log_lengthscales: ls.iter().map(|l: &f64| l.ln()).collect(),
+        log_signal_std: sf.ln(),
+        log_noise_std: sn.ln(),
+    };
+    Gp::new(
+        Mat::from_row_major(n, 3, x).unwrap(),
+        Mat::from_row_major(n, 2, y).unwrap(),
+        vec![
+            hyp([0.8, 1.2, 1.5], 1.0, 0.1),
+            hyp([1.0, 0.7, 3.0], 0.8, 0.2),
+        ],
+    )
+    .unwrap()
+}
+
+fn input_gaussian() -> (Vec<f64>, Mat<f64>) {
+    let m = vec![0.3, -0.2, 0.5];
+    let s = Mat::from_rows(&[
+        vec![0.20, 0.05, -0.03],
+        vec![0.05, 0.15, 0.02],
+        vec![-0.03, 0.02, 0.25],
+    ])
+    .unwrap();
+    (m, s)
+}
+
+/// Mean, covariance (latent-variance diagonal included) and input–output covariance of the GP's
+/// predictive distribution under a Gaussian input agree with 40k seeded Monte Carlo samples
+/// (x ~ N(m, S), then f ~ GP predictive at x) within 4 standard errors.
+#[test]
+fn gp_moment_matching_agrees_with_monte_carlo() {
+    let gp = test_gp();
+    let (m, s) = input_gaussian();
+    let mm = gp.moment_match(&m, &s).unwrap();
+    let cross = mm.cross_covariance(&s);
+    let l = chol(&s);
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    let samples: Vec<Vec<f64>> = (0..40_000)
+        .map(|_| {
+            let x = sample_gaussian(&mut rng, &m, &l);
+            let (mu, var) = gp.predict(&x).unwrap();
+            let mut z = x;
+            for (mu, v) in mu.iter().zip(var) {
+                z.push(mu + v.sqrt() * standard_normal(&mut rng));
+            }
+            z
+        })
+        .collect();
+    let mc = SampleMoments::new(&samples);
+    let mut worst: f64 = 0.0;
+    for a in 0..2 {
+        worst = worst.max(assert_within_se(
+            "mean",
+            mm.mean[a],
+            mc.mean[3 + a],
+            mc.mean_se[3 + a],
+            1e-9,
+        ));
+        for b in 0..2 {
+            let (i, j) = (3 + a, 3 + b);
+            worst = worst.max(assert_within_se(
+                "cov",
+                mm.cov[(a, b)],
+                mc.cov[(i, j)],
+                mc.cov_se[(i, j)],
+                1e-9,
+            ));
+        }
+        for q in 0..3 {
+            let i = 3 + a;
+            worst = worst.max(assert_within_se(
+                "cross",
+                cross[(q, a)],
+                mc.cov[(q, i)],
+                mc.cov_se[(q, i)],
+                1e-9,
+            ));
+        }
+    }
+    eprintln!(
+        "GP moment matching vs MC: mean {:?} vs {:?}; cov diag {:.4},{:.4} vs {:.4},{:.4}; worst |err|/se {worst:.2}",
+        mm.mean,
+        &mc.mean[3..],
+        mm.cov[(0, 0)],
+        mm.cov[(1, 1)],
+        mc.cov[(3, 3)],
+        mc.cov[(4, 4)]
+    );
+}
+
+/// As the input covariance shrinks to zero the moment-matched Gaussian tends to the GP's
+/// pointwise prediction (mean, latent variance) and the cross-covariance to zero.
+#[test]
+fn moment_matching_with_vanishing_input_variance_is_pointwise_prediction() {
+    let gp = test_gp();
+    let (m, _) = input_gaussian();
+    let s = Mat::diag(&[1e-12, 1e-12, 1e-12]);
+    let mm = gp.moment_match(&m, &s).unwrap();
+    let (mu, var) = gp.predict(&m).unwrap();
+    for a in 0..2 {
+        assert!(
+            (mm.mean[a] - mu[a]).abs() < 1e-9,
+            "{} vs {}",
+            mm.mean[a],
+            mu[a]
+        );
+        assert!(
+            (mm.cov[(a, a)] - var[a]).abs() < 1e-8,
+            "{} vs {}",
+            mm.cov[(a, a)],
+            var[a]
+        );
+    }
+    assert!(mm.cov[(0, 1)].abs() < 1e-8);
+}
+
+/// A mean or covariance of the wrong size is a dimension error.
+#[test]
+fn moment_matching_rejects_wrong_input_dimension() {
+    let gp = test_gp();
+    let s = Mat::identity(2);
+    assert!(gp.moment_match(&[0.0, 0.0], &s).is_err());
+    assert!(gp.moment_match(&[0.0, 0.0, 0.0], &s).is_err());
+}
