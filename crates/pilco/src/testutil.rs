@@ -2,15 +2,8 @@
 //! which the moment-matching formulas are checked.
 
 use crate::linalg::{cholesky, Mat};
-use rand::Rng;
+pub(crate) use crate::sampling::standard_normal;
 use rand_chacha::ChaCha8Rng;
-
-/// A standard normal draw (Box–Muller).
-pub(crate) fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-}
 
 /// Draws from N(m, S) given S's lower Cholesky factor.
 pub(crate) fn sample_gaussian(rng: &mut ChaCha8Rng, m: &[f64], chol: &Mat<f64>) -> Vec<f64> {
