@@ -78,6 +78,57 @@ pub struct GpFitConfig {
     pub restart_spread: f64,
     /// Optimiser settings for each restart.
     pub lbfgs: LbfgsConfig,
+    /// Soft bounds on the hyperparameters; `None` fits the plain marginal likelihood.
+    pub curb: Option<HyperparameterCurb>,
+}
+
+/// PILCO's soft hyperparameter bounds (the `hypCurb` penalty of the PILCO reference code): a
+/// steep penalty Σ_d ((log ℓ_d − log std(x_d)) / log r_ℓ)^p + ((log σ_f − log σ_ε) / log r_snr)^p
+/// added to the NLML. It keeps length-scales within a factor r_ℓ of the input spread and the
+/// signal-to-noise ratio below r_snr, which bounds the condition number of K + σ_ε²I: without it
+/// near-linear data drive ℓ → ∞ and σ_f/σ_ε → ∞, and moment matching's σ_f² − tr(K⁻¹Q) loses
+/// every significant digit to cancellation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HyperparameterCurb {
+    /// Largest ratio r_ℓ between a length-scale and its input's standard deviation (either way).
+    pub max_lengthscale_ratio: f64,
+    /// Largest signal-to-noise ratio r_snr = σ_f / σ_ε.
+    pub max_signal_to_noise: f64,
+    /// Penalty power p (even; large makes the bound a steep wall).
+    pub power: i32,
+}
+
+impl Default for HyperparameterCurb {
+    fn default() -> Self {
+        Self {
+            max_lengthscale_ratio: 100.0,
+            max_signal_to_noise: 500.0,
+            power: 30,
+        }
+    }
+}
+
+impl HyperparameterCurb {
+    /// The penalty and its gradient in the log-parameters, given the inputs' standard deviations.
+    fn penalty(&self, theta: &[f64], input_std: &[f64]) -> (f64, Vec<f64>) {
+        let d = input_std.len();
+        let p = self.power;
+        let mut grad = vec![0.0; theta.len()];
+        let mut value = 0.0;
+        let mut wall = |r: f64, scale: f64| -> f64 {
+            value += r.powi(p);
+            f64::from(p) * r.powi(p - 1) / scale
+        };
+        let ls_scale = self.max_lengthscale_ratio.ln();
+        for q in 0..d {
+            grad[q] = wall((theta[q] - input_std[q].ln()) / ls_scale, ls_scale);
+        }
+        let snr_scale = self.max_signal_to_noise.ln();
+        let g = wall((theta[d] - theta[d + 1]) / snr_scale, snr_scale);
+        grad[d] = g;
+        grad[d + 1] = -g;
+        (value, grad)
+    }
 }
 
 impl Default for GpFitConfig {
@@ -89,6 +140,7 @@ impl Default for GpFitConfig {
                 max_iters: 200,
                 ..LbfgsConfig::default()
             },
+            curb: Some(HyperparameterCurb::default()),
         }
     }
 }
@@ -254,7 +306,8 @@ impl Gp {
         })
     }
 
-    /// Fits the hyperparameters of every output by minimising its NLML with L-BFGS from
+    /// Fits the hyperparameters of every output by minimising its NLML (plus the curb penalty,
+    /// when configured) with L-BFGS from
     /// `config.restarts` initial points (seeded by `seed`), keeping the best of each.
     pub fn fit(
         inputs: Mat<f64>,
@@ -271,6 +324,9 @@ impl Gp {
         }
         let (n, d) = (inputs.rows(), inputs.cols());
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let input_std: Vec<f64> = (0..d)
+            .map(|q| column_std(&mut (0..n).map(|i| inputs[(i, q)])))
+            .collect();
         let mut hypers = Vec::with_capacity(targets.cols());
         for a in 0..targets.cols() {
             let y: Vec<f64> = (0..n).map(|i| targets[(i, a)]).collect();
@@ -284,11 +340,14 @@ impl Gp {
                     }
                 }
                 let objective = |v: &[f64]| {
-                    negative_log_marginal_likelihood(
-                        &inputs,
-                        &y,
-                        &GpHyperparameters::from_vec(v, d)?,
-                    )
+                    let hyp = GpHyperparameters::from_vec(v, d)?;
+                    let (mut f, mut g) = negative_log_marginal_likelihood(&inputs, &y, &hyp)?;
+                    if let Some(curb) = &config.curb {
+                        let (pf, pg) = curb.penalty(v, &input_std);
+                        f += pf;
+                        g.iter_mut().zip(pg).for_each(|(a, b)| *a += b);
+                    }
+                    Ok((f, g))
                 };
                 // A restart whose initial point is numerically infeasible is skipped, not fatal.
                 let Ok(min) = minimize_lbfgs(objective, &x0, &config.lbfgs) else {
@@ -400,18 +459,20 @@ fn validate_data(inputs: &Mat<f64>, targets: &Mat<f64>) -> Result<()> {
     Ok(())
 }
 
+/// Population standard deviation, floored so a constant column still gives a usable scale.
+fn column_std(values: &mut dyn Iterator<Item = f64>) -> f64 {
+    let v: Vec<f64> = values.collect();
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / v.len() as f64;
+    var.sqrt().max(1e-3)
+}
+
 /// Data-derived initial point: ℓ_d = input std, σ_f = target std, σ_ε = σ_f / 10.
 fn default_hyperparameters(inputs: &Mat<f64>, y: &[f64]) -> GpHyperparameters {
-    let std = |vals: &mut dyn Iterator<Item = f64>| {
-        let v: Vec<f64> = vals.collect();
-        let m = v.iter().sum::<f64>() / v.len() as f64;
-        let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / v.len() as f64;
-        var.sqrt().max(1e-3)
-    };
     let log_lengthscales = (0..inputs.cols())
-        .map(|q| std(&mut (0..inputs.rows()).map(|i| inputs[(i, q)])).ln())
+        .map(|q| column_std(&mut (0..inputs.rows()).map(|i| inputs[(i, q)])).ln())
         .collect();
-    let sf = std(&mut y.iter().copied());
+    let sf = column_std(&mut y.iter().copied());
     GpHyperparameters {
         log_lengthscales,
         log_signal_std: sf.ln(),

@@ -194,7 +194,7 @@ impl<const N: usize> Div for Dual<N> {
     type Output = Self;
     fn div(self, rhs: Self) -> Self {
         let inv = 1.0 / rhs.re;
-        let re = self.re * inv;
+        let re = self.re / rhs.re;
         let mut eps = self.eps;
         for (a, b) in eps.iter_mut().zip(rhs.eps) {
             *a = (*a - re * b) * inv;

@@ -1,0 +1,195 @@
+use super::*;
+use crate::controller::{LinearController, RbfController};
+use crate::gp::GpFitConfig;
+use crate::testutil::standard_normal;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// The toy plant x' = A x + B ũ: a position driven by a velocity driven by the action, plus a
+/// decaying third state the action also excites.
+fn plant(x: &[f64], u: f64) -> Vec<f64> {
+    vec![
+        x[0] + 0.3 * x[1],
+        0.9 * x[1] + 0.5 * u,
+        0.8 * x[2] + 0.2 * u,
+    ]
+}
+
+/// A GP dynamics model fitted to 80 seeded transitions of the toy plant.
+fn fitted_dynamics() -> Gp {
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let n = 80;
+    let (mut inputs, mut targets) = (Vec::new(), Vec::new());
+    for _ in 0..n {
+        let x = [
+            2.0 * rng.random::<f64>() - 0.5,
+            3.0 * rng.random::<f64>() - 1.5,
+            2.0 * rng.random::<f64>() - 1.0,
+        ];
+        let u = 4.0 * rng.random::<f64>() - 2.0;
+        let next = plant(&x, u);
+        inputs.extend([x[0], x[1], x[2], u]);
+        for q in 0..3 {
+            targets.push(next[q] - x[q] + 0.01 * standard_normal(&mut rng));
+        }
+    }
+    let config = GpFitConfig {
+        restarts: 2,
+        ..GpFitConfig::default()
+    };
+    let inputs = Mat::from_row_major(n, 4, inputs).unwrap();
+    Gp::fit(
+        inputs,
+        Mat::from_row_major(n, 3, targets).unwrap(),
+        &config,
+        2,
+    )
+    .unwrap()
+}
+
+fn objective<'a>(
+    gp: &'a Gp,
+    sat: &'a SineSaturation,
+    cost: &'a SaturatingCost,
+) -> PolicyObjective<'a> {
+    PolicyObjective {
+        dynamics: gp,
+        saturation: Some(sat),
+        cost,
+        initial: StateBelief {
+            mean: vec![0.0; 3],
+            cov: Mat::diag(&[0.01, 0.01, 0.01]),
+        },
+        horizon: 10,
+    }
+}
+
+fn rbf_policy() -> RbfController {
+    RbfController::random(1, 5, &[0.5, 0.0, 0.0], &[0.5, 0.5, 0.5], 3).unwrap()
+}
+
+/// Runs the true plant from the initial mean with the saturated policy; the summed true cost.
+fn true_cost(policy: &impl Controller, sat: &SineSaturation, cost: &SaturatingCost) -> f64 {
+    let mut x = vec![0.0; 3];
+    let mut total = 0.0;
+    for _ in 0..10 {
+        let u = sat.apply(&policy.act(&x).unwrap()).unwrap();
+        x = plant(&x, u[0]);
+        total += cost.cost(&x).unwrap();
+    }
+    total
+}
+
+/// The forward-mode gradient of the 10-step expected cost with respect to all 23 RBF policy
+/// parameters (centres, targets, length-scales) agrees with central finite differences.
+#[test]
+fn policy_gradient_matches_central_finite_differences() {
+    let gp = fitted_dynamics();
+    let sat = SineSaturation::new(vec![2.0]).unwrap();
+    let cost = SaturatingCost::with_widths(vec![1.0, 0.0, 0.0], &[0.4, 1.0, 1.0]).unwrap();
+    let obj = objective(&gp, &sat, &cost);
+    let mut policy = rbf_policy();
+    // Non-trivial targets so the policy acts and every parameter matters.
+    let mut p = policy.params();
+    for (k, v) in p.iter_mut().enumerate().skip(15).take(5) {
+        *v = 0.8 * ((k as f64) * 1.3).sin();
+    }
+    policy.set_params(&p).unwrap();
+    let (value, grad) = obj.total_cost_and_gradient(&policy, &p).unwrap();
+    let plain = obj.total_cost_with(&policy, &p).unwrap();
+    assert!(
+        (value - plain).abs() < 1e-12,
+        "dual value {value} vs f64 value {plain}"
+    );
+    // h = 1e-4 balances truncation (O(h²)) against rounding noise (O(ε/h)) in the
+    // finite differences; the error measured at h = 1e-3, 1e-4, 1e-5 was 5e-5, 1.3e-6, 1.1e-5.
+    let h = 1e-4;
+    let fd: Vec<f64> = (0..p.len())
+        .map(|k| {
+            let (mut up, mut dn) = (p.clone(), p.clone());
+            up[k] += h;
+            dn[k] -= h;
+            (obj.total_cost_with(&policy, &up).unwrap()
+                - obj.total_cost_with(&policy, &dn).unwrap())
+                / (2.0 * h)
+        })
+        .collect();
+    let norm2: f64 = fd.iter().map(|v| v * v).sum();
+    let diff2: f64 = grad.iter().zip(&fd).map(|(g, f)| (g - f).powi(2)).sum();
+    for (k, (g, f)) in grad.iter().zip(&fd).enumerate() {
+        // Each component to within 1e-5 of the gradient's norm (the finite differences' noise).
+        assert!(
+            (g - f).abs() < 1e-5 * norm2.sqrt(),
+            "parameter {k}: forward mode {g} vs finite difference {f}"
+        );
+    }
+    let rel = (diff2 / norm2).sqrt();
+    eprintln!(
+        "policy gradient: J = {value:.5}, |dJ/dθ| = {:.4}, relative error vs FD {rel:.2e}",
+        norm2.sqrt()
+    );
+    assert!(rel < 1e-5);
+    assert!(norm2.sqrt() > 1e-3, "gradient suspiciously small");
+}
+
+/// A few L-BFGS steps on the RBF policy lower the predicted expected cost of reaching the target,
+/// and the optimised policy also does better on the true plant.
+#[test]
+fn policy_optimisation_lowers_expected_and_true_cost() {
+    let gp = fitted_dynamics();
+    let sat = SineSaturation::new(vec![2.0]).unwrap();
+    let cost = SaturatingCost::with_widths(vec![1.0, 0.0, 0.0], &[0.4, 1.0, 1.0]).unwrap();
+    let obj = objective(&gp, &sat, &cost);
+    let mut policy = rbf_policy();
+    let before = obj.total_cost_with(&policy, &policy.params()).unwrap();
+    let true_before = true_cost(&policy, &sat, &cost);
+    let config = LbfgsConfig {
+        max_iters: 15,
+        ..LbfgsConfig::default()
+    };
+    let min = obj.optimize_controller(&mut policy, &config).unwrap();
+    let after = obj.total_cost_with(&policy, &policy.params()).unwrap();
+    let true_after = true_cost(&policy, &sat, &cost);
+    eprintln!(
+        "policy optimisation ({} iters): expected cost {before:.4} -> {after:.4}, true cost {true_before:.4} -> {true_after:.4}",
+        min.iters
+    );
+    assert!((after - min.value).abs() < 1e-12);
+    assert!(after < 0.7 * before, "expected cost {before} -> {after}");
+    assert!(
+        true_after < 0.7 * true_before,
+        "true cost {true_before} -> {true_after}"
+    );
+    let final_belief = obj.predict_trajectory(&policy).unwrap().pop().unwrap();
+    assert!(
+        (final_belief.mean[0] - 1.0).abs() < 0.3,
+        "final position {}",
+        final_belief.mean[0]
+    );
+}
+
+/// Mismatched state or action dimensions between model, policy, saturation and cost are errors.
+#[test]
+fn objective_rejects_mismatched_dimensions() {
+    let gp = fitted_dynamics();
+    let sat = SineSaturation::new(vec![2.0]).unwrap();
+    let cost = SaturatingCost::with_widths(vec![1.0, 0.0, 0.0], &[0.4, 1.0, 1.0]).unwrap();
+    let obj = objective(&gp, &sat, &cost);
+    let two_actions = LinearController::new(&Mat::zeros(2, 3), &[0.0, 0.0]).unwrap();
+    assert!(matches!(
+        obj.validate(&two_actions),
+        Err(PilcoError::Dimension {
+            expected: 5,
+            found: 4,
+            ..
+        })
+    ));
+    let policy = rbf_policy();
+    assert!(obj.total_cost_and_gradient(&policy, &[0.0; 3]).is_err());
+    let wide_sat = SineSaturation::new(vec![1.0, 1.0]).unwrap();
+    let bad = PolicyObjective {
+        saturation: Some(&wide_sat),
+        ..obj.clone()
+    };
+    assert!(bad.validate(&policy).is_err());
+}
