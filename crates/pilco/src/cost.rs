@@ -48,7 +48,7 @@ impl SaturatingCost {
                 widths.len(),
             ));
         }
-        if widths.iter().any(|w| !(*w > 0.0)) {
+        if widths.iter().any(|w| w.is_nan() || *w <= 0.0) {
             return Err(PilcoError::invalid("cost widths", "must be positive"));
         }
         let w: Vec<f64> = widths.iter().map(|w| 1.0 / (w * w)).collect();
@@ -101,7 +101,7 @@ impl SaturatingCost {
         }
         let lu = Lu::new(&a, "cost matrix I + kSW")?;
         let det = lu.det();
-        if !(det.re() > 0.0) {
+        if det.re().is_nan() || det.re() <= 0.0 {
             return Err(PilcoError::invalid(
                 "cost determinant |I + kSW|",
                 "not positive",

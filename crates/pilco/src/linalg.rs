@@ -227,7 +227,8 @@ pub(crate) fn cholesky<T: Scalar>(a: &Mat<T>, what: &str) -> Result<Mat<T>> {
         for k in 0..j {
             d -= l[(j, k)] * l[(j, k)];
         }
-        if !(d.re() > 0.0) {
+        // NaN counts as failure too, so a poisoned matrix never factorises.
+        if d.re().is_nan() || d.re() <= 0.0 {
             return Err(PilcoError::NotPositiveDefinite {
                 what: what.to_string(),
                 pivot: j,

@@ -133,7 +133,7 @@ pub(crate) fn moment_match_se<T: Scalar>(
             }
             let r_lu: Lu<T> = Lu::new(&r, "moment matching R = S(Λa⁻¹+Λb⁻¹) + I")?;
             let det_r = r_lu.det();
-            if !(det_r.re() > 0.0) {
+            if det_r.re().is_nan() || det_r.re() <= 0.0 {
                 return Err(PilcoError::invalid("moment matching det R", "not positive"));
             }
             let half_q = r_lu.solve(s);

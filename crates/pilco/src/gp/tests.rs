@@ -111,3 +111,62 @@ fn wrong_dimensions_are_reported() {
     ));
     assert!(GpHyperparameters::from_vec(&[0.0; 3], 2).is_err());
 }
+
+/// The curb penalty's gradient agrees with finite differences, and on almost noise-free linear
+/// data (which without it drives σ_f/σ_ε and ℓ without bound) it keeps the fit near its (soft)
+/// bounds.
+#[test]
+fn hyperparameter_curb_has_correct_gradient_and_bounds_the_fit() {
+    let curb = HyperparameterCurb::default();
+    let std = [0.7, 1.3];
+    let theta = [4.0, -4.5, 6.0, -0.3];
+    let (_, grad) = curb.penalty(&theta, &std);
+    for q in 0..theta.len() {
+        let (mut up, mut dn) = (theta, theta);
+        up[q] += 1e-6;
+        dn[q] -= 1e-6;
+        let numeric = (curb.penalty(&up, &std).0 - curb.penalty(&dn, &std).0) / 2e-6;
+        assert!(
+            (grad[q] - numeric).abs() < 1e-5 * numeric.abs().max(1.0),
+            "{q}: {} vs {numeric}",
+            grad[q]
+        );
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let n = 40;
+    let x: Vec<f64> = (0..2 * n)
+        .map(|_| 2.0 * rng.random::<f64>() - 1.0)
+        .collect();
+    let y: Vec<f64> = (0..n)
+        .map(|i| 0.5 * x[2 * i] + 1e-4 * standard_normal(&mut rng))
+        .collect();
+    let (x, y) = (
+        Mat::from_row_major(n, 2, x).unwrap(),
+        Mat::from_row_major(n, 1, y).unwrap(),
+    );
+    let fit = |curb| {
+        let config = GpFitConfig {
+            restarts: 1,
+            curb,
+            ..GpFitConfig::default()
+        };
+        let gp = Gp::fit(x.clone(), y.clone(), &config, 0).unwrap();
+        let h = gp.hyperparameters()[0].clone();
+        ((h.log_signal_std - h.log_noise_std).exp(), h.lengthscales())
+    };
+    let (snr_curbed, ls_curbed) = fit(Some(curb.clone()));
+    let (snr_free, ls_free) = fit(None);
+    eprintln!("signal/noise: curbed {snr_curbed:.0} (ls {ls_curbed:?}), free {snr_free:.0} (ls {ls_free:?})");
+    assert!(
+        snr_curbed < 2.0 * curb.max_signal_to_noise,
+        "curbed SNR {snr_curbed}"
+    );
+    assert!(
+        ls_curbed.iter().all(|l| *l < 2.0 * 100.0 * 0.6),
+        "curbed length-scales {ls_curbed:?}"
+    );
+    assert!(
+        snr_free > 100.0 * snr_curbed,
+        "the curb should bind on this data: free SNR {snr_free}"
+    );
+}
