@@ -64,7 +64,7 @@ fn check_params<T: Scalar>(params: &[T], expected: usize) -> Result<()> {
     Ok(())
 }
 
-/// The linear policy u = W x + b (thesis §3.5.1): E[u] = W m + b, Cov[u] = W S Wᵀ, C = Wᵀ.
+/// The linear policy u = W x + b (thesis §3.5.1): E\[u\] = W m + b, Cov\[u\] = W S Wᵀ, C = Wᵀ.
 /// Parameters: W row-major (U × D), then b (U).
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinearController {

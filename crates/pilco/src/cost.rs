@@ -1,8 +1,8 @@
 //! PILCO's saturating cost c(x) = 1 − exp(−½ (x − t)ᵀ W (x − t)) (PILCO paper §2.3 eq. 25;
 //! thesis §3.4 eqs. 3.43–3.46) and its exact mean and variance under x ~ N(m, S). With μ = m − t:
-//! * E[c] = 1 − |I + SW|^{-½} exp(−½ μᵀ W(I + SW)⁻¹ μ);
+//! * E\[c\] = 1 − |I + SW|^{-½} exp(−½ μᵀ W(I + SW)⁻¹ μ);
 //! * E[exp(−(x−t)ᵀW(x−t))] = |I + 2SW|^{-½} exp(−μᵀ W(I + 2SW)⁻¹ μ), so
-//!   Var[c] = |I + 2SW|^{-½} exp(−μᵀ W(I + 2SW)⁻¹ μ) − (1 − E[c])².
+//!   Var\[c\] = |I + 2SW|^{-½} exp(−μᵀ W(I + 2SW)⁻¹ μ) − (1 − E\[c\])².
 //!
 //! Being bounded, the cost lets an uncertain prediction look *worse* than a confident one near
 //! the target and *better* far away, which gives PILCO its natural exploration (paper §2.3).

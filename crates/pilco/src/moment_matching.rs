@@ -23,9 +23,9 @@ use crate::scalar::Scalar;
 /// The moment-matched Gaussian of y = f(x) for x ~ N(m, S).
 #[derive(Clone, Debug, PartialEq)]
 pub struct GaussianMap<T> {
-    /// E[y] (length E).
+    /// E\[y\] (length E).
     pub mean: Vec<T>,
-    /// Cov[y] (E × E).
+    /// Cov\[y\] (E × E).
     pub cov: Mat<T>,
     /// C = S⁻¹ Cov[x, y] (D × E); see [`GaussianMap::cross_covariance`].
     pub io: Mat<T>,

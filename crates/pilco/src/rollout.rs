@@ -7,7 +7,7 @@
 //! C_xu = S⁻¹Cov[x, u]; the saturation gives ũ's moments and C_uũ, so Cov[x, ũ] = S C_xu C_uũ;
 //! the joint z = (x, ũ) is taken Gaussian, the GP moment match gives Δ's moments and
 //! Cov[z, Δ] = Σ_z C_zΔ, and x' = x + Δ has
-//! m' = m + E[Δ], S' = S + Cov[Δ] + Cov[x, Δ] + Cov[x, Δ]ᵀ.
+//! m' = m + E\[Δ\], S' = S + Cov\[Δ\] + Cov\[x, Δ\] + Cov\[x, Δ\]ᵀ.
 //!
 //! Gradient method: forward-mode automatic differentiation. Every formula on the path (policy,
 //! saturation, GP moment matching, cost) is written once, generic over [`Scalar`], and evaluated
