@@ -212,7 +212,7 @@ pub fn negative_log_marginal_likelihood(
 }
 
 /// K_f with entries σ_f² exp(−½ Σ_q (x_iq − x_jq)² / ℓ_q²) (no noise).
-fn se_kernel_matrix(inputs: &Mat<f64>, inv_sq_ls: &[f64], signal_var: f64) -> Mat<f64> {
+pub(crate) fn se_kernel_matrix(inputs: &Mat<f64>, inv_sq_ls: &[f64], signal_var: f64) -> Mat<f64> {
     let n = inputs.rows();
     let mut k = Mat::zeros(n, n);
     for i in 0..n {
@@ -226,7 +226,7 @@ fn se_kernel_matrix(inputs: &Mat<f64>, inv_sq_ls: &[f64], signal_var: f64) -> Ma
 }
 
 /// Σ_q (a_q − b_q)² w_q.
-fn sq_dist(a: &[f64], b: &[f64], w: &[f64]) -> f64 {
+pub(crate) fn sq_dist(a: &[f64], b: &[f64], w: &[f64]) -> f64 {
     a.iter()
         .zip(b)
         .zip(w)
@@ -432,7 +432,7 @@ impl Gp {
 }
 
 /// Errors unless inputs and targets are non-empty, finite and have the same number of rows.
-fn validate_data(inputs: &Mat<f64>, targets: &Mat<f64>) -> Result<()> {
+pub(crate) fn validate_data(inputs: &Mat<f64>, targets: &Mat<f64>) -> Result<()> {
     if inputs.rows() == 0 {
         return Err(PilcoError::Empty {
             what: "GP training inputs".into(),

@@ -10,6 +10,7 @@
 //! |---|---|---|
 //! | [`gp`] | SE-ARD GP regression, one GP per output on shared inputs (P §2.1, T §2.1–2.2); NLML and its analytic gradient (GPML eqs. 5.8–5.9); L-BFGS fitting with seeded restarts and PILCO's hyperparameter curb | a short length-scale for a relevant input and a long one for an irrelevant one; NLML and curb gradients vs finite differences; the curb bounds SNR and length-scales |
 //! | [`moment_matching`] | exact mean, covariance and input–output covariance of a GP under a Gaussian input (P eqs. 14–23, T §2.3.2–2.3.3) | mean, covariance and cross-covariance vs 40k Monte Carlo samples within 4 standard errors; S → 0 reduces to the pointwise prediction |
+//! | [`sparse_gp`] | FITC sparse GP with M inducing inputs (Snelson & Ghahramani 2006; Quiñonero-Candela & Rasmussen 2005), in the exact GP's predictor form so the same moment matching applies; [`DynamicsModel`] abstracts over both | FITC with all inputs inducing equals the exact GP; moment matching vs Monte Carlo; a fitted FITC predicts the true function; a rollout with FITC dynamics matches the exact one |
 //! | [`controller`] | linear policy u = Wx + b (T §3.5.1) and RBF policy, a deterministic GP mean (T §3.5.2), moment matched | each vs 40k Monte Carlo samples |
 //! | [`saturation`] | sine squashing u_max·sin(u), moment matched (P §2.2, T §3.5.3, App. A.1) | vs 50k Monte Carlo samples |
 //! | [`cost`] | saturating cost 1 − exp(−½(x−t)ᵀW(x−t)), its exact mean and variance (P eq. 25, T §3.4) | vs 50k Monte Carlo samples; S = 0 gives the pointwise cost |
@@ -35,6 +36,7 @@ pub mod rollout;
 mod sampling;
 pub mod saturation;
 pub mod scalar;
+pub mod sparse_gp;
 #[cfg(test)]
 mod testutil;
 
@@ -45,8 +47,9 @@ pub use gp::{
     negative_log_marginal_likelihood, Gp, GpFitConfig, GpHyperparameters, HyperparameterCurb,
 };
 pub use linalg::Mat;
-pub use moment_matching::GaussianMap;
+pub use moment_matching::{DynamicsModel, GaussianMap};
 pub use optim::{minimize_lbfgs, LbfgsConfig, Minimum};
 pub use rollout::{PolicyObjective, StateBelief, GRADIENT_LANES};
 pub use saturation::SineSaturation;
 pub use scalar::{Dual, Scalar};
+pub use sparse_gp::{SparseGp, SparseGpFitConfig, INDUCING_JITTER};

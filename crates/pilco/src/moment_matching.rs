@@ -16,7 +16,7 @@
 //! inverse: Cov[x, g(f(x))] ≈ S · C_f · C_g.
 
 use crate::error::{PilcoError, Result};
-use crate::gp::Gp;
+use crate::gp::{Gp, GpHyperparameters};
 use crate::linalg::{cholesky, cholesky_logdet, cholesky_solve, dot, Lu, Mat};
 use crate::scalar::Scalar;
 
@@ -182,30 +182,78 @@ fn half_times<T: Scalar>(r_inv_s: &Mat<T>, z: &[T]) -> Vec<T> {
     r_inv_s.mul_vec(z).into_iter().map(|v| v * 0.5).collect()
 }
 
+/// Moment matching through a GP-form predictor μ(x) = k(x)ᵀβ, σ²(x) = σ_f² − k(x)ᵀ A k(x) over
+/// `basis` points (training inputs for the exact GP with A = K⁻¹; inducing inputs for FITC with
+/// A = K_mm⁻¹ − Σ): the same formulas cover both.
+pub(crate) fn moment_match_predictor<T: Scalar>(
+    basis: &Mat<f64>,
+    beta: &Mat<f64>,
+    inv_k: &[Mat<f64>],
+    hypers: &[GpHyperparameters],
+    m: &[T],
+    s: &Mat<T>,
+) -> Result<GaussianMap<T>> {
+    check_gaussian("GP input", m, s, basis.cols())?;
+    let inputs = basis.lift::<T>();
+    let beta = beta.lift::<T>();
+    let mut inv_ls = Mat::zeros(hypers.len(), basis.cols());
+    for (a, h) in hypers.iter().enumerate() {
+        for (q, l) in h.log_lengthscales.iter().enumerate() {
+            inv_ls[(a, q)] = T::cst((-l).exp());
+        }
+    }
+    let signal: Vec<T> = hypers.iter().map(|h| T::cst(h.signal_variance())).collect();
+    let parts = SeGpParts {
+        inputs: &inputs,
+        beta: &beta,
+        inv_lengthscales: &inv_ls,
+        signal_variance: &signal,
+        inv_k: Some(inv_k),
+    };
+    moment_match_se(&parts, m, s)
+}
+
+/// A probabilistic dynamics model PILCO can propagate a Gaussian state–action through: the exact
+/// [`Gp`] or the sparse [`crate::sparse_gp::SparseGp`].
+pub trait DynamicsModel {
+    /// Input dimension (state + action).
+    fn input_dim(&self) -> usize;
+    /// Output dimension (state).
+    fn output_dim(&self) -> usize;
+    /// Latent predictive mean and variance at a known input.
+    fn predict(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<f64>)>;
+    /// Moment matching of N(m, S) through the model's predictive distribution.
+    fn moment_match<T: Scalar>(&self, m: &[T], s: &Mat<T>) -> Result<GaussianMap<T>>;
+}
+
 impl Gp {
     /// Moment matches x ~ N(m, S) through the GP's full predictive distribution (latent f, no
     /// observation noise): the mean, covariance and S⁻¹-premultiplied input–output covariance of
     /// f(x). Generic over [`Scalar`] so the policy gradient can differentiate through it.
     pub fn moment_match<T: Scalar>(&self, m: &[T], s: &Mat<T>) -> Result<GaussianMap<T>> {
-        check_gaussian("GP input", m, s, self.input_dim())?;
-        let inputs = self.inputs().lift::<T>();
-        let beta = self.beta.lift::<T>();
-        let hypers = self.hyperparameters();
-        let mut inv_ls = Mat::zeros(hypers.len(), self.input_dim());
-        for (a, h) in hypers.iter().enumerate() {
-            for (q, l) in h.log_lengthscales.iter().enumerate() {
-                inv_ls[(a, q)] = T::cst((-l).exp());
-            }
-        }
-        let signal: Vec<T> = hypers.iter().map(|h| T::cst(h.signal_variance())).collect();
-        let parts = SeGpParts {
-            inputs: &inputs,
-            beta: &beta,
-            inv_lengthscales: &inv_ls,
-            signal_variance: &signal,
-            inv_k: Some(&self.inv_k),
-        };
-        moment_match_se(&parts, m, s)
+        moment_match_predictor(
+            self.inputs(),
+            &self.beta,
+            &self.inv_k,
+            self.hyperparameters(),
+            m,
+            s,
+        )
+    }
+}
+
+impl DynamicsModel for Gp {
+    fn input_dim(&self) -> usize {
+        Gp::input_dim(self)
+    }
+    fn output_dim(&self) -> usize {
+        Gp::output_dim(self)
+    }
+    fn predict(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
+        Gp::predict(self, x)
+    }
+    fn moment_match<T: Scalar>(&self, m: &[T], s: &Mat<T>) -> Result<GaussianMap<T>> {
+        Gp::moment_match(self, m, s)
     }
 }
 

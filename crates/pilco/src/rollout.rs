@@ -23,7 +23,7 @@ use crate::cost::SaturatingCost;
 use crate::error::{PilcoError, Result};
 use crate::gp::Gp;
 use crate::linalg::Mat;
-use crate::moment_matching::check_gaussian;
+use crate::moment_matching::{check_gaussian, DynamicsModel};
 use crate::optim::{minimize_lbfgs, LbfgsConfig, Minimum};
 use crate::saturation::SineSaturation;
 use crate::scalar::{Dual, Scalar};
@@ -43,9 +43,9 @@ pub struct StateBelief<T> {
 /// Everything fixed while the policy is optimised: the learned dynamics, the optional action
 /// saturation, the cost, the initial-state distribution and the horizon.
 #[derive(Clone, Debug)]
-pub struct PolicyObjective<'a> {
+pub struct PolicyObjective<'a, M: DynamicsModel = Gp> {
     /// GP model of Δx = x_{t+1} − x_t from inputs (x_t, ũ_t): D + U inputs, D outputs.
-    pub dynamics: &'a Gp,
+    pub dynamics: &'a M,
     /// Squashing of the policy output into the action bounds; `None` applies the raw output.
     pub saturation: Option<&'a SineSaturation>,
     /// The per-step cost.
@@ -56,7 +56,7 @@ pub struct PolicyObjective<'a> {
     pub horizon: usize,
 }
 
-impl PolicyObjective<'_> {
+impl<M: DynamicsModel> PolicyObjective<'_, M> {
     /// Errors unless the dynamics model, saturation, cost, initial belief and `controller` agree
     /// on the state and action dimensions.
     pub fn validate(&self, controller: &impl Controller) -> Result<()> {

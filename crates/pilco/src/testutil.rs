@@ -74,3 +74,64 @@ pub(crate) fn assert_within_se(what: &str, analytic: f64, mc: f64, se: f64, abs_
     );
     err / se.max(1e-300)
 }
+
+/// Checks a dynamics model's moment matching at N(m, S) against `samples` Monte Carlo draws
+/// (x ~ N(m, S), then f ~ the model's predictive distribution at x) within 4 standard errors;
+/// returns the worst error in standard errors.
+pub(crate) fn check_model_against_monte_carlo(
+    model: &impl crate::moment_matching::DynamicsModel,
+    m: &[f64],
+    s: &Mat<f64>,
+    samples: usize,
+    seed: u64,
+) -> f64 {
+    use rand::SeedableRng;
+    let mm = model.moment_match(m, s).unwrap();
+    let cross = mm.cross_covariance(s);
+    let l = chol(s);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let draws: Vec<Vec<f64>> = (0..samples)
+        .map(|_| {
+            let x = sample_gaussian(&mut rng, m, &l);
+            let (mu, var) = model.predict(&x).unwrap();
+            let mut z = x;
+            for (mu, v) in mu.iter().zip(var) {
+                z.push(mu + v.sqrt() * standard_normal(&mut rng));
+            }
+            z
+        })
+        .collect();
+    let mc = SampleMoments::new(&draws);
+    let (d, e) = (m.len(), mm.mean.len());
+    let mut worst: f64 = 0.0;
+    for a in 0..e {
+        let i = d + a;
+        worst = worst.max(assert_within_se(
+            "mean",
+            mm.mean[a],
+            mc.mean[i],
+            mc.mean_se[i],
+            1e-9,
+        ));
+        for b in 0..e {
+            let j = d + b;
+            worst = worst.max(assert_within_se(
+                "cov",
+                mm.cov[(a, b)],
+                mc.cov[(i, j)],
+                mc.cov_se[(i, j)],
+                1e-9,
+            ));
+        }
+        for q in 0..d {
+            worst = worst.max(assert_within_se(
+                "cross",
+                cross[(q, a)],
+                mc.cov[(q, i)],
+                mc.cov_se[(q, i)],
+                1e-9,
+            ));
+        }
+    }
+    worst
+}

@@ -193,3 +193,43 @@ fn objective_rejects_mismatched_dimensions() {
     };
     assert!(bad.validate(&policy).is_err());
 }
+
+/// The same objective with a FITC dynamics model (40 inducing inputs for the 80 transitions)
+/// predicts nearly the same expected cost as with the exact GP.
+#[test]
+fn objective_with_sparse_dynamics_matches_exact_dynamics() {
+    let gp = fitted_dynamics();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let rows: Vec<usize> = (0..40).map(|_| rng.random_range(0..80)).collect();
+    let mut inducing = Mat::zeros(40, 4);
+    for (r, &i) in rows.iter().enumerate() {
+        for j in 0..4 {
+            inducing[(r, j)] = gp.inputs()[(i, j)] + 1e-3 * r as f64;
+        }
+    }
+    let sparse = crate::sparse_gp::SparseGp::from_gp(&gp, inducing).unwrap();
+    let sat = SineSaturation::new(vec![2.0]).unwrap();
+    let cost = SaturatingCost::with_widths(vec![1.0, 0.0, 0.0], &[0.4, 1.0, 1.0]).unwrap();
+    let exact_obj = objective(&gp, &sat, &cost);
+    let sparse_obj = PolicyObjective {
+        dynamics: &sparse,
+        saturation: Some(&sat),
+        cost: &cost,
+        initial: exact_obj.initial.clone(),
+        horizon: 10,
+    };
+    let mut policy = rbf_policy();
+    let mut p = policy.params();
+    for (k, v) in p.iter_mut().enumerate().skip(15).take(5) {
+        *v = 0.8 * ((k as f64) * 1.3).sin();
+    }
+    policy.set_params(&p).unwrap();
+    let j_exact = exact_obj.total_cost_with(&policy, &p).unwrap();
+    let (j_sparse, grad) = sparse_obj.total_cost_and_gradient(&policy, &p).unwrap();
+    eprintln!("expected cost: exact GP {j_exact:.4}, FITC {j_sparse:.4}");
+    assert!(
+        (j_exact - j_sparse).abs() < 0.05 * j_exact,
+        "{j_exact} vs {j_sparse}"
+    );
+    assert!(grad.iter().all(|g| g.is_finite()));
+}
