@@ -15,6 +15,7 @@
 //! | [`saturation`] | sine squashing u_max·sin(u), moment matched (P §2.2, T §3.5.3, App. A.1) | vs 50k Monte Carlo samples |
 //! | [`cost`] | saturating cost 1 − exp(−½(x−t)ᵀW(x−t)), its exact mean and variance (P eq. 25, T §3.4) | vs 50k Monte Carlo samples; S = 0 gives the pointwise cost |
 //! | [`rollout`] | one PILCO step (P eqs. 10–12, T §3.3), the horizon rollout J(θ) = Σ E[c(x_t)], dJ/dθ by forward-mode dual numbers, L-BFGS policy optimisation (T §3.6) | dJ/dθ of a 10-step rollout vs central finite differences; optimisation lowers predicted and true cost on a toy linear plant |
+//! | [`agent`] | the PILCO loop (P Alg. 1, T Alg. 2): record transitions, fit dynamics (exact or FITC above a size threshold), optimise the policy, act | two learning iterations from one random episode cut the true episode cost; bit-identical results for the same seed |
 //! | [`scalar`] | the [`Scalar`] abstraction and the forward-mode [`Dual`] number the maths is generic over | dual derivatives vs hand derivatives |
 //! | [`linalg`], [`optim`] | small dense Cholesky/LU over any scalar; L-BFGS with Armijo backtracking | solves and determinants; Rosenbrock |
 //!
@@ -25,6 +26,7 @@
 //! [`SineSaturation::apply`]. Everything is `f64`, deterministic given seeds, and returns
 //! [`PilcoError`] rather than panicking on bad input.
 
+pub mod agent;
 pub mod controller;
 pub mod cost;
 pub mod error;
@@ -40,6 +42,7 @@ pub mod sparse_gp;
 #[cfg(test)]
 mod testutil;
 
+pub use agent::{LearnedDynamics, Pilco, PilcoParams};
 pub use controller::{Controller, LinearController, RbfController, RBF_POLICY_NOISE_STD};
 pub use cost::SaturatingCost;
 pub use error::{PilcoError, Result};
