@@ -285,6 +285,7 @@ impl Controller for RbfController {
             inv_lengthscales: &inv_ls,
             signal_variance: &signal,
             inv_k: None,
+            constant_basis: false,
         };
         moment_match_se(&parts, m, s)
     }

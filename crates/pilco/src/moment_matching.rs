@@ -17,8 +17,10 @@
 
 use crate::error::{PilcoError, Result};
 use crate::gp::{Gp, GpHyperparameters};
-use crate::linalg::{cholesky, cholesky_logdet, cholesky_solve, dot, Lu, Mat};
+use crate::linalg::{cholesky, cholesky_logdet, cholesky_solve, Lu, Mat};
 use crate::scalar::Scalar;
+
+mod second_moment;
 
 /// The moment-matched Gaussian of y = f(x) for x ~ N(m, S).
 #[derive(Clone, Debug, PartialEq)]
@@ -53,6 +55,9 @@ pub(crate) struct SeGpParts<'a, T> {
     /// (K_a + σ_ε²I)⁻¹ per output for the full predictive distribution; `None` for the mean
     /// function only (a deterministic map such as the RBF policy).
     pub inv_k: Option<&'a [Mat<f64>]>,
+    /// Whether inputs, β, length-scales and signal variances are constants (only m and S carry
+    /// derivatives), which allows the fast covariance evaluation of [`second_moment`].
+    pub constant_basis: bool,
 }
 
 /// Errors unless `m` has length `dim` and `s` is `dim × dim` and finite.
@@ -121,6 +126,14 @@ pub(crate) fn moment_match_se<T: Scalar>(
             }
         }
     }
+    // Value and derivative part of ν, for the constant-basis evaluation of the covariance.
+    let mut nu_re = Mat::zeros(n, d);
+    for i in 0..n {
+        for q in 0..d {
+            nu_re[(i, q)] = nu[(i, q)].re();
+        }
+    }
+    let eps: Vec<T> = m.iter().map(|&v| T::cst(v.re()) - v).collect();
     let mut cov = Mat::zeros(e, e);
     for a in 0..e {
         for b in a..e {
@@ -136,37 +149,37 @@ pub(crate) fn moment_match_se<T: Scalar>(
             if det_r.re().is_nan() || det_r.re() <= 0.0 {
                 return Err(PilcoError::invalid("moment matching det R", "not positive"));
             }
-            let half_q = r_lu.solve(s);
-            // zᵀ(R⁻¹S/2)z with z = xa + xb, xa = Λa⁻¹νᵢ, xb = Λb⁻¹νⱼ, split into three parts.
-            let za: Vec<Vec<T>> = (0..n)
-                .map(|i| (0..d).map(|q| nu[(i, q)] * ila[q] * ila[q]).collect())
-                .collect();
-            let zb: Vec<Vec<T>> = (0..n)
-                .map(|j| (0..d).map(|q| nu[(j, q)] * ilb[q] * ilb[q]).collect())
-                .collect();
-            let qa: Vec<Vec<T>> = za.iter().map(|z| half_times(&half_q, z)).collect();
-            let sa: Vec<T> = (0..n)
-                .map(|i| dot(&qa[i], &za[i]) + log_k[(a, i)])
-                .collect();
-            let sb: Vec<T> = (0..n)
-                .map(|j| dot(&half_times(&half_q, &zb[j]), &zb[j]) + log_k[(b, j)])
-                .collect();
-            let inv_sqrt_det = T::one() / det_r.sqrt();
-            let mut beta_q_beta = T::zero();
-            let mut trace_inv_k_q = T::zero();
+            let r_inv_s = r_lu.solve(s);
             let inv_k = gp.inv_k.filter(|_| a == b).map(|ks| &ks[a]);
-            for i in 0..n {
-                let mut row = T::zero();
-                for j in 0..n {
-                    let qij = (sa[i] + sb[j] + dot(&qa[i], &zb[j]) * 2.0).exp();
-                    row += qij * gp.beta[(b, j)];
-                    if let Some(ik) = inv_k {
-                        trace_inv_k_q += qij * ik[(j, i)];
-                    }
-                }
-                beta_q_beta += row * gp.beta[(a, i)];
-            }
-            let mut v = (beta_q_beta - trace_inv_k_q) * inv_sqrt_det - mean[a] * mean[b];
+            let sum = if gp.constant_basis {
+                let re = |v: &[T]| -> Vec<f64> { v.iter().map(|x| x.re()).collect() };
+                second_moment::weighted_q_sum_constant_basis(
+                    &nu_re,
+                    &eps,
+                    &re(ila),
+                    &re(ilb),
+                    &r_inv_s,
+                    &re(log_k.row(a)),
+                    &re(log_k.row(b)),
+                    &re(gp.beta.row(a)),
+                    &re(gp.beta.row(b)),
+                    inv_k,
+                )
+            } else {
+                second_moment::weighted_q_sum_generic(
+                    &nu,
+                    ila,
+                    ilb,
+                    &r_inv_s,
+                    log_k.row(a),
+                    log_k.row(b),
+                    gp.beta.row(a),
+                    gp.beta.row(b),
+                    inv_k,
+                )
+            };
+            let inv_sqrt_det = T::one() / det_r.sqrt();
+            let mut v = sum * inv_sqrt_det - mean[a] * mean[b];
             if inv_k.is_some() {
                 v += gp.signal_variance[a];
             }
@@ -175,11 +188,6 @@ pub(crate) fn moment_match_se<T: Scalar>(
         }
     }
     Ok(GaussianMap { mean, cov, io })
-}
-
-/// (R⁻¹S/2) z for the precomputed R⁻¹S.
-fn half_times<T: Scalar>(r_inv_s: &Mat<T>, z: &[T]) -> Vec<T> {
-    r_inv_s.mul_vec(z).into_iter().map(|v| v * 0.5).collect()
 }
 
 /// Moment matching through a GP-form predictor μ(x) = k(x)ᵀβ, σ²(x) = σ_f² − k(x)ᵀ A k(x) over
@@ -209,6 +217,7 @@ pub(crate) fn moment_match_predictor<T: Scalar>(
         inv_lengthscales: &inv_ls,
         signal_variance: &signal,
         inv_k: Some(inv_k),
+        constant_basis: true,
     };
     moment_match_se(&parts, m, s)
 }

@@ -13,10 +13,14 @@
 //! saturation, GP moment matching, cost) is written once, generic over [`Scalar`], and evaluated
 //! with [`Dual`] numbers carrying [`GRADIENT_LANES`] derivative lanes, so the gradient is exact to
 //! rounding and cannot drift from the forward maths (the analytic chain rule of thesis App. E is
-//! long and error-prone to transcribe; reverse mode would need a tape for the same code). The
-//! cost is ⌈P / lanes⌉ rollouts for P policy parameters, each a few times an `f64` rollout — cheap
-//! for PILCO's policies (tens to a few hundred parameters); the GP dynamics model's
-//! hyperparameters and training data stay `f64` constants.
+//! long and error-prone to transcribe; reverse mode would need a tape holding every one of the
+//! O(H E² N²) kernel terms). The price is ⌈P / lanes⌉ rollouts for P policy parameters. The
+//! dominant O(E² N²) covariance sum of the dynamics GP is evaluated in `f64` with its derivative
+//! carried by D × D moments (`moment_matching::second_moment`), so a pass costs about 1.7 `f64`
+//! rollouts whatever the lane count. Measured on the shared 2-core development machine, D = 6,
+//! U = 2, N = 300 exact GP, H = 30, a 30-centre RBF policy (P = 252): `f64` rollout 2.5 s,
+//! gradient 34 s (364 s before the moment trick with 8 lanes). A FITC model with M inducing
+//! inputs scales the N² part by (M / N)².
 
 use crate::controller::Controller;
 use crate::cost::SaturatingCost;
@@ -29,7 +33,7 @@ use crate::saturation::SineSaturation;
 use crate::scalar::{Dual, Scalar};
 
 /// Derivative lanes per forward-mode pass of [`PolicyObjective::total_cost_and_gradient`].
-pub const GRADIENT_LANES: usize = 8;
+pub const GRADIENT_LANES: usize = 32;
 
 /// A Gaussian belief over the state: mean and covariance.
 #[derive(Clone, Debug, PartialEq)]

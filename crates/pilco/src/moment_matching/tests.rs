@@ -142,3 +142,66 @@ fn moment_matching_rejects_wrong_input_dimension() {
     assert!(gp.moment_match(&[0.0, 0.0], &s).is_err());
     assert!(gp.moment_match(&[0.0, 0.0, 0.0], &s).is_err());
 }
+
+/// The constant-basis covariance evaluation (N² work in f64, derivatives through D × D moments)
+/// gives the same values and the same derivatives with respect to m and S as evaluating every
+/// term in dual numbers.
+#[test]
+fn constant_basis_covariance_matches_generic_evaluation_with_derivatives() {
+    use crate::moment_matching::{moment_match_se, SeGpParts};
+    use crate::scalar::{Dual, Scalar};
+    let gp = test_gp();
+    let (m, s) = input_gaussian();
+    // Lanes 0–2 seed the mean, lanes 3–7 five covariance entries (symmetrically).
+    let md: Vec<Dual<8>> = m
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| Dual::variable(v, i))
+        .collect();
+    let mut sd: Mat<Dual<8>> = s.lift();
+    for (lane, (p, q)) in [(0, 0), (0, 1), (1, 1), (1, 2), (2, 2)]
+        .into_iter()
+        .enumerate()
+    {
+        sd[(p, q)] = Dual::variable(s[(p, q)], 3 + lane);
+        sd[(q, p)] = sd[(p, q)];
+    }
+    let fast = gp.moment_match(&md, &sd).unwrap();
+    let hypers = gp.hyperparameters();
+    let mut inv_ls = Mat::zeros(2, 3);
+    for (a, h) in hypers.iter().enumerate() {
+        for q in 0..3 {
+            inv_ls[(a, q)] = Dual::cst((-h.log_lengthscales[q]).exp());
+        }
+    }
+    let signal: Vec<Dual<8>> = hypers
+        .iter()
+        .map(|h| Dual::cst(h.signal_variance()))
+        .collect();
+    let (inputs, beta) = (gp.inputs().lift(), gp.beta.lift());
+    let parts = SeGpParts {
+        inputs: &inputs,
+        beta: &beta,
+        inv_lengthscales: &inv_ls,
+        signal_variance: &signal,
+        inv_k: Some(&gp.inv_k),
+        constant_basis: false,
+    };
+    let generic = moment_match_se(&parts, &md, &sd).unwrap();
+    let mut worst: f64 = 0.0;
+    let mut largest_derivative: f64 = 0.0;
+    for (f, g) in fast.cov.as_slice().iter().zip(generic.cov.as_slice()) {
+        worst = worst.max((f.re - g.re).abs());
+        for lane in 0..8 {
+            worst = worst.max((f.eps[lane] - g.eps[lane]).abs());
+            largest_derivative = largest_derivative.max(g.eps[lane].abs());
+        }
+    }
+    eprintln!("constant-basis vs generic covariance: worst difference {worst:.2e} (largest derivative {largest_derivative:.3})");
+    assert!(worst < 1e-10, "{worst}");
+    assert!(
+        largest_derivative > 1e-2,
+        "derivatives should be non-trivial"
+    );
+    assert_eq!(fast.mean, generic.mean);
+}
