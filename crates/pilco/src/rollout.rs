@@ -105,6 +105,9 @@ impl<M: DynamicsModel> PolicyObjective<'_, M> {
         params: &[T],
         belief: &StateBelief<T>,
     ) -> Result<StateBelief<T>> {
+        // Cheap next to the moment matching, and it turns a mismatched model into an error
+        // rather than a silently truncated state.
+        self.validate(controller)?;
         let (m, s) = (&belief.mean, &belief.cov);
         let d = m.len();
         let policy = controller.moment_match_with(params, m, s)?;

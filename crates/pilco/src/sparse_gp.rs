@@ -95,6 +95,9 @@ impl SparseGp {
                     h.log_lengthscales.len(),
                 ));
             }
+            if !h.to_vec().iter().all(|v| v.is_finite()) {
+                return Err(PilcoError::invalid("GP hyperparameters", "not finite"));
+            }
             let inv_sq_ls: Vec<f64> = h
                 .log_lengthscales
                 .iter()
