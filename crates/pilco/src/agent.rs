@@ -8,7 +8,7 @@ use crate::cost::SaturatingCost;
 use crate::error::{PilcoError, Result};
 use crate::gp::{Gp, GpFitConfig};
 use crate::linalg::Mat;
-use crate::moment_matching::{DynamicsModel, GaussianMap};
+use crate::moment_matching::{DynamicsModel, GaussianMap, MomentCache};
 use crate::optim::{LbfgsConfig, Minimum};
 use crate::rollout::{PolicyObjective, StateBelief};
 use crate::saturation::SineSaturation;
@@ -78,10 +78,15 @@ impl DynamicsModel for LearnedDynamics {
             Self::Sparse(gp) => gp.predict(x),
         }
     }
-    fn moment_match<T: Scalar>(&self, m: &[T], s: &Mat<T>) -> Result<GaussianMap<T>> {
+    fn moment_match_cached<T: Scalar>(
+        &self,
+        m: &[T],
+        s: &Mat<T>,
+        cache: &mut MomentCache,
+    ) -> Result<GaussianMap<T>> {
         match self {
-            Self::Exact(gp) => DynamicsModel::moment_match(gp, m, s),
-            Self::Sparse(gp) => gp.moment_match(m, s),
+            Self::Exact(gp) => gp.moment_match_cached(m, s, cache),
+            Self::Sparse(gp) => gp.moment_match_cached(m, s, cache),
         }
     }
 }

@@ -287,7 +287,7 @@ impl Controller for RbfController {
             inv_k: None,
             constant_basis: false,
         };
-        moment_match_se(&parts, m, s)
+        moment_match_se(&parts, m, s, None)
     }
 }
 

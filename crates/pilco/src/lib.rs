@@ -50,7 +50,7 @@ pub use gp::{
     negative_log_marginal_likelihood, Gp, GpFitConfig, GpHyperparameters, HyperparameterCurb,
 };
 pub use linalg::Mat;
-pub use moment_matching::{DynamicsModel, GaussianMap};
+pub use moment_matching::{DynamicsModel, GaussianMap, MomentCache};
 pub use optim::{minimize_lbfgs, LbfgsConfig, Minimum};
 pub use rollout::{PolicyObjective, StateBelief, GRADIENT_LANES};
 pub use saturation::SineSaturation;

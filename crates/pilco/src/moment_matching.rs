@@ -41,6 +41,16 @@ impl<T: Scalar> GaussianMap<T> {
     }
 }
 
+/// The `f64` work of moment matching a dynamics model at one input value (the O(E² N²) pair
+/// sums), kept so forward-mode passes that revisit the same point with other derivative lanes
+/// skip it. A cache is keyed by the input's value and the model's storage, so a stale or foreign
+/// cache is recomputed rather than misused.
+#[derive(Clone, Debug, Default)]
+pub struct MomentCache {
+    key: Vec<f64>,
+    pairs: Vec<second_moment::PairMoments>,
+}
+
 /// The parts of a set of SE GPs that moment matching needs, over the scalar the caller
 /// differentiates in (policy parameters are duals, dynamics-model parameters constants).
 pub(crate) struct SeGpParts<'a, T> {
@@ -80,6 +90,7 @@ pub(crate) fn moment_match_se<T: Scalar>(
     gp: &SeGpParts<'_, T>,
     m: &[T],
     s: &Mat<T>,
+    cache: Option<&mut MomentCache>,
 ) -> Result<GaussianMap<T>> {
     let (n, d, e) = (gp.inputs.rows(), gp.inputs.cols(), gp.beta.rows());
     // νᵢ = xᵢ − m.
@@ -134,6 +145,18 @@ pub(crate) fn moment_match_se<T: Scalar>(
         }
     }
     let eps: Vec<T> = m.iter().map(|&v| T::cst(v.re()) - v).collect();
+    // The f64 pair moments depend only on the values of m and S (and on the model, identified by
+    // its K⁻¹ storage): reuse them when a cache holds them for exactly this point.
+    let mut key: Vec<f64> = m.iter().chain(s.as_slice()).map(|v| v.re()).collect();
+    key.push(gp.inv_k.map_or(0, |k| k.as_ptr() as usize) as f64);
+    let mut local = MomentCache::default();
+    let cache = cache.unwrap_or(&mut local);
+    let reuse = gp.constant_basis && cache.key == key && cache.pairs.len() == e * (e + 1) / 2;
+    if !reuse {
+        cache.key = key;
+        cache.pairs.clear();
+    }
+    let mut pair_index = 0;
     let mut cov = Mat::zeros(e, e);
     for a in 0..e {
         for b in a..e {
@@ -152,18 +175,27 @@ pub(crate) fn moment_match_se<T: Scalar>(
             let r_inv_s = r_lu.solve(s);
             let inv_k = gp.inv_k.filter(|_| a == b).map(|ks| &ks[a]);
             let sum = if gp.constant_basis {
-                let re = |v: &[T]| -> Vec<f64> { v.iter().map(|x| x.re()).collect() };
-                second_moment::weighted_q_sum_constant_basis(
-                    &nu_re,
+                if !reuse {
+                    let re = |v: &[T]| -> Vec<f64> { v.iter().map(|x| x.re()).collect() };
+                    cache.pairs.push(second_moment::pair_moments(
+                        &nu_re,
+                        &re(ila),
+                        &re(ilb),
+                        &re(r_inv_s.as_slice()),
+                        &re(log_k.row(a)),
+                        &re(log_k.row(b)),
+                        &re(gp.beta.row(a)),
+                        &re(gp.beta.row(b)),
+                        inv_k,
+                    ));
+                }
+                let il = |v: &[T]| -> Vec<f64> { v.iter().map(|x| x.re()).collect() };
+                second_moment::attach_derivatives(
+                    &cache.pairs[pair_index],
                     &eps,
-                    &re(ila),
-                    &re(ilb),
+                    &il(ila),
+                    &il(ilb),
                     &r_inv_s,
-                    &re(log_k.row(a)),
-                    &re(log_k.row(b)),
-                    &re(gp.beta.row(a)),
-                    &re(gp.beta.row(b)),
-                    inv_k,
                 )
             } else {
                 second_moment::weighted_q_sum_generic(
@@ -185,6 +217,7 @@ pub(crate) fn moment_match_se<T: Scalar>(
             }
             cov[(a, b)] = v;
             cov[(b, a)] = v;
+            pair_index += 1;
         }
     }
     Ok(GaussianMap { mean, cov, io })
@@ -200,6 +233,7 @@ pub(crate) fn moment_match_predictor<T: Scalar>(
     hypers: &[GpHyperparameters],
     m: &[T],
     s: &Mat<T>,
+    cache: Option<&mut MomentCache>,
 ) -> Result<GaussianMap<T>> {
     check_gaussian("GP input", m, s, basis.cols())?;
     let inputs = basis.lift::<T>();
@@ -219,7 +253,7 @@ pub(crate) fn moment_match_predictor<T: Scalar>(
         inv_k: Some(inv_k),
         constant_basis: true,
     };
-    moment_match_se(&parts, m, s)
+    moment_match_se(&parts, m, s, cache)
 }
 
 /// A probabilistic dynamics model PILCO can propagate a Gaussian state–action through: the exact
@@ -232,7 +266,17 @@ pub trait DynamicsModel {
     /// Latent predictive mean and variance at a known input.
     fn predict(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<f64>)>;
     /// Moment matching of N(m, S) through the model's predictive distribution.
-    fn moment_match<T: Scalar>(&self, m: &[T], s: &Mat<T>) -> Result<GaussianMap<T>>;
+    fn moment_match<T: Scalar>(&self, m: &[T], s: &Mat<T>) -> Result<GaussianMap<T>> {
+        self.moment_match_cached(m, s, &mut MomentCache::default())
+    }
+    /// [`DynamicsModel::moment_match`] reusing (or filling) `cache` for the `f64` work at this
+    /// value of (m, S).
+    fn moment_match_cached<T: Scalar>(
+        &self,
+        m: &[T],
+        s: &Mat<T>,
+        cache: &mut MomentCache,
+    ) -> Result<GaussianMap<T>>;
 }
 
 impl Gp {
@@ -247,6 +291,7 @@ impl Gp {
             self.hyperparameters(),
             m,
             s,
+            None,
         )
     }
 }
@@ -261,8 +306,22 @@ impl DynamicsModel for Gp {
     fn predict(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<f64>)> {
         Gp::predict(self, x)
     }
-    fn moment_match<T: Scalar>(&self, m: &[T], s: &Mat<T>) -> Result<GaussianMap<T>> {
-        Gp::moment_match(self, m, s)
+    fn moment_match_cached<T: Scalar>(
+        &self,
+        m: &[T],
+        s: &Mat<T>,
+        cache: &mut MomentCache,
+    ) -> Result<GaussianMap<T>> {
+        let hypers = self.hyperparameters();
+        moment_match_predictor(
+            self.inputs(),
+            &self.beta,
+            &self.inv_k,
+            hypers,
+            m,
+            s,
+            Some(cache),
+        )
     }
 }
 

@@ -14,20 +14,22 @@
 //! with [`Dual`] numbers carrying [`GRADIENT_LANES`] derivative lanes, so the gradient is exact to
 //! rounding and cannot drift from the forward maths (the analytic chain rule of thesis App. E is
 //! long and error-prone to transcribe; reverse mode would need a tape holding every one of the
-//! O(H E² N²) kernel terms). The price is ⌈P / lanes⌉ rollouts for P policy parameters. The
-//! dominant O(E² N²) covariance sum of the dynamics GP is evaluated in `f64` with its derivative
-//! carried by D × D moments (`moment_matching::second_moment`), so a pass costs about 1.7 `f64`
-//! rollouts whatever the lane count. Measured on the shared 2-core development machine, D = 6,
-//! U = 2, N = 300 exact GP, H = 30, a 30-centre RBF policy (P = 252): `f64` rollout 2.5 s,
-//! gradient 34 s (364 s before the moment trick with 8 lanes). A FITC model with M inducing
-//! inputs scales the N² part by (M / N)².
+//! O(H E² N²) kernel terms). Plain forward mode costs ⌈P / lanes⌉ rollouts for P policy
+//! parameters; two things remove most of that: the dominant O(E² N²) covariance sum of the
+//! dynamics GP is evaluated in `f64`, its derivative carried by D × D weighted moments
+//! (`moment_matching::second_moment`), and those `f64` moments are computed once per step and
+//! reused by every later pass through a [`MomentCache`] (all passes visit the same values).
+//! Measured on the shared, heavily loaded 2-core development machine with D = 6, U = 2, an
+//! N = 300 exact GP, H = 30 and a 30-centre RBF policy (P = 252): `f64` rollout 2.5–3.3 s,
+//! gradient 7.3 s (34 s without the cache, 364 s with all-dual sums and 8 lanes). A FITC model
+//! with M inducing inputs scales the N² part by (M / N)².
 
 use crate::controller::Controller;
 use crate::cost::SaturatingCost;
 use crate::error::{PilcoError, Result};
 use crate::gp::Gp;
 use crate::linalg::Mat;
-use crate::moment_matching::{check_gaussian, DynamicsModel};
+use crate::moment_matching::{check_gaussian, DynamicsModel, MomentCache};
 use crate::optim::{minimize_lbfgs, LbfgsConfig, Minimum};
 use crate::saturation::SineSaturation;
 use crate::scalar::{Dual, Scalar};
@@ -105,6 +107,17 @@ impl<M: DynamicsModel> PolicyObjective<'_, M> {
         params: &[T],
         belief: &StateBelief<T>,
     ) -> Result<StateBelief<T>> {
+        self.step_cached(controller, params, belief, &mut MomentCache::default())
+    }
+
+    /// [`PolicyObjective::step`] with the dynamics model's `f64` work cached in `cache`.
+    fn step_cached<T: Scalar, C: Controller>(
+        &self,
+        controller: &C,
+        params: &[T],
+        belief: &StateBelief<T>,
+        cache: &mut MomentCache,
+    ) -> Result<StateBelief<T>> {
         // Cheap next to the moment matching, and it turns a mismatched model into an error
         // rather than a silently truncated state.
         self.validate(controller)?;
@@ -138,7 +151,7 @@ impl<M: DynamicsModel> PolicyObjective<'_, M> {
                 zs[(d + i, d + j)] = action_cov[(i, j)];
             }
         }
-        let delta = self.dynamics.moment_match(&zm, &zs)?;
+        let delta = self.dynamics.moment_match_cached(&zm, &zs, cache)?;
         let cov_x_delta = zs.mul(&delta.io).block(0, d, 0, d);
         let mean = m.iter().zip(&delta.mean).map(|(&a, &b)| a + b).collect();
         let cov = s
@@ -170,14 +183,27 @@ impl<M: DynamicsModel> PolicyObjective<'_, M> {
         controller: &C,
         params: &[T],
     ) -> Result<T> {
+        let mut caches = vec![MomentCache::default(); self.horizon];
+        self.total_cost_cached(controller, params, &mut caches)
+    }
+
+    /// J(θ) with one [`MomentCache`] per step, so passes over different derivative lanes share
+    /// the dynamics model's `f64` work (their values, hence the cached points, are identical).
+    fn total_cost_cached<T: Scalar, C: Controller>(
+        &self,
+        controller: &C,
+        params: &[T],
+        caches: &mut Vec<MomentCache>,
+    ) -> Result<T> {
         self.validate(controller)?;
+        caches.resize(self.horizon, MomentCache::default());
         let mut belief = StateBelief {
             mean: self.initial.mean.iter().map(|&v| T::cst(v)).collect(),
             cov: self.initial.cov.lift(),
         };
         let mut total = T::zero();
-        for _ in 0..self.horizon {
-            belief = self.step(controller, params, &belief)?;
+        for cache in caches.iter_mut() {
+            belief = self.step_cached(controller, params, &belief, cache)?;
             total += self.cost.expected(&belief.mean, &belief.cov)?;
         }
         Ok(total)
@@ -201,6 +227,7 @@ impl<M: DynamicsModel> PolicyObjective<'_, M> {
         let mut value = None;
         // At least one pass so a parameter-free controller still gets its value.
         let passes = params.len().div_ceil(GRADIENT_LANES).max(1);
+        let mut caches = vec![MomentCache::default(); self.horizon];
         for pass in 0..passes {
             let first = pass * GRADIENT_LANES;
             let duals: Vec<Dual<GRADIENT_LANES>> = params
@@ -208,7 +235,7 @@ impl<M: DynamicsModel> PolicyObjective<'_, M> {
                 .enumerate()
                 .map(|(k, &p)| Dual::variable(p, k.wrapping_sub(first)))
                 .collect();
-            let total = self.total_cost_with(controller, &duals)?;
+            let total = self.total_cost_cached(controller, &duals, &mut caches)?;
             for (lane, g) in grad.iter_mut().skip(first).take(GRADIENT_LANES).enumerate() {
                 *g = total.eps[lane];
             }

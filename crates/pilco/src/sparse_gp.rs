@@ -16,7 +16,7 @@
 use crate::error::{PilcoError, Result};
 use crate::gp::{se_kernel_matrix, sq_dist, validate_data, Gp, GpFitConfig, GpHyperparameters};
 use crate::linalg::{cholesky, cholesky_solve, Mat};
-use crate::moment_matching::{moment_match_predictor, DynamicsModel, GaussianMap};
+use crate::moment_matching::{moment_match_predictor, DynamicsModel, GaussianMap, MomentCache};
 use crate::scalar::Scalar;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -251,14 +251,21 @@ impl DynamicsModel for SparseGp {
         }
         Ok((mean, var))
     }
-    fn moment_match<T: Scalar>(&self, m: &[T], s: &Mat<T>) -> Result<GaussianMap<T>> {
+    fn moment_match_cached<T: Scalar>(
+        &self,
+        m: &[T],
+        s: &Mat<T>,
+        cache: &mut MomentCache,
+    ) -> Result<GaussianMap<T>> {
+        let factor = &self.variance_factor;
         moment_match_predictor(
             &self.inducing,
             &self.beta,
-            &self.variance_factor,
+            factor,
             &self.hypers,
             m,
             s,
+            Some(cache),
         )
     }
 }

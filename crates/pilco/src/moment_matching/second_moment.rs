@@ -59,34 +59,44 @@ pub(crate) fn weighted_q_sum_generic<T: Scalar>(
     beta_q_beta - trace_inv_k_q
 }
 
-/// The same sum when inputs, β and length-scales are constants: `nu` holds the values ν̄ᵢ, `eps`
-/// the derivative part ε of ν (value zero), `log_ka`/`log_kb` the values of log k(xᵢ, m).
+/// The `f64` part of the constant-basis sum for one output pair: the exact sum s = Σ W̃ᵢⱼ and the
+/// weighted moments of ν̄ its derivative is assembled from. It depends only on the values of m and
+/// S, so forward-mode passes over different parameter lanes can share it.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct PairMoments {
+    total: f64,
+    /// Σᵢⱼ W̃ᵢⱼ ν̄ᵢν̄ⱼᵀ (D × D row-major).
+    cross: Vec<f64>,
+    /// Σᵢ rᵢ ν̄ᵢν̄ᵢᵀ with row sums rᵢ = Σⱼ W̃ᵢⱼ.
+    rows: Vec<f64>,
+    /// Σⱼ cⱼ ν̄ⱼν̄ⱼᵀ with column sums cⱼ = Σᵢ W̃ᵢⱼ.
+    cols: Vec<f64>,
+    /// Σᵢ rᵢ ν̄ᵢ.
+    row_first: Vec<f64>,
+    /// Σⱼ cⱼ ν̄ⱼ.
+    col_first: Vec<f64>,
+}
+
+/// [`PairMoments`] for inputs with values `nu` (N × D), inverse length-scales `ila`, `ilb`, the
+/// value of R⁻¹S (D × D row-major), log k(xᵢ, m) values, β rows and K⁻¹ (for a = b).
 #[allow(clippy::too_many_arguments)] // the sum's ingredients, each named in the module doc
-pub(crate) fn weighted_q_sum_constant_basis<T: Scalar>(
+pub(crate) fn pair_moments(
     nu: &Mat<f64>,
-    eps: &[T],
     ila: &[f64],
     ilb: &[f64],
-    r_inv_s: &Mat<T>,
+    r_inv_s: &[f64],
     log_ka: &[f64],
     log_kb: &[f64],
     beta_a: &[f64],
     beta_b: &[f64],
     inv_k: Option<&Mat<f64>>,
-) -> T {
+) -> PairMoments {
     let (n, d) = (nu.rows(), nu.cols());
     let ila2: Vec<f64> = ila.iter().map(|v| v * v).collect();
     let ilb2: Vec<f64> = ilb.iter().map(|v| v * v).collect();
-    // ½R⁻¹S at the value point.
-    let mut hq = vec![0.0; d * d];
-    for p in 0..d {
-        for q in 0..d {
-            hq[p * d + q] = 0.5 * r_inv_s[(p, q)].re();
-        }
-    }
     let times_hq = |z: &[f64]| -> Vec<f64> {
         (0..d)
-            .map(|p| (0..d).map(|q| hq[p * d + q] * z[q]).sum())
+            .map(|p| (0..d).map(|q| 0.5 * r_inv_s[p * d + q] * z[q]).sum())
             .collect()
     };
     let za: Vec<Vec<f64>> = (0..n)
@@ -103,7 +113,7 @@ pub(crate) fn weighted_q_sum_constant_basis<T: Scalar>(
     // One pass over the N² weights W̃ᵢⱼ, accumulating their sum, row and column sums and W̃ν̄,
     // without storing the N × N matrix.
     let (mut total, mut row_sum, mut col_sum) = (0.0, vec![0.0; n], vec![0.0; n]);
-    let mut g_cross = vec![0.0; d * d];
+    let mut cross = vec![0.0; d * d];
     let mut w_nu = vec![0.0; d];
     for i in 0..n {
         w_nu.iter_mut().for_each(|v| *v = 0.0);
@@ -122,7 +132,7 @@ pub(crate) fn weighted_q_sum_constant_basis<T: Scalar>(
         total += row_sum[i];
         for p in 0..d {
             for q in 0..d {
-                g_cross[p * d + q] += nu[(i, p)] * w_nu[q];
+                cross[p * d + q] += nu[(i, p)] * w_nu[q];
             }
         }
     }
@@ -139,22 +149,46 @@ pub(crate) fn weighted_q_sum_constant_basis<T: Scalar>(
         }
         (g, v)
     };
-    let (g_rows, g_r) = weighted(&row_sum);
-    let (g_cols, g_c) = weighted(&col_sum);
+    let (rows, row_first) = weighted(&row_sum);
+    let (cols, col_first) = weighted(&col_sum);
+    PairMoments {
+        total,
+        cross,
+        rows,
+        cols,
+        row_first,
+        col_first,
+    }
+}
+
+/// The sum as a `T` with the exact value `pm.total` and the derivative carried by `eps` (the
+/// derivative part of ν, value zero) and the derivative-carrying R⁻¹S.
+pub(crate) fn attach_derivatives<T: Scalar>(
+    pm: &PairMoments,
+    eps: &[T],
+    ila: &[f64],
+    ilb: &[f64],
+    r_inv_s: &Mat<T>,
+) -> T {
+    let d = eps.len();
+    let ila2: Vec<f64> = ila.iter().map(|v| v * v).collect();
+    let ilb2: Vec<f64> = ilb.iter().map(|v| v * v).collect();
     // Σ W̃ (ν̄ᵢ + ε)(ν̄ⱼ + ε)ᵀ = G + g₁εᵀ + εg₂ᵀ + s εεᵀ.
     let moment = |g: &[f64], g1: &[f64], g2: &[f64]| -> Vec<T> {
         let mut out = Vec::with_capacity(d * d);
         for p in 0..d {
             for q in 0..d {
-                out.push(eps[q] * g1[p] + eps[p] * g2[q] + eps[p] * eps[q] * total + g[p * d + q]);
+                out.push(
+                    eps[q] * g1[p] + eps[p] * g2[q] + eps[p] * eps[q] * pm.total + g[p * d + q],
+                );
             }
         }
         out
     };
-    let p_cross = moment(&g_cross, &g_r, &g_c);
-    let p_a = moment(&g_rows, &g_r, &g_r);
-    let p_b = moment(&g_cols, &g_c, &g_c);
-    // Σ_pq (½R⁻¹S)_pq l1_p P_pq l2_q with the derivative-carrying R⁻¹S.
+    let p_cross = moment(&pm.cross, &pm.row_first, &pm.col_first);
+    let p_a = moment(&pm.rows, &pm.row_first, &pm.row_first);
+    let p_b = moment(&pm.cols, &pm.col_first, &pm.col_first);
+    // Σ_pq (½R⁻¹S)_pq l1_p P_pq l2_q.
     let quad = |pm: &[T], l1: &[f64], l2: &[f64]| -> T {
         let mut acc = T::zero();
         for p in 0..d {
@@ -176,5 +210,5 @@ pub(crate) fn weighted_q_sum_constant_basis<T: Scalar>(
         quad(&p_a, &ila2, &ila2) + quad(&p_b, &ilb2, &ilb2) + quad(&p_cross, &ila2, &ilb2) * 2.0
             - (trace_scaled(&p_a, &ila2) + trace_scaled(&p_b, &ilb2)) * 0.5;
     // Keep the surrogate's derivative, replace its value by the exact sum.
-    surrogate - surrogate.re() + total
+    surrogate - surrogate.re() + pm.total
 }

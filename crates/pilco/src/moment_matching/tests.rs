@@ -187,7 +187,7 @@ fn constant_basis_covariance_matches_generic_evaluation_with_derivatives() {
         inv_k: Some(&gp.inv_k),
         constant_basis: false,
     };
-    let generic = moment_match_se(&parts, &md, &sd).unwrap();
+    let generic = moment_match_se(&parts, &md, &sd, None).unwrap();
     let mut worst: f64 = 0.0;
     let mut largest_derivative: f64 = 0.0;
     for (f, g) in fast.cov.as_slice().iter().zip(generic.cov.as_slice()) {

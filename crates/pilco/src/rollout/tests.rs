@@ -80,19 +80,28 @@ fn true_cost(policy: &impl Controller, sat: &SineSaturation, cost: &SaturatingCo
     total
 }
 
-/// The forward-mode gradient of the 10-step expected cost with respect to all 23 RBF policy
-/// parameters (centres, targets, length-scales) agrees with central finite differences.
+/// The forward-mode gradient of the 10-step expected cost with respect to all 43 parameters of a
+/// 10-centre RBF policy (centres, targets, length-scales) agrees with central finite
+/// differences. 43 parameters take two passes of [`GRADIENT_LANES`], so the second pass runs on
+/// the dynamics model's cached `f64` work.
 #[test]
 fn policy_gradient_matches_central_finite_differences() {
     let gp = fitted_dynamics();
     let sat = SineSaturation::new(vec![2.0]).unwrap();
     let cost = SaturatingCost::with_widths(vec![1.0, 0.0, 0.0], &[0.4, 1.0, 1.0]).unwrap();
     let obj = objective(&gp, &sat, &cost);
-    let mut policy = rbf_policy();
-    // Non-trivial targets so the policy acts and every parameter matters.
+    let mut policy = RbfController::random(1, 10, &[0.5, 0.0, 0.0], &[0.5, 0.5, 0.5], 3).unwrap();
+    assert!(policy.num_params() > GRADIENT_LANES);
+    // Non-trivial targets so the policy acts and every parameter matters, and length-scales
+    // short enough that the 10 centres' kernel matrix is well conditioned (with unit
+    // length-scales its tiny pseudo-noise makes the policy so steep that finite differences lose
+    // their accuracy).
     let mut p = policy.params();
-    for (k, v) in p.iter_mut().enumerate().skip(15).take(5) {
+    for (k, v) in p.iter_mut().enumerate().skip(30).take(10) {
         *v = 0.8 * ((k as f64) * 1.3).sin();
+    }
+    for v in p.iter_mut().skip(40) {
+        *v = 0.4f64.ln();
     }
     policy.set_params(&p).unwrap();
     let (value, grad) = obj.total_cost_and_gradient(&policy, &p).unwrap();
@@ -101,8 +110,10 @@ fn policy_gradient_matches_central_finite_differences() {
         (value - plain).abs() < 1e-12,
         "dual value {value} vs f64 value {plain}"
     );
-    // h = 1e-4 balances truncation (O(h²)) against rounding noise (O(ε/h)) in the
-    // finite differences; the error measured at h = 1e-3, 1e-4, 1e-5 was 5e-5, 1.3e-6, 1.1e-5.
+    // h = 1e-4 balances truncation (O(h²)) against rounding noise (O(ε/h)) in the finite
+    // differences: the relative error measured at h = 1e-3, 1e-4, 1e-5 was 6.1e-4, 6.7e-6, 2.0e-5,
+    // dominated by the steep centre parameters (the second pass's parameters alone agree to
+    // 1.6e-7 at h = 1e-3), so the residual is the finite differences', not the gradient's.
     let h = 1e-4;
     let fd: Vec<f64> = (0..p.len())
         .map(|k| {
@@ -117,9 +128,9 @@ fn policy_gradient_matches_central_finite_differences() {
     let norm2: f64 = fd.iter().map(|v| v * v).sum();
     let diff2: f64 = grad.iter().zip(&fd).map(|(g, f)| (g - f).powi(2)).sum();
     for (k, (g, f)) in grad.iter().zip(&fd).enumerate() {
-        // Each component to within 1e-5 of the gradient's norm (the finite differences' noise).
+        // Each component to within 2e-5 of the gradient's norm (the finite differences' noise).
         assert!(
-            (g - f).abs() < 1e-5 * norm2.sqrt(),
+            (g - f).abs() < 2e-5 * norm2.sqrt(),
             "parameter {k}: forward mode {g} vs finite difference {f}"
         );
     }
@@ -128,7 +139,7 @@ fn policy_gradient_matches_central_finite_differences() {
         "policy gradient: J = {value:.5}, |dJ/dθ| = {:.4}, relative error vs FD {rel:.2e}",
         norm2.sqrt()
     );
-    assert!(rel < 1e-5);
+    assert!(rel < 2e-5);
     assert!(norm2.sqrt() > 1e-3, "gradient suspiciously small");
 }
 
