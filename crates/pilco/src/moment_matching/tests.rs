@@ -205,3 +205,35 @@ fn constant_basis_covariance_matches_generic_evaluation_with_derivatives() {
     );
     assert_eq!(fast.mean, generic.mean);
 }
+
+/// A cache filled at one input, or by another model, is recomputed rather than reused: results
+/// through a stale cache equal fresh ones, and a cache revisited at its own point gives the
+/// same result again.
+#[test]
+fn moment_cache_is_reused_only_for_its_own_point_and_model() {
+    use crate::moment_matching::{DynamicsModel, MomentCache};
+    let gp = test_gp();
+    let other = Gp::new(gp.inputs().clone(), gp.targets().clone(), {
+        let mut h = gp.hyperparameters().to_vec();
+        h[0].log_signal_std += 0.3;
+        h
+    })
+    .unwrap();
+    let (m, s) = input_gaussian();
+    let m2 = vec![m[0] + 0.2, m[1], m[2]];
+    let mut cache = MomentCache::default();
+    let at_m = gp.moment_match_cached(&m, &s, &mut cache).unwrap();
+    assert_eq!(gp.moment_match_cached(&m, &s, &mut cache).unwrap(), at_m);
+    assert_eq!(
+        gp.moment_match_cached(&m2, &s, &mut cache).unwrap(),
+        gp.moment_match(&m2, &s).unwrap()
+    );
+    assert_eq!(
+        other.moment_match_cached(&m2, &s, &mut cache).unwrap(),
+        other.moment_match(&m2, &s).unwrap()
+    );
+    assert_ne!(
+        other.moment_match(&m2, &s).unwrap(),
+        gp.moment_match(&m2, &s).unwrap()
+    );
+}
