@@ -82,7 +82,13 @@ impl<T: Scalar> Mat<T> {
         self.cols
     }
 
-    /// Row `i` as a slice.
+    /// The entry at row `i`, column `j`, or `None` outside the matrix.
+    pub fn get(&self, i: usize, j: usize) -> Option<T> {
+        (i < self.rows && j < self.cols).then(|| self.data[i * self.cols + j])
+    }
+
+    /// Row `i` as a slice. Panics when `i ≥ rows`, like slice indexing (as does `m[(i, j)]`
+    /// outside the matrix); [`Mat::get`] is the checked read.
     pub fn row(&self, i: usize) -> &[T] {
         &self.data[i * self.cols..(i + 1) * self.cols]
     }

@@ -35,9 +35,11 @@ pub struct GaussianMap<T> {
 
 impl<T: Scalar> GaussianMap<T> {
     /// The input–output covariance Cov[x, y] = S · C for the input covariance `s` the map was
-    /// computed at.
-    pub fn cross_covariance(&self, s: &Mat<T>) -> Mat<T> {
-        s.mul(&self.io)
+    /// computed at; errors unless `s` is D × D for the map's input dimension D.
+    pub fn cross_covariance(&self, s: &Mat<T>) -> Result<Mat<T>> {
+        let d = self.io.rows();
+        s.check_shape("input covariance", d, d)?;
+        Ok(s.mul(&self.io))
     }
 }
 

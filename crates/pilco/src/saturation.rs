@@ -89,7 +89,7 @@ mod tests {
         let m = vec![0.7, -1.1];
         let s = Mat::from_rows(&[vec![0.8, -0.3], vec![-0.3, 0.5]]).unwrap();
         let mm = sat.moment_match(&m, &s).unwrap();
-        let cross = mm.cross_covariance(&s);
+        let cross = mm.cross_covariance(&s).unwrap();
         let l = chol(&s);
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         let samples: Vec<Vec<f64>> = (0..50_000)

@@ -87,7 +87,7 @@ pub(crate) fn check_model_against_monte_carlo(
 ) -> f64 {
     use rand::SeedableRng;
     let mm = model.moment_match(m, s).unwrap();
-    let cross = mm.cross_covariance(s);
+    let cross = mm.cross_covariance(s).unwrap();
     let l = chol(s);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let draws: Vec<Vec<f64>> = (0..samples)

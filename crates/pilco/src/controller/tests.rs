@@ -17,7 +17,7 @@ fn state_gaussian() -> (Vec<f64>, Mat<f64>) {
 fn check_against_monte_carlo(c: &impl Controller, seed: u64) -> f64 {
     let (m, s) = state_gaussian();
     let mm = c.moment_match(&m, &s).unwrap();
-    let cross = mm.cross_covariance(&s);
+    let cross = mm.cross_covariance(&s).unwrap();
     let l = chol(&s);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let samples: Vec<Vec<f64>> = (0..40_000)

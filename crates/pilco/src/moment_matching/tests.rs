@@ -52,7 +52,7 @@ fn gp_moment_matching_agrees_with_monte_carlo() {
     let gp = test_gp();
     let (m, s) = input_gaussian();
     let mm = gp.moment_match(&m, &s).unwrap();
-    let cross = mm.cross_covariance(&s);
+    let cross = mm.cross_covariance(&s).unwrap();
     let l = chol(&s);
     let mut rng = ChaCha8Rng::seed_from_u64(99);
     let samples: Vec<Vec<f64>> = (0..40_000)
@@ -141,6 +141,11 @@ fn moment_matching_rejects_wrong_input_dimension() {
     let s = Mat::identity(2);
     assert!(gp.moment_match(&[0.0, 0.0], &s).is_err());
     assert!(gp.moment_match(&[0.0, 0.0, 0.0], &s).is_err());
+    let mm = gp
+        .moment_match(&[0.0, 0.0, 0.0], &Mat::identity(3))
+        .unwrap();
+    assert!(mm.cross_covariance(&s).is_err());
+    assert!(mm.cov.get(2, 0).is_none() && mm.cov.get(1, 1).is_some());
 }
 
 /// The constant-basis covariance evaluation (N² work in f64, derivatives through D × D moments)
