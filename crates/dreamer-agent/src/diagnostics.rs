@@ -1,7 +1,7 @@
 //! Learning diagnostics logged beside the losses in `metrics.jsonl` (docs/dreamer.md).
 
-use crate::agent::Losses;
 use crate::behavior::BehaviorLoss;
+use crate::metrics::Losses;
 use crate::world_model::{Batch, ModelLoss};
 
 /// What the logs say about learning, beside the losses (NaN where a batch does not define a

@@ -40,6 +40,7 @@ pub mod compute;
 pub mod config;
 pub mod diagnostics;
 mod error;
+pub mod metrics;
 pub mod networks;
 pub mod obs;
 pub mod replay;
@@ -49,11 +50,12 @@ pub mod slow_value;
 pub mod train;
 pub mod world_model;
 
-pub use agent::{Agent, Losses};
+pub use agent::Agent;
 pub use compute::ComputeChoice;
 pub use config::{
     DreamerConfig, EvalAction, HeadsConfig, MeanRegScale, ModelConfig, ObsKind, PrefillPolicy,
     ReturnNorm, ScalarDist, ScheduleConfig, TrainConfig,
 };
 pub use error::AgentError;
+pub use metrics::Losses;
 pub use replay::Sampling;

@@ -17,8 +17,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{explore, Agent, Losses};
+use crate::agent::{explore, Agent};
 use crate::checkpoint::{self, Counters, EpisodeStats, RngState, TrainState};
+use crate::metrics::Losses;
 use crate::replay::{Episode, Replay};
 use crate::{AgentError, DreamerConfig, EvalAction, PrefillPolicy};
 
