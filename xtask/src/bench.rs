@@ -5,8 +5,8 @@
 use std::process::Command;
 use std::time::Instant;
 
+use ::classical::FollowTheGap;
 use anyhow::{bail, Context};
-use baselines::classical::FollowTheGap;
 use racing_sim::lidar::{CastScratch, LidarParams, ParryCaster, SegmentCaster};
 use racing_sim::track::WallSource;
 use racing_sim::{EnvParams, EpisodeMode, Policy, RacingEnv, VecEnv, VecOutcome, VecStep};

@@ -8,11 +8,11 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use anyhow::{bail, Context};
-use baselines::classical::{
+use ::classical::{
     DisparityExtender, FollowTheGap, Mpc, MpcParams, PurePursuit, PurePursuitParams,
     SolveTimeStats, VectorPursuit, VectorPursuitParams,
 };
+use anyhow::{bail, Context};
 use racing_sim::vehicle::VehicleParams;
 use racing_sim::{run_episode, EnvParams, EpisodeMode, EpisodeSummary, Policy, RacingEnv, Track};
 

@@ -4,8 +4,8 @@
 //! Writes `race.mcap` (open it in Foxglove Studio), `race.png` (top view, line coloured by
 //! speed) and `summary.json` into the output directory.
 
+use ::classical::FollowTheGap;
 use anyhow::Context;
-use baselines::classical::FollowTheGap;
 use racing_sim::record::{render_top_view, write_mcap, EpisodeLog, TopViewParams};
 use racing_sim::{run_episode, EnvParams, EpisodeMode, RacingEnv};
 use std::path::PathBuf;

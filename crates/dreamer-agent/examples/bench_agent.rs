@@ -7,7 +7,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use baselines::classical::FollowTheGap;
+use classical::FollowTheGap;
 use dreamer_agent::replay::{Episode, Replay};
 use dreamer_agent::{Agent, DreamerConfig};
 use eval::{ActMode, Stochastic};

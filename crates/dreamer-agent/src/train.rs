@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
-use baselines::classical::FollowTheGap;
+use classical::FollowTheGap;
 use eval::{ActMode, EvalProtocol, EvalRecord, RunDir, Stochastic};
 use racing_sim::{EpisodeMode, Obs, Policy, RacingEnv, Step, Track};
 use rand::{Rng, SeedableRng};

@@ -51,11 +51,11 @@ use anyhow::{bail, Context};
 use eval::{peak, CurvePoint, EvalProtocol};
 use racing_sim::Track;
 
+use self::classical::evaluate_classical;
 use crate::classical::{CONTROLLERS, TRACKS};
 use crate::cli::Flags;
 use crate::table5_train::{self as training, TrainTrack};
 use cells::{paper_rows, Cell, Row, FAMILIES};
-use classical::evaluate_classical;
 use render::{csv, markdown};
 use sources::{fill_learned, learned_curves, sources_markdown, LearnedDirs};
 

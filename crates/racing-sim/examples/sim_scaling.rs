@@ -14,14 +14,14 @@
 //! "`VecEnv` on two threads").
 //!
 //! ```sh
-//! cargo run --release -p baselines --example sim_scaling -- [TRACK] [VARIANT,...] [ROUNDS]
+//! cargo run --release -p racing-sim --example sim_scaling -- [TRACK] [VARIANT,...] [ROUNDS]
 //! ```
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Barrier};
 use std::time::Instant;
 
-use baselines::classical::FollowTheGap;
+use classical::FollowTheGap;
 use racing_sim::{EnvParams, EpisodeMode, Policy, RacingEnv, Track, VecEnv, VecOutcome, VecStep};
 
 const STEPS: usize = 10_000;

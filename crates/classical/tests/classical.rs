@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use baselines::classical::{
+use classical::{
     DisparityExtender, FollowTheGap, Mpc, MpcParams, PurePursuit, PurePursuitParams, ReferencePath,
     SpeedProfile, SpeedProfileParams, VectorPursuit, VectorPursuitParams,
 };
@@ -77,7 +77,7 @@ fn drive<P: Policy>(
         );
         obs = step.obs;
         if i >= steps / 2 {
-            radii.push(baselines::classical::rear_axle(obs.pose, lr).length());
+            radii.push(classical::rear_axle(obs.pose, lr).length());
         }
         info = Some(step.info);
     }

@@ -7,7 +7,7 @@
 
 use std::sync::Arc;
 
-use baselines::classical::FollowTheGap;
+use classical::FollowTheGap;
 use racing_sim::track::WallSource;
 use racing_sim::vehicle::VehiclePreset;
 use racing_sim::{run_episode, EnvParams, EpisodeMode, RacingEnv, Track};

@@ -1,4 +1,6 @@
-//! Classical racing controllers.
+//! Classical racing controllers from the F1TENTH literature, to compare learned agents against,
+//! all behind [`racing_sim::Policy`]. Follow-the-gap also fills the Dreamer replay buffer before
+//! training.
 //!
 //! Reactive, LiDAR-only drivers read [`racing_sim::Obs::scan`] (and the speed, for the speed
 //! loop) and never the pose: [`FollowTheGap`], [`DisparityExtender`].
