@@ -249,6 +249,7 @@ fn outer_sum(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::panic_message::panic_message;
 
     fn t(v: &[f32], shape: &[usize]) -> Tensor {
         Tensor::from_vec(v.to_vec(), Shape::new(shape))
@@ -306,18 +307,23 @@ mod tests {
     }
 
     #[test]
-    #[should_panic(expected = "op `t`: gradient 1 as outer product")]
     fn outer_of_the_wrong_size_names_the_op() {
         let mut acc = GradAcc::default();
-        acc.add(
-            GradPart::Outer {
-                a: t(&[1., 0.], &[1, 2]),
-                b: t(&[1., 1.], &[1, 2]),
-            },
-            "t",
-            1,
-            Shape::new(&[2, 3]),
-            None,
+        let message = panic_message(|| {
+            acc.add(
+                GradPart::Outer {
+                    a: t(&[1., 0.], &[1, 2]),
+                    b: t(&[1., 1.], &[1, 2]),
+                },
+                "t",
+                1,
+                Shape::new(&[2, 3]),
+                None,
+            )
+        });
+        assert!(
+            message.starts_with("op `t`: gradient 1 as outer product of"),
+            "{message}"
         );
     }
 

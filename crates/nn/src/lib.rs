@@ -41,6 +41,8 @@ pub mod layers;
 mod memory;
 pub mod ops;
 pub mod optim;
+#[cfg(test)]
+mod panic_message;
 mod params;
 pub mod stats;
 mod subnormals;

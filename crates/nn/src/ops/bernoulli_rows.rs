@@ -94,6 +94,7 @@ impl<'t> Var<'t> {
 #[cfg(test)]
 mod tests {
     use crate::gradcheck::*;
+    use crate::panic_message::panic_message;
     use crate::{tape, Tensor};
 
     fn targets(shape: &[usize], seed: u64, soft: bool) -> Tensor {
@@ -146,10 +147,14 @@ mod tests {
     }
 
     #[test]
-    #[should_panic(expected = "bernoulli_row_log_prob")]
     fn mismatched_targets_are_refused() {
         let t = tape();
         let l = t.leaf(Tensor::zeros([2, 3]));
-        l.bernoulli_row_log_prob(&Tensor::zeros([2, 4]));
+        let message = panic_message(|| l.bernoulli_row_log_prob(&Tensor::zeros([2, 4])));
+        assert!(
+            message.starts_with("op `bernoulli_row_log_prob`: logits"),
+            "{message}"
+        );
+        assert!(message.contains("(both [N, L])"), "{message}");
     }
 }

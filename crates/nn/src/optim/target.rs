@@ -64,6 +64,7 @@ impl Target {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::panic_message::panic_message;
     use crate::Tensor;
 
     #[test]
@@ -83,10 +84,23 @@ mod tests {
     }
 
     #[test]
-    #[should_panic(expected = "target/q/0/weight")]
     fn a_missing_target_parameter_is_named() {
         let mut store = ParamStore::new();
         store.add("q/0/weight", Tensor::zeros([2]));
-        Target::new(&mut store, "q");
+        let message = panic_message(|| Target::new(&mut store, "q"));
+        assert_eq!(
+            message,
+            "target parameter `target/q/0/weight` not registered"
+        );
+    }
+
+    #[test]
+    fn a_target_of_another_shape_is_named() {
+        let mut store = ParamStore::new();
+        store.add("q/0/weight", Tensor::zeros([2]));
+        store.add("target/q/0/weight", Tensor::zeros([3]));
+        let message = panic_message(|| Target::new(&mut store, "q"));
+        assert!(message.contains("target/q/0/weight"), "{message}");
+        assert!(message.contains("left == right"), "{message}");
     }
 }
