@@ -11,19 +11,54 @@ use racing_sim::lidar::{CastScratch, LidarParams, ParryCaster, SegmentCaster};
 use racing_sim::track::WallSource;
 use racing_sim::{EnvParams, EpisodeMode, Policy, RacingEnv, VecEnv, VecOutcome, VecStep};
 
-use crate::cli::Flags;
+use crate::cli::TrackFlags;
 
-pub fn run(args: &[String]) -> anyhow::Result<()> {
-    let Some(what) = args.first() else {
-        bail!("bench what? sim | encode | nn | rssm | mlp");
-    };
-    match what.as_str() {
-        "sim" => sim(&args[1..]),
-        "encode" => example("lidar-encode", "bench_encode", &args[1..]),
-        "nn" => example("nn", "world_model_step", &args[1..]),
-        "rssm" => example("rssm", "bench_rssm", &args[1..]),
-        "mlp" => example("nn", "mlp_latency", &args[1..]),
-        other => bail!("unknown bench `{other}` (sim | encode | nn | rssm | mlp)"),
+/// Which benchmark `cargo xtask bench` runs.
+#[derive(clap::Subcommand, Debug)]
+pub enum Bench {
+    /// Simulator speed (steps/s, scan cost, VecEnv).
+    Sim(SimFlags),
+    /// LiDAR encoding speed (runs lidar-encode's bench) [args: --json].
+    Encode(ExampleArgs),
+    /// World-model step speed beside PyTorch's workload (nn's bench) [args: full|rssm, --json].
+    Nn(ExampleArgs),
+    /// RSSM observe fwd+bwd, GRU vs LS3C [args: --json].
+    Rssm(ExampleArgs),
+    /// Acting latency of a 4x400 ELU MLP on one input.
+    Mlp(ExampleArgs),
+}
+
+/// The flags of `cargo xtask bench sim`.
+#[derive(clap::Args, Debug)]
+pub struct SimFlags {
+    #[command(flatten)]
+    track: TrackFlags,
+    /// Print the figures as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The arguments of a benchmark that runs a crate's example: passed on to it unread, so the
+/// example's own parser owns them.
+#[derive(clap::Args, Debug)]
+pub struct ExampleArgs {
+    /// Passed to the example as given.
+    #[arg(
+        trailing_var_arg = true,
+        allow_hyphen_values = true,
+        value_name = "ARGS"
+    )]
+    args: Vec<String>,
+}
+
+/// Runs one benchmark.
+pub fn run(bench: &Bench) -> anyhow::Result<()> {
+    match bench {
+        Bench::Sim(flags) => sim(flags),
+        Bench::Encode(e) => example("lidar-encode", "bench_encode", &e.args),
+        Bench::Nn(e) => example("nn", "world_model_step", &e.args),
+        Bench::Rssm(e) => example("rssm", "bench_rssm", &e.args),
+        Bench::Mlp(e) => example("nn", "mlp_latency", &e.args),
     }
 }
 
@@ -54,20 +89,19 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-fn sim(args: &[String]) -> anyhow::Result<()> {
-    let flags = Flags::parse(args, &["track", "start"], &["json"])?;
-    let spec = flags.value("track").unwrap_or("austria");
+fn sim(flags: &SimFlags) -> anyhow::Result<()> {
+    let spec = flags.track.track.as_str();
 
     let load_ms = median(
         (0..3)
             .map(|_| {
                 let t = Instant::now();
-                let _ = crate::cli::load_track(spec, flags.value("start"));
+                let _ = crate::cli::load_track(spec, flags.track.start.as_deref());
                 t.elapsed().as_secs_f64() * 1e3
             })
             .collect(),
     );
-    let track = flags.track("austria")?;
+    let track = flags.track.load()?;
     let name = track.name.as_str();
     let params = EnvParams::default();
 
@@ -215,7 +249,7 @@ fn sim(args: &[String]) -> anyhow::Result<()> {
         "rays": lidar.n_rays,
         "vec_env": vec_rows,
     });
-    if flags.switch("json") {
+    if flags.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!(

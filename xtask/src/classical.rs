@@ -1,9 +1,8 @@
 //! `cargo xtask classical`: every classical controller on every shipped evaluation track, from the
 //! grid start for one evaluation episode (40 s, seed 0), as a markdown table.
 //!
-//! Flags: `--json` prints one JSON object per line instead of the table; `--out FILE` also writes
-//! the markdown table to FILE; `--tracks a,b` (shipped names or paths, see `racing_track::TrackSource`;
-//! `--start X,Y,YAW` for a ROS map) and `--controllers x,y` select subsets.
+//! Tracks are shipped names or paths, as `racing_track::TrackSource` reads them; the flags are
+//! [`ClassicalFlags`].
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -41,51 +40,49 @@ struct Row {
     wall: f64,
 }
 
-/// Runs the task with the arguments after `classical`.
-pub fn run(args: &[String]) -> anyhow::Result<()> {
-    let mut json = false;
-    let mut out = None;
-    let mut tracks: Vec<String> = TRACKS.iter().map(|s| s.to_string()).collect();
-    let mut start = None;
-    let mut controllers: Vec<String> = CONTROLLERS.iter().map(|s| s.to_string()).collect();
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        let mut value = |flag: &str| {
-            it.next()
-                .cloned()
-                .with_context(|| format!("{flag} needs a value"))
-        };
-        match a.as_str() {
-            "--json" => json = true,
-            "--out" => out = Some(value("--out")?),
-            "--tracks" | "--track" => tracks = value(a)?.split(',').map(String::from).collect(),
-            "--start" => start = Some(value("--start")?),
-            "--controllers" => {
-                controllers = value("--controllers")?
-                    .split(',')
-                    .map(String::from)
-                    .collect()
-            }
-            other => bail!(
-                "unknown argument {other:?}; usage: cargo xtask classical [--json] [--out FILE] \
-                 [--tracks NAME|PATH,...] [--start X,Y,YAW] [--controllers {}]",
-                CONTROLLERS.join(",")
-            ),
+/// The flags of `cargo xtask classical`.
+#[derive(clap::Args, Debug)]
+pub struct ClassicalFlags {
+    /// Print one JSON object per row instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Also write the markdown table to this file.
+    #[arg(long, value_name = "FILE")]
+    out: Option<String>,
+    /// The tracks, comma-separated: shipped names or paths to user maps [default: the paper's
+    /// three].
+    #[arg(
+        long,
+        alias = "track",
+        value_name = "NAME|PATH,...",
+        value_delimiter = ','
+    )]
+    tracks: Vec<String>,
+    /// The start pose on a ROS map without one.
+    #[arg(long, value_name = "X,Y,YAW")]
+    start: Option<String>,
+    /// The controllers, comma-separated [default: all five].
+    #[arg(long, value_name = "NAME,...", value_delimiter = ',', value_parser = CONTROLLERS)]
+    controllers: Vec<String>,
+}
+
+/// Drives every selected controller on every selected track and prints the table.
+pub fn run(flags: &ClassicalFlags) -> anyhow::Result<()> {
+    let json = flags.json;
+    let or_default = |given: &[String], default: &[&str]| -> Vec<String> {
+        if given.is_empty() {
+            default.iter().map(|s| s.to_string()).collect()
+        } else {
+            given.to_vec()
         }
-    }
-    if let Some(c) = controllers
-        .iter()
-        .find(|c| !CONTROLLERS.contains(&c.as_str()))
-    {
-        bail!(
-            "unknown controller {c:?}; known: {}",
-            CONTROLLERS.join(", ")
-        );
-    }
+    };
+    let tracks = or_default(&flags.tracks, &TRACKS);
+    let controllers = or_default(&flags.controllers, &CONTROLLERS);
+    let start = flags.start.as_deref();
 
     let mut rows = Vec::new();
     for spec in &tracks {
-        let track = crate::cli::load_track(spec, start.as_deref())?;
+        let track = crate::cli::load_track(spec, start)?;
         let name = &track.name;
         for controller in &controllers {
             let row = run_one(controller, &track)?;
@@ -104,7 +101,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     if !json {
         print!("{table}");
     }
-    if let Some(path) = out {
+    if let Some(path) = &flags.out {
         std::fs::write(&path, &table).with_context(|| format!("writing {path}"))?;
     }
     Ok(())

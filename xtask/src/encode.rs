@@ -1,4 +1,4 @@
-//! `cargo xtask encode --track NAME --pose X,Y,YAW --out DIR`: the three LiDAR encodings of one
+//! `cargo xtask encode`: the three LiDAR encodings of one
 //! scan, as in the paper's Figures 2–3.
 //!
 //! Writes `scan.png` (range against ray angle), `lidar.png` (hit points around the car),
@@ -15,16 +15,29 @@ use lidar_encode::{
 use racing_sim::lidar::{CastScratch, LidarParams, SegmentCaster};
 use racing_sim::track::WallSource;
 
-use crate::cli::Flags;
+use crate::cli::TrackFlags;
 use crate::image::{upscale, write_gray, write_rgb};
 
 const PANEL: usize = 256;
 
-pub fn run(args: &[String]) -> anyhow::Result<()> {
-    let flags = Flags::parse(args, &["track", "start", "pose", "out"], &[])?;
-    let track = flags.track("austria")?;
+/// The flags of `cargo xtask encode`.
+#[derive(clap::Args, Debug)]
+pub struct EncodeFlags {
+    #[command(flatten)]
+    track: TrackFlags,
+    /// The car's pose (metres, metres, radians), on the drivable area.
+    #[arg(long, value_name = "X,Y,YAW", default_value = "6,0,0")]
+    pose: String,
+    /// The output directory.
+    #[arg(long, value_name = "DIR", default_value = "runs/encode")]
+    out: PathBuf,
+}
+
+/// Writes the three encodings of the scan at `--pose` as PNGs.
+pub fn run(flags: &EncodeFlags) -> anyhow::Result<()> {
+    let track = flags.track.load()?;
     let name = track.name.as_str();
-    let pose_text = flags.value("pose").unwrap_or("6,0,0");
+    let pose_text = flags.pose.as_str();
     let pose: Vec<f32> = pose_text
         .split(',')
         .map(|v| v.trim().parse::<f32>())
@@ -33,8 +46,8 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     let [x, y, yaw] = pose[..] else {
         bail!("--pose {pose_text}: expected three numbers X,Y,YAW");
     };
-    let out = PathBuf::from(flags.value("out").unwrap_or("runs/encode"));
-    std::fs::create_dir_all(&out)?;
+    let out = &flags.out;
+    std::fs::create_dir_all(out)?;
 
     if !track.drivable.is_drivable(glam_vec(x, y)) {
         bail!("pose ({x}, {y}) is not on the drivable area of {name}");

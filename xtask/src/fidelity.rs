@@ -1,4 +1,4 @@
-//! `cargo xtask fidelity fit|responses`: the car against racecar_gym's recorded responses.
+//! `cargo xtask fidelity fit|responses|closed-loop|scans`: the car against racecar_gym's recorded responses.
 //!
 //! - `responses` prints the step-response comparison of a vehicle preset (default the shipped
 //!   `racecar_gym`, `--set key=value` overriding its fields) against the recording: the figures of
@@ -18,8 +18,6 @@ use racing_sim::lidar::LidarParams;
 use racing_sim::track::WallSource;
 use racing_sim::vehicle::VehicleParams;
 
-use crate::cli::Flags;
-
 /// The recording shipped with the repository.
 const DEFAULT_DATA: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
@@ -32,49 +30,74 @@ const CLOSED_LOOP_DATA: &str = concat!(
     "/../experiments/fidelity/data/racecar_gym_closed_loop.json"
 );
 
-pub fn run(args: &[String]) -> anyhow::Result<()> {
-    let (mode, rest) = args
-        .split_first()
-        .context("fidelity needs a mode: fit | responses | closed-loop | scans")?;
-    let flags = Flags::parse(rest, &["data", "preset", "set"], &[])?;
-    let default = match mode.as_str() {
-        "closed-loop" => CLOSED_LOOP_DATA,
+/// What `cargo xtask fidelity` compares or fits.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Identify the preset's free parameters on the recording.
+    Fit,
+    /// The step-response comparison of a preset against the recording.
+    Responses,
+    /// Drivers' closed-loop commands from racecar_gym replayed open-loop here.
+    ClosedLoop,
+    /// racecar_gym's recorded scans of every track against this simulator's LiDAR.
+    Scans,
+}
+
+/// The flags of `cargo xtask fidelity`.
+#[derive(clap::Args, Debug)]
+pub struct FidelityFlags {
+    /// What to do.
+    #[arg(value_enum)]
+    mode: Mode,
+    /// The recorded responses [default: the committed recording of the mode].
+    #[arg(long, value_name = "FILE")]
+    data: Option<PathBuf>,
+    /// The vehicle preset compared (racecar_gym or f1tenth_gym).
+    #[arg(
+        long,
+        value_name = "racecar_gym|f1tenth_gym",
+        default_value = "racecar_gym"
+    )]
+    preset: String,
+    /// A field of the preset overridden, as `[env.vehicle]` would set it (repeatable).
+    #[arg(long, value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+/// Compares the car with racecar_gym's recording, or fits it to it.
+pub fn run(flags: &FidelityFlags) -> anyhow::Result<()> {
+    let mode = flags.mode;
+    let default = match mode {
+        Mode::ClosedLoop => CLOSED_LOOP_DATA,
         _ => DEFAULT_DATA,
     };
-    let data = flags
-        .value("data")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(default));
+    let data = flags.data.clone().unwrap_or_else(|| PathBuf::from(default));
     let recorded = Recorded::load(&data)?;
     // `[env.vehicle]` as a config would write it: the preset, then each `--set key=value`.
-    let mut table = format!(
-        "preset = \"{}\"\n",
-        flags.value("preset").unwrap_or("racecar_gym")
-    );
-    for set in flags.values("set") {
+    let mut table = format!("preset = \"{}\"\n", flags.preset);
+    for set in &flags.set {
         table.push_str(set);
         table.push('\n');
     }
     let params: VehicleParams =
         toml::from_str(&table).with_context(|| format!("the vehicle table\n{table}"))?;
-    match mode.as_str() {
-        "responses" => {
+    match mode {
+        Mode::Responses => {
             print_responses(&params, &recorded);
             Ok(())
         }
-        "closed-loop" => {
+        Mode::ClosedLoop => {
             print_closed_loop(&params, &recorded);
             Ok(())
         }
-        "scans" => print_scans(),
-        "fit" => {
+        Mode::Scans => print_scans(),
+        Mode::Fit => {
             let closed = Recorded::load(std::path::Path::new(CLOSED_LOOP_DATA))?;
             let fitted = fit(&params, &recorded, Some(&closed));
             print_params(&fitted);
             print_responses(&fitted, &recorded);
             Ok(())
         }
-        other => anyhow::bail!("fidelity {other}: expected fit, responses, closed-loop or scans"),
     }
 }
 

@@ -15,7 +15,6 @@ use anyhow::{bail, Context};
 use eval::EvalRecord;
 
 use crate::ablate::exec::dreamer_bin;
-use crate::cli::Flags;
 
 /// Defaults, measured on the 2-core development machine (docs/dreamer.md, "learn-check").
 const DEFAULT_TRACK: &str = "columbia";
@@ -27,22 +26,48 @@ const DEFAULT_THREADS: usize = 1;
 const DEFAULT_PASS: f32 = 1.0;
 const DEFAULT_HOLD: f32 = 0.6;
 
-pub fn run(args: &[String]) -> anyhow::Result<()> {
-    let flags = Flags::parse(
-        args,
-        &[
-            "track", "start", "steps", "seed", "config", "out", "pass", "hold", "threads", "set",
-        ],
-        &[],
-    )?;
-    let track = flags.value("track").unwrap_or(DEFAULT_TRACK).to_string();
-    let steps: u64 = flags.parsed("steps", DEFAULT_STEPS)?;
-    let seed: u64 = flags.parsed("seed", 0)?;
-    let pass: f32 = flags.parsed("pass", DEFAULT_PASS)?;
-    let hold: f32 = flags.parsed("hold", DEFAULT_HOLD)?;
-    let threads: usize = flags.parsed("threads", DEFAULT_THREADS)?;
-    let config = flags.value("config").unwrap_or("cpu").to_string();
-    let out = PathBuf::from(flags.value("out").map_or_else(
+/// The flags of `cargo xtask learn-check`.
+#[derive(clap::Args, Debug)]
+pub struct LearnCheckFlags {
+    /// A shipped track name or a path to a user map.
+    #[arg(long, value_name = "NAME|PATH", default_value = DEFAULT_TRACK)]
+    track: String,
+    /// The start pose on a ROS map without one.
+    #[arg(long, value_name = "X,Y,YAW")]
+    start: Option<String>,
+    /// Agent steps of the run.
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_STEPS)]
+    steps: u64,
+    /// The run's seed.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    seed: u64,
+    /// The config preset or TOML file.
+    #[arg(long, value_name = "cpu|PATH", default_value = "cpu")]
+    config: String,
+    /// A config override, as in `dreamer train --set` (repeatable).
+    #[arg(long, value_name = "K=V")]
+    set: Vec<String>,
+    /// The best evaluation progress (laps) that passes.
+    #[arg(long, value_name = "P", default_value_t = DEFAULT_PASS)]
+    pass: f32,
+    /// The share of the best that the last evaluation must keep.
+    #[arg(long, value_name = "F", default_value_t = DEFAULT_HOLD)]
+    hold: f32,
+    /// Threads of the run.
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_THREADS)]
+    threads: usize,
+    /// The run directory [default: runs/learn-check-<track>-s<seed>].
+    #[arg(long, value_name = "DIR")]
+    out: Option<String>,
+}
+
+/// Trains one short run and prints PASS or FAIL.
+pub fn run(flags: &LearnCheckFlags) -> anyhow::Result<()> {
+    let track = flags.track.clone();
+    let (steps, seed, pass, hold) = (flags.steps, flags.seed, flags.pass, flags.hold);
+    let threads = flags.threads;
+    let config = flags.config.clone();
+    let out = PathBuf::from(flags.out.clone().map_or_else(
         || {
             // A path names its run after the file: `maps/lab.yaml` -> `learn-check-lab-s0`.
             let stem = std::path::Path::new(&track)
@@ -50,7 +75,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
                 .map_or_else(|| track.clone(), |s| s.to_string_lossy().into_owned());
             format!("runs/learn-check-{stem}-s{seed}")
         },
-        str::to_string,
+        |out| out,
     ));
     if out.join("config.toml").exists() {
         bail!(
@@ -65,10 +90,10 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         .args(["--threads", &threads.to_string()])
         .arg("--out")
         .arg(&out);
-    if let Some(start) = flags.value("start") {
+    if let Some(start) = &flags.start {
         cmd.args(["--start", start]);
     }
-    for s in flags.values("set") {
+    for s in &flags.set {
         cmd.args(["--set", s]);
     }
     eprintln!(

@@ -1,6 +1,8 @@
 //! `cargo xtask <task>`: the project's entry points beside `cargo test`.
 //!
-//! One binary, one module per task, a `match` over the task name.
+//! One binary, one module per task, one `match` over the task. Each task's flags are declared once,
+//! as a clap struct in its module, so `cargo xtask --help` and `cargo xtask TASK --help` are
+//! generated from the same declarations that parse the command line.
 
 mod ablate;
 mod bench;
@@ -20,110 +22,134 @@ mod table5_train;
 mod tracks;
 mod tune;
 
-const USAGE: &str = "\
-usage: cargo xtask <task> [options]
+use clap::{CommandFactory, Parser, Subcommand};
 
-tasks:
-  tracks [--json]                               length, min width, min radius of every track
-  race [--track NAME|PATH] [--start X,Y,YAW] [--out DIR] [--seed N]
-                                                follow-the-gap evaluation race -> mcap + PNG + summary
-  encode --track NAME|PATH --pose X,Y,YAW --out DIR  PNGs of the three LiDAR encodings at one pose
-  classical [--json] [--out FILE] [--tracks NAME|PATH,...] [--start X,Y,YAW]
-                                                every classical controller on the three tracks (40 s, grid start)
-  params [--cell gru|ls3c] [--latent gaussian|categorical] [--obs lidar|image] [--json]
-                                                parameter count of every RSSM module
-  table5 [--tracks NAME|PATH,...] [--budget STEPS] [--only FAMILIES] [--episodes N] [--out-dir DIR] [--ablate-dir DIR]
-         [--runs-dir DIR] [--model-free-dir DIR] [--train-dir DIR] [--jobs N] [--threads N] [--reference] [--dry-run]
-                                                Table 5: the paper's numbers beside ours
-  ablate [--tracks NAME|PATH,...] [--only FILTER] [--budget STEPS] [--seeds N] [--config cpu|paper|PATH] [--jobs N]
-         [--out DIR] [--dry-run] [--report] [--executor local|slurm] [--slurm-cpus N]
-         [--slurm-mem M] [--slurm-time T] [--slurm-partition P] [--no-wait]
-                                                the paper's ablations (Figures 4-6) as dreamer runs
-  learn-check [--track NAME|PATH] [--steps N] [--seed N] [--config cpu|PATH] [--set K=V]...
-              [--pass P] [--hold F] [--threads N] [--out DIR]
-                                                a short dreamer run: does the agent learn? (PASS/FAIL;
-                                                30,000 agent steps on 1 thread by default)
-  tune ppo|sac|d4pg|mpo --track NAME|PATH [--start X,Y,YAW] --trials N [--steps TOTAL] [--rungs K]
-       [--evals-per-rung E] [--seed S] [--startup M] [--out DIR] [--bin PATH] [--threads N] [--dry-run]
-                                                hyperparameter search of a model-free baseline
-                                                (random search, median pruning; resumable)
-  soak [--kills N] [--steps N] [--config debug|PATH] [--out DIR]
-                                                SIGKILL a training run N times, resume, compare (crash safety)
-  fidelity fit|responses|scans [--data FILE] [--preset racecar_gym|f1tenth_gym] [--set KEY=VALUE]...
-                                                the car against racecar_gym's recorded responses
-                                                (fit: identify the racecar_gym preset; docs/fidelity.md)
-  bench sim [--json]                            simulator speed (steps/s, scan cost, VecEnv)
-  bench encode [--json]                         LiDAR encoding speed (runs lidar-encode's bench)
-  bench nn [full|rssm] [--json]                 world-model step speed beside PyTorch's workload (nn's bench)
-  bench mlp                                     acting latency of a 4x400 ELU MLP on one input
-  bench rssm [--json]                           RSSM observe fwd+bwd, GRU vs LS3C
-";
-
-fn main() -> anyhow::Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let Some(task) = args.first() else {
-        print!("{USAGE}");
-        return Ok(());
-    };
-    let rest = &args[1..];
-    if rest.iter().any(|a| a == "--help" || a == "-h") {
-        if let Some(lines) = task_usage(task) {
-            print!("usage: cargo xtask\n{lines}");
-            return Ok(());
-        }
-    }
-    match task.as_str() {
-        "tracks" => tracks::run(rest),
-        "race" => race::run(rest),
-        "encode" => encode::run(rest),
-        "bench" => bench::run(rest),
-        "classical" => classical::run(rest),
-        "params" => params::run(rest),
-        "table5" => table5::run(rest),
-        "ablate" => ablate::run(rest),
-        "learn-check" => learn_check::run(rest),
-        "soak" => soak::run(rest),
-        "fidelity" => fidelity::run(rest),
-        "tune" => tune::run(rest),
-        "help" | "--help" | "-h" => {
-            print!("{USAGE}");
-            Ok(())
-        }
-        other => anyhow::bail!("unknown task `{other}`\n\n{USAGE}"),
-    }
+/// The project's tasks beside `cargo test`: races, tables, sweeps, benchmarks, checks.
+#[derive(Parser, Debug)]
+#[command(name = "cargo xtask", bin_name = "cargo xtask")]
+pub struct Xtask {
+    /// The task; without one, this help.
+    #[command(subcommand)]
+    task: Option<Task>,
 }
 
-/// The lines of [`USAGE`] that describe `task` (every entry of it, e.g. all `bench` ones), or
-/// `None` for a name that is not a task.
-fn task_usage(task: &str) -> Option<String> {
-    let mut out = String::new();
-    let mut inside = false;
-    for line in USAGE.lines().skip_while(|l| *l != "tasks:").skip(1) {
-        let entry = line.strip_prefix("  ").filter(|l| !l.starts_with(' '));
-        if let Some(entry) = entry {
-            inside = entry.split_whitespace().next() == Some(task);
-        }
-        if inside {
-            out.push_str(line);
-            out.push('\n');
-        }
+/// One task of `cargo xtask`, with its flags.
+#[derive(Subcommand, Debug)]
+enum Task {
+    /// Length, min width, min radius of every track.
+    Tracks(tracks::TracksFlags),
+    /// Follow-the-gap evaluation race -> mcap + PNG + summary.
+    Race(race::RaceFlags),
+    /// PNGs of the three LiDAR encodings at one pose.
+    Encode(encode::EncodeFlags),
+    /// Every classical controller on the three tracks (40 s, grid start).
+    Classical(classical::ClassicalFlags),
+    /// Parameter count of every RSSM module.
+    Params(params::ParamsFlags),
+    /// Table 5: the paper's numbers beside ours.
+    Table5(table5::Table5Flags),
+    /// The paper's ablations (Figures 4-6) as dreamer runs.
+    Ablate(ablate::AblateFlags),
+    /// A short dreamer run: does the agent learn? (PASS/FAIL; 30,000 agent steps on 1 thread by
+    /// default).
+    LearnCheck(learn_check::LearnCheckFlags),
+    /// Hyperparameter search of a model-free baseline (random search, median pruning;
+    /// resumable).
+    Tune(tune::TuneFlags),
+    /// SIGKILL a training run N times, resume, compare (crash safety).
+    Soak(soak::SoakFlags),
+    /// The car against racecar_gym's recorded responses (fit: identify the racecar_gym preset;
+    /// docs/fidelity.md).
+    Fidelity(fidelity::FidelityFlags),
+    /// Speed figures of the simulator, the encodings and the networks.
+    #[command(subcommand)]
+    Bench(bench::Bench),
+}
+
+fn main() -> anyhow::Result<()> {
+    let Some(task) = Xtask::parse().task else {
+        Xtask::command().print_help()?;
+        return Ok(());
+    };
+    match task {
+        Task::Tracks(flags) => tracks::run(&flags),
+        Task::Race(flags) => race::run(&flags),
+        Task::Encode(flags) => encode::run(&flags),
+        Task::Classical(flags) => classical::run(&flags),
+        Task::Params(flags) => params::run(&flags),
+        Task::Table5(flags) => table5::run(&flags),
+        Task::Ablate(flags) => ablate::run(&flags),
+        Task::LearnCheck(flags) => learn_check::run(&flags),
+        Task::Tune(flags) => tune::run(flags),
+        Task::Soak(flags) => soak::run(&flags),
+        Task::Fidelity(flags) => fidelity::run(&flags),
+        Task::Bench(bench) => bench::run(&bench),
     }
-    (!out.is_empty()).then_some(out)
 }
 
 #[cfg(test)]
 mod test {
-    use super::task_usage;
+    use clap::{CommandFactory, Parser};
+
+    use super::{ablate, bench, Task, Xtask};
+
+    /// The help text of `cargo xtask TASK`, as `--help` prints it.
+    fn help(task: &str) -> String {
+        let mut command = Xtask::command();
+        let sub = command
+            .find_subcommand_mut(task)
+            .unwrap_or_else(|| panic!("no task {task}"));
+        sub.render_help().to_string()
+    }
 
     #[test]
-    fn help_of_a_task_is_its_usage_entries_with_their_continuation_lines() {
-        let table5 = task_usage("table5").unwrap();
-        assert!(table5.starts_with("  table5 [--tracks"), "{table5}");
-        assert!(table5.contains("--dry-run"));
-        assert!(table5.contains("Table 5: the paper's numbers beside ours"));
-        assert!(!table5.contains("  ablate ["), "{table5}");
-        let bench = task_usage("bench").unwrap();
-        assert_eq!(bench.lines().count(), 5, "{bench}");
-        assert!(task_usage("no-such-task").is_none());
+    fn the_command_line_declaration_is_consistent() {
+        Xtask::command().debug_assert();
+    }
+
+    #[test]
+    fn each_task_help_lists_the_flags_it_parses() {
+        let classical = help("classical");
+        assert!(
+            classical.contains("--controllers <NAME,...>"),
+            "{classical}"
+        );
+        let soak = help("soak");
+        for flag in ["--seed <N>", "--track <NAME|PATH>", "--set <KEY=VALUE>"] {
+            assert!(soak.contains(flag), "{flag} missing from\n{soak}");
+        }
+        let ablate = help("ablate");
+        assert!(
+            ablate.contains("[possible values: local, slurm]"),
+            "{ablate}"
+        );
+        assert!(help("table5").contains("[default: experiments/results]"));
+    }
+
+    #[test]
+    fn the_command_lines_of_scripts_and_ci_parse_to_their_flags() {
+        let parse = |line: &str| Xtask::try_parse_from(line.split_whitespace());
+        let Ok(Xtask {
+            task: Some(Task::Ablate(a)),
+        }) = parse("xtask ablate --budget 30000 --seeds 3 --jobs 2 --executor slurm --dry-run")
+        else {
+            panic!("ablate did not parse");
+        };
+        assert_eq!((a.budget, a.seeds, a.jobs), (Some(30000), 3, 2));
+        assert!(a.dry_run && a.executor == ablate::Executor::Slurm);
+        let Ok(Xtask {
+            task: Some(Task::Bench(bench::Bench::Nn(_))),
+        }) = parse("xtask bench nn full --json")
+        else {
+            panic!("bench nn did not take its example's arguments");
+        };
+        // `classical` has always taken `--track` for `--tracks`.
+        assert!(parse("xtask classical --track austria,columbia").is_ok());
+        let e = parse("xtask ablate --seeds many").unwrap_err().to_string();
+        assert!(e.contains("'many' for '--seeds <N>'"), "{e}");
+        let e = parse("xtask ablate --executor pbs")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--executor"), "{e}");
     }
 }

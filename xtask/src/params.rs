@@ -1,5 +1,4 @@
-//! `cargo xtask params [--cell gru|ls3c] [--latent gaussian|categorical] [--obs lidar|image]
-//! [--json]`: the parameter count of every RSSM module, beside the paper's totals: 568,320 with
+//! `cargo xtask params`: the parameter count of every RSSM module, beside the paper's totals: 568,320 with
 //! the GRU and 487,520 with LS3C (Section 4.2, Gaussian latents, raw-LiDAR embed), DreamerV2's
 //! 5,379,848 (categorical latents, the `dreamerv2` preset's `[rssm]`) and DreamerV3's 2,669,072,
 //! which no known configuration reproduces (docs/reference/algorithms.md §1.5): the `dreamerv3`
@@ -7,8 +6,6 @@
 
 use ls3c::CellKind;
 use rssm::{param_table, LatentKind, RssmConfig};
-
-use crate::cli::Flags;
 
 /// The `dreamerv2` preset, whose `[rssm]` section sizes the DreamerV2 row.
 const DREAMERV2_PRESET: &str = include_str!("../../experiments/configs/dreamerv2.toml");
@@ -86,12 +83,29 @@ fn models(embed: usize) -> anyhow::Result<Vec<Model>> {
     ])
 }
 
-pub fn run(args: &[String]) -> anyhow::Result<()> {
-    let flags = Flags::parse(args, &["cell", "obs", "latent"], &["json"])?;
-    let obs = flags.value("obs").unwrap_or("lidar");
+/// The flags of `cargo xtask params`.
+#[derive(clap::Args, Debug)]
+pub struct ParamsFlags {
+    /// Only the models with this recurrent cell (gru or ls3c).
+    #[arg(long, value_name = "gru|ls3c")]
+    cell: Option<String>,
+    /// Only the models with these latents (gaussian or categorical).
+    #[arg(long, value_name = "gaussian|categorical")]
+    latent: Option<String>,
+    /// The observation the embed is sized for (lidar or image).
+    #[arg(long, value_name = "lidar|image", default_value = "lidar")]
+    obs: String,
+    /// Print the rows as JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Prints the parameter count of every RSSM module of the selected models.
+pub fn run(flags: &ParamsFlags) -> anyhow::Result<()> {
+    let obs = flags.obs.as_str();
     let embed = embed_of(obs)?;
-    let cell: Option<CellKind> = flags.value("cell").map(str::parse).transpose()?;
-    let latent: Option<LatentKind> = match flags.value("latent") {
+    let cell: Option<CellKind> = flags.cell.as_deref().map(str::parse).transpose()?;
+    let latent: Option<LatentKind> = match flags.latent.as_deref() {
         None => None,
         Some("gaussian") => Some(LatentKind::Gaussian),
         Some("categorical") => Some(LatentKind::Categorical),
@@ -113,7 +127,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     if out.is_empty() {
         anyhow::bail!("no RSSM of the paper matches the filters");
     }
-    if flags.switch("json") {
+    if flags.json {
         let rows: Vec<_> = out
             .iter()
             .map(|(m, table, total, paper)| {

@@ -1,4 +1,4 @@
-//! `cargo xtask race [--track NAME|PATH] [--start X,Y,YAW]`: one evaluation race of the
+//! `cargo xtask race`: one evaluation race of the
 //! follow-the-gap driver, recorded.
 //!
 //! Writes `race.mcap` (open it in Foxglove Studio), `race.png` (top view, line coloured by
@@ -10,19 +10,30 @@ use racing_sim::record::{render_top_view, write_mcap, EpisodeLog, TopViewParams}
 use racing_sim::{run_episode, EnvParams, EpisodeMode, RacingEnv};
 use std::path::PathBuf;
 
-use crate::cli::Flags;
+use crate::cli::TrackFlags;
 
-pub fn run(args: &[String]) -> anyhow::Result<()> {
-    let flags = Flags::parse(args, &["track", "start", "out", "seed"], &[])?;
-    let track = flags.track("austria")?;
+/// The flags of `cargo xtask race`.
+#[derive(clap::Args, Debug)]
+pub struct RaceFlags {
+    #[command(flatten)]
+    track: TrackFlags,
+    /// The output directory [default: runs/race-<track>].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// The episode's seed.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    seed: u64,
+}
+
+/// Races follow-the-gap once and writes its recording.
+pub fn run(flags: &RaceFlags) -> anyhow::Result<()> {
+    let track = flags.track.load()?;
     let name = track.name.as_str();
-    let seed: u64 = flags.parsed("seed", 0)?;
-    let out = PathBuf::from(
-        flags
-            .value("out")
-            .map(str::to_string)
-            .unwrap_or_else(|| format!("runs/race-{name}")),
-    );
+    let seed = flags.seed;
+    let out = flags
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("runs/race-{name}")));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
 
     let params = EnvParams::default();
@@ -44,7 +55,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
         &TopViewParams::default(),
     )?;
     let json = serde_json::json!({
-        "track": flags.value("track").unwrap_or("austria"), "start": flags.value("start"),
+        "track": flags.track.track, "start": flags.track.start,
         "driver": "follow_the_gap", "seed": seed, "summary": summary,
         "provenance": eval::Provenance::capture(),
     });

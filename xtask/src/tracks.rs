@@ -4,10 +4,16 @@
 use racing_sim::track::PAPER_TABLE4;
 use racing_sim::Track;
 
-use crate::cli::Flags;
+/// The flags of `cargo xtask tracks`.
+#[derive(clap::Args, Debug)]
+pub struct TracksFlags {
+    /// Print the rows as one JSON array instead of the table.
+    #[arg(long)]
+    json: bool,
+}
 
-pub fn run(args: &[String]) -> anyhow::Result<()> {
-    let flags = Flags::parse(args, &[], &["json"])?;
+/// Prints every shipped track's facts.
+pub fn run(flags: &TracksFlags) -> anyhow::Result<()> {
     let mut rows = Vec::new();
     for name in Track::names() {
         let track = Track::load(&name)?;
@@ -26,7 +32,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
             })),
         }));
     }
-    if flags.switch("json") {
+    if flags.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
         return Ok(());
     }

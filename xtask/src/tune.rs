@@ -1,15 +1,8 @@
 //! `cargo xtask tune ALGO --track T --trials N`: hyperparameter search for the model-free
 //! baselines (PPO, SAC, D4PG, MPO), as the paper tuned its baselines with Optuna: seeded random
-//! search over [`SPACES`] with median pruning at rungs, each trial a `model-free train` run.
+//! search over [`space::SPACES`] with median pruning at rungs, each trial a `model-free train` run.
 //!
-//! Flags: `--track NAME|PATH` (required), `--start X,Y,YAW` (a ROS map's start), `--trials N`
-//! (required), `--steps TOTAL` (agent steps per trial; default the preset's `run.steps`, so
-//! required while the presets leave it to the crate's default), `--rungs K` (default 4),
-//! `--evals-per-rung E` (default 2), `--seed S` (default 0: the sampler's seed and every trial's
-//! training seed), `--startup M` (default 3), `--out DIR` (default
-//! `experiments/tune/<algo>-<track>`), `--bin PATH` (default `$MODEL_FREE_BIN`, else
-//! `target/release/model-free`, built first), `--threads N` (passed to the runs), `--dry-run`
-//! (print the trials and their commands; run and write nothing).
+//! The flags are [`TuneFlags`].
 //!
 //! A trial trains in `K` rungs of `TOTAL / K` agent steps: `train --steps TOTAL/K`, then
 //! `train --resume --steps 2·TOTAL/K`, and so on. The first rung sets `run.steps = TOTAL` (the
@@ -38,11 +31,10 @@ use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 
 use crate::ablate::exec::{workspace_bin, MODEL_FREE};
-use crate::cli::Flags;
 use process::{check_meta, ProcessRunner};
 use report::{dry_run, report};
 use search::search;
-use space::{space, Param, SPACES};
+use space::{space, Param};
 
 /// The rungs of every trial.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -139,70 +131,85 @@ struct Options {
     dry_run: bool,
 }
 
-const USAGE_FLAGS: [&str; 11] = [
-    "track",
-    "start",
-    "trials",
-    "steps",
-    "rungs",
-    "evals-per-rung",
-    "seed",
-    "startup",
-    "out",
-    "bin",
-    "threads",
-];
+/// The flags of `cargo xtask tune`.
+#[derive(clap::Args, Debug)]
+pub struct TuneFlags {
+    /// The model-free algorithm whose hyperparameters are searched.
+    #[arg(value_name = "ppo|sac|d4pg|mpo")]
+    algo: String,
+    /// A shipped track name or a path to a user map.
+    #[arg(long, value_name = "NAME|PATH")]
+    track: String,
+    /// The start pose on a ROS map without one.
+    #[arg(long, value_name = "X,Y,YAW")]
+    start: Option<String>,
+    /// Trials to run (at least 1).
+    #[arg(long, value_name = "N")]
+    trials: usize,
+    /// Agent steps per trial [default: the preset's `run.steps`, so required while the presets
+    /// leave it to the crate's default].
+    #[arg(long, value_name = "TOTAL")]
+    steps: Option<u64>,
+    /// Rungs per trial.
+    #[arg(long, value_name = "K", default_value_t = 4)]
+    rungs: usize,
+    /// Evaluations per rung.
+    #[arg(long, value_name = "E", default_value_t = 2)]
+    evals_per_rung: u64,
+    /// The sampler's seed and every trial's training seed.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    seed: u64,
+    /// Trials that must report a rung before it prunes.
+    #[arg(long, value_name = "M", default_value_t = 3)]
+    startup: usize,
+    /// The search's directory [default: experiments/tune/<algo>-<track>].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// The `model-free` binary [default: $MODEL_FREE_BIN, else target/release/model-free, built
+    /// first].
+    #[arg(long, value_name = "PATH")]
+    bin: Option<PathBuf>,
+    /// Threads of each run (passed to it).
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
+    /// Print the trials and their commands; run and write nothing.
+    #[arg(long)]
+    dry_run: bool,
+}
 
+/// [`options`] of the flags parsed from `args`, the words after `tune`.
+#[cfg(test)]
 fn parse(args: &[String]) -> anyhow::Result<Options> {
-    let known: Vec<&str> = SPACES.iter().map(|(a, _)| *a).collect();
-    let Some(algo) = args.first().filter(|a| !a.starts_with("--")) else {
-        bail!("tune needs an algorithm first: one of {}", known.join(", "));
-    };
-    let (algo, space) = space(algo)?;
-    let flags = Flags::parse(&args[1..], &USAGE_FLAGS, &["dry-run"])?;
-    let track = flags
-        .value("track")
-        .context("--track NAME|PATH is required")?
-        .to_string();
-    let trials: usize = flags
-        .value("trials")
-        .context("--trials N is required")?
-        .parse()
-        .context("--trials")?;
-    if trials == 0 {
+    options(crate::cli::parse_flags("tune", args)?)
+}
+
+/// The flags checked: a known algorithm, and counts that can run.
+fn options(flags: TuneFlags) -> anyhow::Result<Options> {
+    let (algo, space) = space(&flags.algo)?;
+    if flags.trials == 0 {
         bail!("--trials must be at least 1");
     }
-    let rungs: usize = flags.parsed("rungs", 4)?;
-    if rungs == 0 {
+    if flags.rungs == 0 {
         bail!("--rungs must be at least 1");
     }
-    let startup: usize = flags.parsed("startup", 3)?;
-    if startup == 0 {
+    if flags.startup == 0 {
         bail!("--startup must be at least 1 (the median of no trials prunes nothing)");
     }
-    let steps = flags
-        .value("steps")
-        .map(|v| v.parse::<u64>().with_context(|| format!("--steps {v}")))
-        .transpose()?;
-    let threads = flags
-        .value("threads")
-        .map(|v| v.parse::<usize>().with_context(|| format!("--threads {v}")))
-        .transpose()?;
     Ok(Options {
         algo,
         space,
-        track,
-        start: flags.value("start").map(str::to_string),
-        trials,
-        steps,
-        rungs,
-        evals_per_rung: flags.parsed("evals-per-rung", 2)?,
-        seed: flags.parsed("seed", 0)?,
-        startup,
-        out: flags.value("out").map(PathBuf::from),
-        bin: flags.value("bin").map(PathBuf::from),
-        threads,
-        dry_run: flags.switch("dry-run"),
+        track: flags.track,
+        start: flags.start,
+        trials: flags.trials,
+        steps: flags.steps,
+        rungs: flags.rungs,
+        evals_per_rung: flags.evals_per_rung,
+        seed: flags.seed,
+        startup: flags.startup,
+        out: flags.out,
+        bin: flags.bin,
+        threads: flags.threads,
+        dry_run: flags.dry_run,
     })
 }
 
@@ -223,9 +230,9 @@ fn preset_steps(algo: &str) -> anyhow::Result<u64> {
         .ok_or_else(|| no(format!("{} has no [run] steps", path.display())))
 }
 
-/// Runs the task with the arguments after `tune`.
-pub fn run(args: &[String]) -> anyhow::Result<()> {
-    let o = parse(args)?;
+/// Runs (or with `--dry-run` prints) the search.
+pub fn run(flags: TuneFlags) -> anyhow::Result<()> {
+    let o = options(flags)?;
     let steps = match o.steps {
         Some(s) => s,
         None => preset_steps(o.algo)?,

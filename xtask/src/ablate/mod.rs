@@ -2,15 +2,7 @@
 //! track x seed, each run a `dreamer train` process, and a report of the figures as tables and
 //! plots.
 //!
-//! Flags: `--tracks NAME|PATH,...` (default the paper's three; user maps as in
-//! `racing_track::TrackSource`, `--start X,Y,YAW` for a ROS map), `--only FILTER` (`figure4|figure5|figure6` and/or `key=value[|value]` over input, cell,
-//! divergence, track, seed, comma-separated), `--budget STEPS`, `--seeds N` (default 1),
-//! `--config cpu|paper|PATH` (default cpu: `experiments/configs/<name>.toml`), `--jobs N`
-//! (default 1), `--out DIR` (default `experiments/results/ablate`), `--dry-run`, `--report` (only
-//! rewrite the report), `--executor local|slurm`, and for Slurm `--slurm-cpus N`, `--slurm-mem M`,
-//! `--slurm-time T`, `--slurm-partition P`, `--slurm-poll SECONDS`, `--no-wait`.
-//! `--demo` trains nothing: it writes made-up run directories (marked `SYNTHETIC`) and their
-//! report, to show the report's layout (see `demo`).
+//! The flags are [`AblateFlags`]; `--demo` trains nothing (see `demo`).
 //!
 //! Resumable: a run whose directory has `done` is skipped, one whose directory exists without it
 //! is continued with `--resume`, the others start fresh.
@@ -18,6 +10,7 @@
 mod claims;
 mod demo;
 pub(crate) mod exec;
+mod flags;
 pub(crate) mod grid;
 mod metrics;
 mod report;
@@ -30,7 +23,8 @@ use std::time::Duration;
 use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 
-use crate::cli::Flags;
+pub use flags::{AblateFlags, Executor};
+
 use exec::{state, Job, Settings, State};
 use grid::{grid, Filter, Run};
 use summary::Summary;
@@ -55,24 +49,6 @@ struct SweepMeta {
     budget: Option<u64>,
 }
 
-const USAGE_FLAGS: [&str; 15] = [
-    "only",
-    "tracks",
-    "start",
-    "budget",
-    "seeds",
-    "config",
-    "jobs",
-    "out",
-    "executor",
-    "slurm-cpus",
-    "slurm-mem",
-    "slurm-time",
-    "slurm-partition",
-    "slurm-poll",
-    "threads",
-];
-
 /// A `--tracks` entry as a grid track: a shipped name stays a name; a user map is loaded once
 /// here (so a broken map fails before any run starts), named after its file, and passed to the
 /// runs as an absolute path (they may run in other directories, on other nodes).
@@ -92,31 +68,30 @@ fn grid_track(spec: &str, start: Option<&str>, cwd: &Path) -> anyhow::Result<gri
     })
 }
 
-/// Runs the task with the arguments after `ablate`.
-pub fn run(args: &[String]) -> anyhow::Result<()> {
-    run_with(args, &std::env::current_dir()?, None)
+/// Runs the sweep (or its report, plan or demo) that `flags` ask for.
+pub fn run(flags: &AblateFlags) -> anyhow::Result<()> {
+    run_in(flags, &std::env::current_dir()?, None)
+}
+
+/// [`run_in`] with the flags parsed from `args`, the words after `ablate`.
+#[cfg(test)]
+fn run_with(args: &[String], cwd: &Path, bin: Option<&Path>) -> anyhow::Result<()> {
+    run_in(&crate::cli::parse_flags("ablate", args)?, cwd, bin)
 }
 
 /// [`run`] with relative paths resolved against `cwd`, and `bin` (when given) in place of the
 /// located `dreamer` binary: the tests' fake, without touching the process-wide environment.
-fn run_with(args: &[String], cwd: &Path, bin: Option<&Path>) -> anyhow::Result<()> {
+fn run_in(flags: &AblateFlags, cwd: &Path, bin: Option<&Path>) -> anyhow::Result<()> {
     let locate = |build| match bin {
         Some(b) => Ok(b.to_path_buf()),
         None => exec::dreamer_bin(build),
     };
-    let flags = Flags::parse(
-        args,
-        &USAGE_FLAGS,
-        &["dry-run", "no-wait", "report", "demo"],
-    )?;
-    let seeds: u64 = flags.parsed("seeds", 1)?;
-    let jobs_n: usize = flags.parsed::<usize>("jobs", 1)?.max(1);
-    let budget = flags
-        .value("budget")
-        .map(|v| v.parse::<u64>().with_context(|| format!("--budget {v}")))
-        .transpose()?;
-    let tracks = match flags.value("tracks") {
-        None if flags.value("start").is_some() => {
+    let seeds = flags.seeds;
+    let jobs_n = flags.jobs.max(1);
+    let budget = flags.budget;
+    let start = flags.start.as_deref();
+    let tracks = match &flags.tracks {
+        None if start.is_some() => {
             bail!(
                 "--start needs --tracks (a ROS map); the paper's tracks have their own start lines"
             )
@@ -124,21 +99,18 @@ fn run_with(args: &[String], cwd: &Path, bin: Option<&Path>) -> anyhow::Result<(
         None => grid::paper_tracks(),
         Some(list) => list
             .split(',')
-            .map(|spec| grid_track(spec.trim(), flags.value("start"), cwd))
+            .map(|spec| grid_track(spec.trim(), start, cwd))
             .collect::<anyhow::Result<_>>()?,
     };
-    let filter = Filter::parse_on(flags.value("only").unwrap_or(""), &tracks)?;
-    let dry_run = flags.switch("dry-run");
-    let out = cwd.join(flags.value("out").unwrap_or("experiments/results/ablate"));
-    let config_name = flags.value("config").unwrap_or("cpu");
+    let filter = Filter::parse_on(flags.only.as_deref().unwrap_or(""), &tracks)?;
+    let dry_run = flags.dry_run;
+    let out = cwd.join(&flags.out);
+    let config_name = flags.config.as_str();
     let config = match config_name {
         "cpu" | "paper" => cwd.join(format!("experiments/configs/{config_name}.toml")),
         path => cwd.join(path),
     };
-    let executor = flags.value("executor").unwrap_or("local");
-    if !matches!(executor, "local" | "slurm") {
-        bail!("--executor {executor}: expected local or slurm");
-    }
+    let executor = flags.executor;
 
     let runs: Vec<Run> = grid::grid_on(&tracks, seeds)
         .into_iter()
@@ -147,10 +119,10 @@ fn run_with(args: &[String], cwd: &Path, bin: Option<&Path>) -> anyhow::Result<(
     if runs.is_empty() {
         bail!("--only selects no run");
     }
-    if flags.switch("report") {
+    if flags.report {
         return write_report(&out, &runs, config_name, budget);
     }
-    if flags.switch("demo") {
+    if flags.demo {
         let budget = budget.unwrap_or(demo::DEFAULT_BUDGET);
         demo::write_runs(&out, &runs, budget)?;
         return write_report(&out, &runs, "none (--demo: made-up runs)", Some(budget));
@@ -182,24 +154,21 @@ fn run_with(args: &[String], cwd: &Path, bin: Option<&Path>) -> anyhow::Result<(
         .collect();
 
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let defaults = slurm::Resources::default();
     let res = slurm::Resources {
-        cpus: flags.parsed("slurm-cpus", slurm::Resources::default().cpus)?,
-        mem: flags
-            .value("slurm-mem")
-            .map_or(slurm::Resources::default().mem, str::to_string),
-        time: flags
-            .value("slurm-time")
-            .map_or(slurm::Resources::default().time, str::to_string),
-        partition: flags.value("slurm-partition").map(str::to_string),
+        cpus: flags.slurm_cpus.unwrap_or(defaults.cpus),
+        mem: flags.slurm_mem.clone().unwrap_or(defaults.mem),
+        time: flags.slurm_time.clone().unwrap_or(defaults.time),
+        partition: flags.slurm_partition.clone(),
     };
     let threads = match executor {
-        "slurm" => res.cpus,
-        _ => flags.parsed("threads", (cores / jobs_n).max(1))?,
+        Executor::Slurm => res.cpus,
+        Executor::Local => flags.threads.unwrap_or((cores / jobs_n).max(1)),
     };
 
     if dry_run {
         print_plan(&out, &runs, &jobs, config_name, budget, jobs_n);
-        if executor == "slurm" && !jobs.is_empty() {
+        if executor == Executor::Slurm && !jobs.is_empty() {
             let settings = Settings {
                 bin: locate(false)?,
                 config,
@@ -223,7 +192,7 @@ fn run_with(args: &[String], cwd: &Path, bin: Option<&Path>) -> anyhow::Result<(
         grid_keys: true,
     };
     let mut failed = Vec::new();
-    if executor == "local" {
+    if executor == Executor::Local {
         eprintln!(
             "{} runs on {jobs_n} workers, {threads} threads each",
             jobs.len()
@@ -243,11 +212,11 @@ fn run_with(args: &[String], cwd: &Path, bin: Option<&Path>) -> anyhow::Result<(
             path.display(),
             jobs.len()
         );
-        if flags.switch("no-wait") {
+        if flags.no_wait {
             eprintln!("not waiting; once it is finished: cargo xtask ablate --report (same flags)");
             return Ok(());
         }
-        let poll = Duration::from_secs_f64(flags.parsed("slurm-poll", 10.0)?);
+        let poll = Duration::from_secs_f64(flags.slurm_poll);
         slurm::wait(&id, &jobs, poll)?;
         for j in jobs.iter().filter(|j| state(&j.dir) != State::Done) {
             failed.push(format!(

@@ -9,26 +9,8 @@
 //! the paper's protocol and added below the paper's rows. Writes `table5.md` and `table5.csv` to
 //! the output directory.
 //!
-//! Flags: `--tracks NAME|PATH,...` (default the paper's three; any shipped name or user map, see
-//! `racing_track::TrackSource`, with `--start X,Y,YAW` for a ROS map; the paper's numbers appear in
-//! the columns of its tracks), `--budget STEPS` (trains the learned rows of the families run,
-//! `dreamer`, `proposed` and `model-free`, at that many agent steps first:
-//! [`crate::table5_train`], with
-//! `--train-dir DIR` (default `runs/table5`), `--jobs N`, `--threads N` per run (default 1 and 1),
-//! `--reference` (the reference presets instead of the `-cpu` ones) and `--dry-run` (print the
-//! runs, train nothing, write nothing)), `--only FAMILIES` (comma list of
-//! classical, dreamer, model-based, model-free, proposed: which methods to run), `--episodes N`
-//! (default 5), `--out-dir DIR` (default `experiments/results`), `--ablate-dir DIR` (none by
-//! default: `cargo xtask ablate` runs whose grid points are Table 5 rows fill those cells first,
-//! and Figure 7 draws them; the grid runs at 30,000 agent steps, not the one-hour protocol of the
-//! committed cells, so `experiments/results/ablate` is not read unless named; see
-//! [`crate::figure7`]), `--runs-dir DIR` (default `experiments/results/dreamer`: training
-//! records that fill a learned cell no ablation run covers, the newest seed-0 run per method and
-//! track; see [`crate::records`]),
-//! `--model-free-dir DIR` (default `experiments/results/model-free`: the same for the model-free
-//! rows, runs whose `config.toml` has `algo = "ppo" | "sac" | "d4pg" | "mpo"`). Learned steps are
-//! simulator steps of 0.01 s, the paper's unit. Figure 7 is written beside the tables where any
-//! method has a curve (seed 0).
+//! The flags are [`Table5Flags`]. Learned steps are simulator steps of 0.01 s, the paper's unit.
+//! Figure 7 is written beside the tables where any method has a curve (seed 0).
 //!
 //! A learned cell is over the seeds of one configuration: the seed-0 run found as above and the
 //! runs beside it of the same method and track with an identical `config.toml` (the newest per
@@ -43,7 +25,7 @@ mod classical;
 mod render;
 mod sources;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -53,18 +35,79 @@ use racing_sim::Track;
 
 use self::classical::evaluate_classical;
 use crate::classical::{CONTROLLERS, TRACKS};
-use crate::cli::Flags;
 use crate::table5_train::{self as training, TrainTrack};
 use cells::{paper_rows, Cell, Row, FAMILIES};
 use render::{csv, markdown};
 use sources::{fill_learned, learned_curves, sources_markdown, LearnedDirs};
+
+/// The flags of `cargo xtask table5`.
+#[derive(clap::Args, Debug)]
+pub struct Table5Flags {
+    /// The tracks, comma-separated: shipped names or user maps (`racing_track::TrackSource`);
+    /// the paper's numbers appear in the columns of its tracks [default: the paper's three].
+    #[arg(long, value_name = "NAME|PATH,...")]
+    tracks: Option<String>,
+    /// The start pose on a ROS map of `--tracks`.
+    #[arg(long, value_name = "X,Y,YAW")]
+    start: Option<String>,
+    /// Train the learned rows of the families run (`dreamer`, `proposed`, `model-free`) at this
+    /// many agent steps first (`crate::table5_train`).
+    #[arg(long, value_name = "STEPS")]
+    budget: Option<u64>,
+    /// Which methods to run, comma-separated: classical, dreamer, model-based, model-free,
+    /// proposed [default: all].
+    #[arg(long, value_name = "FAMILIES")]
+    only: Option<String>,
+    /// Evaluation episodes per cell.
+    #[arg(long, value_name = "N", default_value_t = 5)]
+    episodes: usize,
+    /// Where `table5.md`, `table5.csv` and Figure 7 are written.
+    #[arg(long, value_name = "DIR", default_value = "experiments/results")]
+    out_dir: PathBuf,
+    /// `cargo xtask ablate` runs whose grid points are Table 5 rows fill those cells first, and
+    /// Figure 7 draws them [default: none: the grid runs at 30,000 agent steps, not the one-hour
+    /// protocol of the committed cells; see `crate::figure7`].
+    #[arg(long, value_name = "DIR")]
+    ablate_dir: Option<PathBuf>,
+    /// Training records that fill a learned cell no ablation run covers, the newest seed-0 run
+    /// per method and track (`crate::records`).
+    #[arg(
+        long,
+        value_name = "DIR",
+        default_value = "experiments/results/dreamer"
+    )]
+    runs_dir: PathBuf,
+    /// The same for the model-free rows: runs whose `config.toml` has `algo = "ppo" | "sac" |
+    /// "d4pg" | "mpo"`.
+    #[arg(
+        long,
+        value_name = "DIR",
+        default_value = "experiments/results/model-free"
+    )]
+    model_free_dir: PathBuf,
+    /// Where `--budget` trains its runs.
+    #[arg(long, value_name = "DIR", default_value = "runs/table5")]
+    train_dir: PathBuf,
+    /// Training runs at once, with `--budget`.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    jobs: usize,
+    /// Threads per training run, with `--budget`.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    threads: usize,
+    /// With `--budget`: the reference presets instead of the `-cpu` ones.
+    #[arg(long)]
+    reference: bool,
+    /// With `--budget`: print the training runs; train nothing, write nothing.
+    #[arg(long)]
+    dry_run: bool,
+}
 
 /// With `--budget`, trains the learned rows `only` asks for (`dreamer`, `proposed`,
 /// `model-free`) on `tracks` ([`crate::table5_train`]) and returns where their runs are; with
 /// `--dry-run` only
 /// prints their command lines. `None` when nothing is to be trained.
 fn train_learned_rows(
-    flags: &Flags,
+    flags: &Table5Flags,
     budget: Option<u64>,
     only: &[String],
     train_tracks: &[TrainTrack],
@@ -72,13 +115,12 @@ fn train_learned_rows(
     let Some(budget) = budget else {
         return Ok(None);
     };
-    let dir = PathBuf::from(flags.value("train-dir").unwrap_or("runs/table5"));
-    let planned = training::plan(only, train_tracks, flags.switch("reference"), &dir);
+    let dir = flags.train_dir.clone();
+    let planned = training::plan(only, train_tracks, flags.reference, &dir);
     if planned.is_empty() {
         return Ok(None);
     }
-    let jobs: usize = flags.parsed("jobs", 1)?;
-    let threads: usize = flags.parsed("threads", 1)?;
+    let (jobs, threads) = (flags.jobs, flags.threads);
     for p in &planned {
         eprintln!(
             "{} on {}: {}",
@@ -87,7 +129,7 @@ fn train_learned_rows(
             training::command_line(p, budget, threads)
         );
     }
-    if flags.switch("dry-run") {
+    if flags.dry_run {
         eprintln!("{} runs (--dry-run: none started)", planned.len());
         return Ok(Some(dir));
     }
@@ -104,33 +146,12 @@ fn train_learned_rows(
     Ok(Some(dir))
 }
 
-/// Runs the task with the arguments after `table5`.
-pub fn run(args: &[String]) -> anyhow::Result<()> {
-    let flags = Flags::parse(
-        args,
-        &[
-            "tracks",
-            "start",
-            "budget",
-            "only",
-            "episodes",
-            "out-dir",
-            "ablate-dir",
-            "runs-dir",
-            "model-free-dir",
-            "train-dir",
-            "jobs",
-            "threads",
-        ],
-        &["reference", "dry-run"],
-    )?;
-    let budget = flags
-        .value("budget")
-        .map(|v| v.parse::<u64>().with_context(|| format!("--budget {v}")))
-        .transpose()?;
-    let episodes: usize = flags.parsed("episodes", 5)?;
-    let out_dir = PathBuf::from(flags.value("out-dir").unwrap_or("experiments/results"));
-    let only: Vec<String> = match flags.value("only") {
+/// Writes Table 5 (training its learned rows first with `--budget`).
+pub fn run(flags: &Table5Flags) -> anyhow::Result<()> {
+    let budget = flags.budget;
+    let episodes = flags.episodes;
+    let out_dir: &Path = &flags.out_dir;
+    let only: Vec<String> = match &flags.only {
         Some(v) => v.split(',').map(|s| s.trim().to_string()).collect(),
         None => FAMILIES.iter().map(|s| s.to_string()).collect(),
     };
@@ -146,11 +167,11 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     };
     protocol.validate()?;
     // The shipped tracks need no start pose; a `--start` goes with the `--tracks` it names.
-    let (specs, start): (Vec<String>, Option<&str>) = match flags.value("tracks") {
+    let (specs, start): (Vec<String>, Option<&str>) = match &flags.tracks {
         None => (TRACKS.iter().map(|n| n.to_string()).collect(), None),
         Some(list) => (
             list.split(',').map(|s| s.trim().to_string()).collect(),
-            flags.value("start"),
+            flags.start.as_deref(),
         ),
     };
     let tracks: Vec<Arc<Track>> = specs
@@ -168,8 +189,8 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
             start: start.map(str::to_string),
         })
         .collect();
-    let trained = train_learned_rows(&flags, budget, &only, &train_tracks)?;
-    if flags.switch("dry-run") {
+    let trained = train_learned_rows(flags, budget, &only, &train_tracks)?;
+    if flags.dry_run {
         return Ok(());
     }
     let start = Instant::now();
@@ -208,23 +229,15 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     }
     let dirs = LearnedDirs {
         trained,
-        ablate: flags.value("ablate-dir").map(PathBuf::from),
-        dreamer: PathBuf::from(
-            flags
-                .value("runs-dir")
-                .unwrap_or("experiments/results/dreamer"),
-        ),
-        model_free: PathBuf::from(
-            flags
-                .value("model-free-dir")
-                .unwrap_or("experiments/results/model-free"),
-        ),
+        ablate: flags.ablate_dir.clone(),
+        dreamer: flags.runs_dir.clone(),
+        model_free: flags.model_free_dir.clone(),
     };
     let learned = learned_curves(&dirs, &names)?;
     let sources = fill_learned(&mut rows, &learned, &names);
     let wall = start.elapsed().as_secs_f64();
 
-    std::fs::create_dir_all(&out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
+    std::fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
     let mut md = markdown(&names, &rows, &details, &protocol, budget, &only, wall);
     md += &sources_markdown(&sources);
     let md_path = out_dir.join("table5.md");
@@ -232,7 +245,7 @@ pub fn run(args: &[String]) -> anyhow::Result<()> {
     let csv_path = out_dir.join("table5.csv");
     std::fs::write(&csv_path, csv(&names, &rows))
         .with_context(|| format!("writing {}", csv_path.display()))?;
-    let figure = crate::figure7::write(&out_dir, &learned.curves, &names)?;
+    let figure = crate::figure7::write(out_dir, &learned.curves, &names)?;
     print!("{md}");
     match figure.first() {
         Some(svg) => eprintln!("wrote Figure 7: {} (and PNG)", svg.display()),

@@ -304,13 +304,15 @@ fn bad_input_is_refused_with_a_reason() {
         Err(e) => e.to_string(),
     };
     assert!(err("a2c --track columbia --trials 3").contains("unknown algorithm `a2c`"));
-    assert!(err("--track columbia --trials 3").contains("needs an algorithm"));
-    assert!(err("ppo --track columbia").contains("--trials N is required"));
+    assert!(err("--track columbia --trials 3").contains("<ppo|sac|d4pg|mpo>"));
+    assert!(err("ppo --track columbia").contains("--trials <N>"));
     assert!(err("ppo --track columbia --trials 0").contains("--trials must be at least 1"));
     assert!(err("ppo --trials 3").contains("--track"));
     assert!(err("ppo --track columbia --trials 3 --rungs 0").contains("--rungs must be"));
     assert!(err("ppo --track columbia --trials 3 --startup 0").contains("--startup"));
-    assert!(err("ppo --track columbia --trials 3 --budget 5").contains("unknown flag --budget"));
+    assert!(err("ppo --track columbia --trials 3 --budget 5")
+        .contains("unexpected argument '--budget'"));
+    assert!(err("ppo --track columbia --trials three").contains("'three' for '--trials <N>'"));
     let o = parse(&args("sac --track columbia --trials 3 --dry-run")).unwrap();
     assert_eq!((o.algo, o.rungs, o.startup, o.seed), ("sac", 4, 3, 0));
     assert!(o.dry_run && o.steps.is_none());
@@ -324,10 +326,12 @@ fn bad_input_is_refused_with_a_reason() {
         (50_000, 25_000, 200_000)
     );
     // run() refuses them before loading a track or building anything.
-    let e = run(&args(
-        "ppo --track columbia --trials 2 --steps 1001 --dry-run",
-    ))
-    .unwrap_err();
+    let flags = crate::cli::parse_flags(
+        "tune",
+        &args("ppo --track columbia --trials 2 --steps 1001 --dry-run"),
+    )
+    .unwrap();
+    let e = run(flags).unwrap_err();
     assert!(e.to_string().contains("--steps 1001"), "{e}");
 }
 
