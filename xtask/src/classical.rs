@@ -102,7 +102,7 @@ pub fn run(flags: &ClassicalFlags) -> anyhow::Result<()> {
         print!("{table}");
     }
     if let Some(path) = &flags.out {
-        std::fs::write(&path, &table).with_context(|| format!("writing {path}"))?;
+        std::fs::write(path, &table).with_context(|| format!("writing {path}"))?;
     }
     Ok(())
 }

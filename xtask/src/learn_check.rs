@@ -67,16 +67,13 @@ pub fn run(flags: &LearnCheckFlags) -> anyhow::Result<()> {
     let (steps, seed, pass, hold) = (flags.steps, flags.seed, flags.pass, flags.hold);
     let threads = flags.threads;
     let config = flags.config.clone();
-    let out = PathBuf::from(flags.out.clone().map_or_else(
-        || {
-            // A path names its run after the file: `maps/lab.yaml` -> `learn-check-lab-s0`.
-            let stem = std::path::Path::new(&track)
-                .file_stem()
-                .map_or_else(|| track.clone(), |s| s.to_string_lossy().into_owned());
-            format!("runs/learn-check-{stem}-s{seed}")
-        },
-        |out| out,
-    ));
+    let out = PathBuf::from(flags.out.clone().unwrap_or_else(|| {
+        // A path names its run after the file: `maps/lab.yaml` -> `learn-check-lab-s0`.
+        let stem = std::path::Path::new(&track)
+            .file_stem()
+            .map_or_else(|| track.clone(), |s| s.to_string_lossy().into_owned());
+        format!("runs/learn-check-{stem}-s{seed}")
+    }));
     if out.join("config.toml").exists() {
         bail!(
             "{} already holds a run; remove it or pass another --out",

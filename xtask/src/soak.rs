@@ -35,15 +35,12 @@ pub struct SoakFlags {
 
 /// Runs `dreamer soak` on a release build.
 pub fn run(flags: &SoakFlags) -> anyhow::Result<()> {
-    let out = flags.out.clone().map_or_else(
-        || {
-            let t = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0, |d| d.as_secs());
-            format!("runs/soak-{t}")
-        },
-        |out| out,
-    );
+    let out = flags.out.clone().unwrap_or_else(|| {
+        let t = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        format!("runs/soak-{t}")
+    });
     let bin = crate::ablate::exec::dreamer_bin(true)?;
     let mut cmd = Command::new(&bin);
     cmd.args(["soak", "--out", &out]);
