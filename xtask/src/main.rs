@@ -19,6 +19,7 @@ mod records;
 mod soak;
 mod table5;
 mod table5_train;
+mod tidy;
 mod tracks;
 mod tune;
 
@@ -64,6 +65,8 @@ enum Task {
     /// Speed figures of the simulator, the encodings and the networks.
     #[command(subcommand)]
     Bench(bench::Bench),
+    /// Formatting, lints, and every `cargo xtask` command line of the docs still parsing.
+    Tidy(tidy::TidyFlags),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -84,6 +87,7 @@ fn main() -> anyhow::Result<()> {
         Task::Soak(flags) => soak::run(&flags),
         Task::Fidelity(flags) => fidelity::run(&flags),
         Task::Bench(bench) => bench::run(&bench),
+        Task::Tidy(flags) => tidy::run(&flags),
     }
 }
 
