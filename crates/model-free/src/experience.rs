@@ -98,6 +98,11 @@ impl Experience {
         due as usize
     }
 
+    /// The batch size.
+    pub fn batch(&self) -> usize {
+        self.batch
+    }
+
     /// A batch from the replay.
     pub fn sample(&self, rng: &mut impl Rng) -> Batch {
         self.replay.sample(self.batch, rng)

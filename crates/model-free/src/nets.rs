@@ -19,6 +19,8 @@ pub enum Act {
     Relu,
     /// ELU (acme's layer-norm MLPs after the first layer).
     Elu,
+    /// SiLU, `x·σ(x)` (MBPO's "swish" dynamics model).
+    Silu,
 }
 
 impl Act {
@@ -28,6 +30,7 @@ impl Act {
             Act::Tanh => Activation::Tanh,
             Act::Relu => Activation::Relu,
             Act::Elu => Activation::Elu,
+            Act::Silu => Activation::Silu,
         }
     }
 }

@@ -77,6 +77,49 @@ impl Replay {
         self.rewards.is_empty()
     }
 
+    /// Every observation held, `[len, d]` row-major (slot order, not time order).
+    pub fn obs(&self) -> &[f32] {
+        &self.obs
+    }
+
+    /// Every action held, `[len, 2]`, in the order of [`Replay::obs`].
+    pub fn actions(&self) -> &[f32] {
+        &self.actions
+    }
+
+    /// Every reward sum held, in the order of [`Replay::obs`].
+    pub fn rewards(&self) -> &[f32] {
+        &self.rewards
+    }
+
+    /// Every next observation held, `[len, d]`, in the order of [`Replay::obs`].
+    pub fn next_obs(&self) -> &[f32] {
+        &self.next_obs
+    }
+
+    /// Changes the capacity to `capacity` (at least 1), keeping the newest transitions that fit,
+    /// oldest first.
+    pub fn resize(&mut self, capacity: usize) {
+        let capacity = capacity.max(1);
+        let len = self.len();
+        // Slots oldest first: a full ring starts at its head.
+        let oldest = if len < self.capacity { 0 } else { self.head };
+        let order: Vec<usize> = (0..len).map(|k| (oldest + k) % len.max(1)).collect();
+        let mut next = Replay::new(self.dim, capacity);
+        let (d, keep) = (self.dim, len.min(capacity));
+        for &i in &order[len - keep..] {
+            let a = [self.actions[2 * i], self.actions[2 * i + 1]];
+            next.push(
+                &self.obs[i * d..(i + 1) * d],
+                a,
+                self.rewards[i],
+                self.discounts[i],
+                &self.next_obs[i * d..(i + 1) * d],
+            );
+        }
+        *self = next;
+    }
+
     /// Adds one transition, replacing the oldest when full.
     pub fn push(
         &mut self,
@@ -302,6 +345,24 @@ mod tests {
         assert_eq!(replay.rewards[5..], [1.5, 1.0]);
         assert_eq!(replay.discounts[5..], [0.25, 0.5]);
         assert_eq!(replay.next_obs[5..], [12.0, 12.0]);
+    }
+
+    #[test]
+    fn a_resized_buffer_keeps_its_newest_transitions() {
+        let mut replay = Replay::new(1, 4);
+        for i in 0..6 {
+            replay.push(&[i as f32], [0.0, 0.0], i as f32, 1.0, &[0.0]);
+        }
+        // Slots hold 4 5 2 3; the newest three, oldest first, are 3 4 5.
+        replay.resize(3);
+        assert_eq!(
+            (replay.capacity(), replay.rewards()),
+            (3, &[3.0, 4.0, 5.0][..])
+        );
+        replay.resize(5);
+        replay.push(&[6.0], [0.0, 0.0], 6.0, 1.0, &[0.0]);
+        assert_eq!(replay.rewards(), &[3.0, 4.0, 5.0, 6.0]);
+        assert_eq!(replay.obs(), &[3.0, 4.0, 5.0, 6.0]);
     }
 
     #[test]

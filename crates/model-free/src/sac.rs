@@ -212,10 +212,21 @@ impl Sac {
         -(tape.param(self.log_alpha).exp() * (logp + self.params.target_entropy)).mean()
     }
 
+    /// The replay and update schedule, the generator and the update count (what MBPO drives
+    /// SAC's loop with).
+    pub(crate) fn parts_mut(&mut self) -> (&mut Experience, &mut ChaCha8Rng, &mut u64) {
+        (&mut self.exp, &mut self.rng, &mut self.updates)
+    }
+
+    /// The replay and update schedule, the generator and the update count.
+    pub(crate) fn parts(&self) -> (&Experience, &ChaCha8Rng, u64) {
+        (&self.exp, &self.rng, self.updates)
+    }
+
     /// One update on batch `b`: the critics always, the actor and α when due, then the targets.
     /// Critic metrics go to `q_m`, actor metrics to `pi_m` (they are averaged apart, as the actor
     /// is not updated every time).
-    fn update(
+    pub(crate) fn update(
         &mut self,
         b: &Batch,
         q_m: &mut Vec<Metrics>,
