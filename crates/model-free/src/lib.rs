@@ -2,7 +2,7 @@
 //! `racing_sim::VecEnv` and evaluated with the same protocol as every other driver.
 //!
 //! One file per algorithm holds its whole update, top to bottom ([`ppo`], [`sac`], [`d4pg`],
-//! [`mpo`]); what they share lives once:
+//! [`mpo`]; [`ensemble`] is MBPO's dynamics model); what they share lives once:
 //! - [`obs`]: the Dreamer baselines' normalised scan, optionally min-pooled and standardised;
 //! - [`collect`]: VecEnv steps as learner-ready batches, time limits told apart from crashes;
 //! - [`nets`]: MLPs from a config, target networks, the critic's state-action input;
@@ -30,6 +30,7 @@ pub mod collect;
 pub mod config;
 pub mod d4pg;
 pub mod driver;
+pub mod ensemble;
 mod error;
 pub mod experience;
 pub mod hyperparams;
