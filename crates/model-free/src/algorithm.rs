@@ -62,6 +62,13 @@ pub fn build(config: &MfConfig, dim: usize, seed: u64) -> Result<Box<dyn Algorit
         Algo::Sac => Box::new(crate::sac::Sac::new(&config.sac, dim, envs, seed)),
         Algo::D4pg => Box::new(crate::d4pg::D4pg::new(&config.d4pg, dim, envs, seed)),
         Algo::Mpo => Box::new(crate::mpo::Mpo::new(&config.mpo, dim, envs, seed)),
+        Algo::Mbpo => Box::new(crate::mbpo::Mbpo::new(
+            &config.mbpo,
+            &config.sac,
+            (dim, config.env.lidar.range_max),
+            envs,
+            seed,
+        )),
     })
 }
 

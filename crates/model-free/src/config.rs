@@ -2,8 +2,8 @@
 //! `[run]` and one table per algorithm.
 //!
 //! The defaults are the reference hyperparameters (`docs/reference/algorithms.md` §7-10). The
-//! presets in `experiments/configs/model-free/` (`ppo`, `sac`, `d4pg`, `mpo`) are overlays on
-//! them that choose the algorithm and list only what they change. A file and its `--set`
+//! presets in `experiments/configs/model-free/` (`ppo`, `sac`, `d4pg`, `mpo`, `mbpo`) are
+//! overlays on them that choose the algorithm and list only what they change. A file and its `--set`
 //! overrides are merged as TOML first and read once, so an unknown key anywhere is an error that
 //! names it. A run's resolved `config.toml` spells out every value.
 
@@ -12,12 +12,13 @@ use racing_sim::EnvParams;
 use serde::{Deserialize, Serialize};
 
 use crate::hyperparams::{D4pgParams, MpoParams, PpoParams, SacParams};
+use crate::mbpo::MbpoParams;
 use crate::obs::ObsParams;
 use crate::MfError;
 
 /// The presets shipped in `experiments/configs/model-free/`, embedded so the binary works
 /// anywhere.
-pub const PRESETS: [(&str, &str); 4] = [
+pub const PRESETS: [(&str, &str); 5] = [
     (
         "ppo",
         include_str!("../../../experiments/configs/model-free/ppo.toml"),
@@ -34,6 +35,10 @@ pub const PRESETS: [(&str, &str); 4] = [
         "mpo",
         include_str!("../../../experiments/configs/model-free/mpo.toml"),
     ),
+    (
+        "mbpo",
+        include_str!("../../../experiments/configs/model-free/mbpo.toml"),
+    ),
 ];
 
 /// The learning algorithm.
@@ -49,6 +54,8 @@ pub enum Algo {
     D4pg,
     /// Maximum a posteriori policy optimisation (Abdolmaleki et al. 2018), off-policy.
     Mpo,
+    /// Model-based policy optimisation (Janner et al. 2019): SAC on model rollouts.
+    Mbpo,
 }
 
 impl Algo {
@@ -59,6 +66,7 @@ impl Algo {
             Algo::Sac => "sac",
             Algo::D4pg => "d4pg",
             Algo::Mpo => "mpo",
+            Algo::Mbpo => "mbpo",
         }
     }
 }
@@ -150,11 +158,14 @@ pub struct MfConfig {
     pub d4pg: D4pgParams,
     /// MPO's hyperparameters.
     pub mpo: MpoParams,
+    /// MBPO's hyperparameters (its SAC's are `sac`).
+    pub mbpo: MbpoParams,
 }
 
 impl MfConfig {
-    /// A preset by name (`ppo`, `sac`, `d4pg`, `mpo`) or a TOML file by path, with `overrides`
-    /// (`section.key=value`, the value in TOML syntax; a bare word is read as a string).
+    /// A preset by name (`ppo`, `sac`, `d4pg`, `mpo`, `mbpo`) or a TOML file by path, with
+    /// `overrides` (`section.key=value`, the value in TOML syntax; a bare word is read as a
+    /// string).
     ///
     /// # Errors
     /// [`MfError::Config`] naming the file, the unknown preset, the malformed override or the
@@ -255,6 +266,12 @@ impl MfConfig {
             Algo::Sac => self.sac.validate(),
             Algo::D4pg => self.d4pg.validate(),
             Algo::Mpo => self.mpo.validate(),
+            Algo::Mbpo if self.obs.normalize => Err(
+                "obs.normalize: must be false for mbpo (its crash test reads ranges from the raw \
+                 input)"
+                    .into(),
+            ),
+            Algo::Mbpo => self.sac.validate().and_then(|()| self.mbpo.validate()),
         }
     }
 }

@@ -7,8 +7,8 @@
 //! - `[μ, raw] = MLP_m(x̂)`, SiLU ("swish") hidden layers;
 //! - `log σ² = lo + softplus(hi − softplus(hi − raw) − lo)`: the log-variance soft-clamped into
 //!   the learned bounds `lo_m` (start −10) and `hi_m` (start 0.5);
-//! - loss `L = Σ_m [mean_{b,j} ((μ − y)² e^{−log σ²} + log σ²)] + 0.01 Σ_m (Σ hi_m − Σ lo_m)
-//!   + Σ_m Σ_l w_l ½‖W_{m,l}‖²` (the Gaussian NLL without its constant, the bound penalty, the
+//! - loss `L = Σ_m [mean_{b,j} ((μ − y)² e^{−log σ²} + log σ²)] + 0.01 Σ_m (Σ hi_m − Σ lo_m) +
+//!   Σ_m Σ_l w_l ½‖W_{m,l}‖²` (the Gaussian NLL without its constant, the bound penalty, the
 //!   reference's per-layer L2 decay).
 //!
 //! A fit holds out `min(holdout_ratio·n, max_holdout)` random samples, draws each member's
@@ -115,7 +115,7 @@ impl EnsembleParams {
                 self.hidden.len() + 1
             ));
         }
-        if let Some(w) = self.weight_decay.iter().find(|w| !(**w >= 0.0)) {
+        if let Some(w) = self.weight_decay.iter().find(|w| w.is_nan() || **w < 0.0) {
             return Err(format!("{}: {w} must not be negative", key("weight_decay")));
         }
         if !(0.0..1.0).contains(&self.holdout_ratio) {

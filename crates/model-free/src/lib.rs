@@ -2,7 +2,8 @@
 //! `racing_sim::VecEnv` and evaluated with the same protocol as every other driver.
 //!
 //! One file per algorithm holds its whole update, top to bottom ([`ppo`], [`sac`], [`d4pg`],
-//! [`mpo`]; [`ensemble`] is MBPO's dynamics model); what they share lives once:
+//! [`mpo`], and [`mbpo`] on SAC with its dynamics model in [`ensemble`]); what they share lives
+//! once:
 //! - [`obs`]: the Dreamer baselines' normalised scan, optionally min-pooled and standardised;
 //! - [`collect`]: VecEnv steps as learner-ready batches, time limits told apart from crashes;
 //! - [`nets`]: MLPs from a config, target networks, the critic's state-action input;
@@ -34,6 +35,7 @@ pub mod ensemble;
 mod error;
 pub mod experience;
 pub mod hyperparams;
+pub mod mbpo;
 pub mod mpo;
 pub mod nets;
 pub mod obs;
