@@ -1,7 +1,7 @@
 //! MBPO end to end on the ring track: its rollout schedule and batch split, that with
 //! `real_ratio = 1` it is this crate's SAC update for update, that a short run fits the model,
-//! rolls it out (growing the model buffer when `k` grows, never flushing it) and evaluates, and
-//! that a resumed run ends exactly as one that never stopped.
+//! rolls it out (growing the model buffer when `k` grows, never flushing it) and evaluates, that
+//! a resumed run ends exactly as one that never stopped, and that its export drives as it does.
 
 mod common;
 
@@ -184,6 +184,14 @@ fn a_resumed_mbpo_run_ends_exactly_as_an_uninterrupted_one() {
     assert!(m
         .iter()
         .any(|r| r["learner"].get("model_holdout_mse").is_some()));
+}
+
+#[test]
+fn an_exported_mbpo_policy_drives_exactly_as_its_checkpoint() {
+    let out = scratch("mbpo-export");
+    train(config(&["run.checkpoint_every=400"]), &out, false, 400);
+    common::assert_export_drives_as_checkpoint(&out);
+    std::fs::remove_dir_all(&out).ok();
 }
 
 #[test]
