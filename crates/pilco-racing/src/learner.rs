@@ -203,7 +203,7 @@ impl Learner {
         let learn_seconds = started.elapsed().as_secs_f64();
 
         let started = Instant::now();
-        let mut driver = PilcoDriver::new(
+        let driver = PilcoDriver::new(
             pilco.controller().clone(),
             self.track.clone(),
             self.config.state.lookahead_m,
