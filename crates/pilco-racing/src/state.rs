@@ -92,7 +92,7 @@ impl Standardiser {
                 *m += v / n;
             }
         }
-        let mut var = vec![0.0; STATE_DIM];
+        let mut var = [0.0; STATE_DIM];
         for s in states {
             for ((w, v), m) in var.iter_mut().zip(s).zip(&mean) {
                 *w += (v - m) * (v - m) / n;

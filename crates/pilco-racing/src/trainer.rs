@@ -126,7 +126,7 @@ impl Trainer {
         while self.state.steps < budget {
             let metrics = self.learner.iterate(&mut self.state)?;
             self.run_dir.append_metrics(&metrics)?;
-            if self.state.iterations % c.run.eval_every == 0 {
+            if self.state.iterations.is_multiple_of(c.run.eval_every) {
                 last_eval = Some(self.evaluate_and_record()?.aggregate.progress.mean as f32);
             }
             checkpoint::save(&ckpts, keep, &c, &self.state)?;
