@@ -1,7 +1,7 @@
 //! The centreline state PILCO learns its dynamics in: a state-based reference, like the pure
 //! pursuit and MPC drivers, not the LiDAR the paper's agents see. PILCO's GP and moment matching
 //! are practical to about ten state dimensions, so the car is described by five numbers taken
-//! from its pose and velocity relative to the centreline (`baselines`' [`ReferencePath`]):
+//! from its pose and velocity relative to the centreline (`classical`' [`ReferencePath`]):
 //!
 //! | index | state | units |
 //! |---|---|---|
@@ -16,7 +16,7 @@
 
 use std::sync::Arc;
 
-use baselines::classical::{wrap_angle, ReferencePath, SpeedProfileParams};
+use classical::{wrap_angle, ReferencePath, SpeedProfileParams};
 use racing_sim::{Obs, Track};
 
 /// Dimension of the centreline state.
