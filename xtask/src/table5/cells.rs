@@ -117,10 +117,14 @@ pub(super) const BUILT: [&str; 7] = [
     "proposed method",
 ];
 
-/// Whether this project builds `method` (a Dreamer row of [`BUILT`] or a model-free baseline of
-/// [`MODEL_FREE`]).
+/// The model-based baselines this project builds (`model-free train --config mbpo`, the `pilco`
+/// binary); their rows say "not run" until a record of them is read.
+const MODEL_BASED: [&str; 2] = ["mbpo", "pilco"];
+
+/// Whether this project builds `method` (a Dreamer row of [`BUILT`], a model-free baseline of
+/// [`MODEL_FREE`] or a model-based one of [`MODEL_BASED`]).
 pub(super) fn is_built(method: &str) -> bool {
-    BUILT.contains(&method) || MODEL_FREE.contains(&method)
+    BUILT.contains(&method) || MODEL_FREE.contains(&method) || MODEL_BASED.contains(&method)
 }
 
 /// The family of a method of the paper's table.

@@ -182,7 +182,7 @@ fn model_free_and_dreamerv2_records_fill_their_rows_and_list_their_runs() {
     for m in ["d4pg", "mpo", "proposed method"] {
         assert_eq!(row(m).status, "not run", "{m}");
     }
-    assert_eq!(row("mbpo").status, "not implemented");
+    assert_eq!(row("mbpo").status, "not run");
     assert_eq!(row("dreamerv3+lidar").status, "not run");
     let mut found: Vec<(&str, &str)> = sources
         .iter()
