@@ -186,6 +186,44 @@ impl TrainArgs {
         }
         Ok(())
     }
+
+    /// Everything a resume must repeat: no `--set` ([`TrainArgs::check_resume_flags`]) and the
+    /// run's first `--track`, `--start` and `--seed` ([`crate::invocation::check_resume`]).
+    ///
+    /// # Errors
+    /// [`RunError::Config`] naming the flag or the values that differ.
+    pub fn check_resume(&self) -> Result<(), RunError> {
+        if !self.resume {
+            return Ok(());
+        }
+        self.check_resume_flags().map_err(RunError::Config)?;
+        crate::invocation::check_resume(
+            &self.out,
+            &self.track.track,
+            self.track.start.as_deref(),
+            self.seed,
+        )
+    }
+
+    /// With `--resume`, the run's own `config.toml` as `(text, path)` for the learner's resolved
+    /// config reader; `None` for a new run (whose config is `--config` and `--set`).
+    ///
+    /// # Errors
+    /// [`RunError::Config`] when `--out` holds no `config.toml`.
+    pub fn resumed_config(&self) -> Result<Option<(String, String)>, RunError> {
+        if !self.resume {
+            return Ok(None);
+        }
+        let path = self.out.join(crate::checkpoint::CONFIG);
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            RunError::Config(format!(
+                "--resume: {} is not a run directory ({}: {e})",
+                self.out.display(),
+                path.display()
+            ))
+        })?;
+        Ok(Some((text, path.display().to_string())))
+    }
 }
 
 /// `command` with the binary's defaults: `--config` is `config` and `--track` is `track` in

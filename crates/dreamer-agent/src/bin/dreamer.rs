@@ -141,15 +141,12 @@ impl Progress for Bar {
 }
 
 fn train(a: TrainArgs) -> Result<()> {
-    a.check_resume_flags().map_err(anyhow::Error::msg)?;
+    a.check_resume()?;
     let config = if a.resume {
         DreamerConfig::default() // replaced by the run's saved config
     } else {
         DreamerConfig::load_stack(&a.config.config, &a.config.sets)?
     };
-    if a.resume {
-        run::invocation::check_resume(&a.out, &a.track.track, a.track.start.as_deref(), a.seed)?;
-    }
     let opts = TrainOptions {
         config,
         track: a.track.load()?,

@@ -9,7 +9,7 @@
 
 use std::sync::Arc;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use eval::EvalProtocol;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use model_free::train::{Loaded, Trainer};
@@ -55,17 +55,10 @@ fn main() -> Result<()> {
 }
 
 fn train(a: TrainArgs) -> Result<()> {
-    a.check_resume_flags().map_err(anyhow::Error::msg)?;
-    if a.resume {
-        run::invocation::check_resume(&a.out, &a.track.track, a.track.start.as_deref(), a.seed)?;
-    }
-    let config = if a.resume {
-        let path = a.out.join("config.toml");
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("--resume: {} is not a run directory", a.out.display()))?;
-        MfConfig::from_resolved_toml(&text, &path.display().to_string())?
-    } else {
-        MfConfig::load_stack(&a.config.config, &a.config.sets)?
+    a.check_resume()?;
+    let config = match a.resumed_config()? {
+        Some((text, origin)) => MfConfig::from_resolved_toml(&text, &origin)?,
+        None => MfConfig::load_stack(&a.config.config, &a.config.sets)?,
     };
     let budget = a.steps.unwrap_or(config.run.steps);
     let track = a.track.load()?;

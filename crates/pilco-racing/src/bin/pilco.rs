@@ -6,7 +6,7 @@
 //! pilco record --checkpoint runs/NAME --track columbia --out runs/NAME/record
 //! ```
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use eval::EvalProtocol;
 use pilco_racing::checkpoint::LoadedPolicy;
 use pilco_racing::{PilcoConfig, Trainer};
@@ -37,17 +37,10 @@ fn main() -> Result<()> {
 }
 
 fn train(a: TrainArgs) -> Result<()> {
-    a.check_resume_flags().map_err(anyhow::Error::msg)?;
-    if a.resume {
-        run::invocation::check_resume(&a.out, &a.track.track, a.track.start.as_deref(), a.seed)?;
-    }
-    let config = if a.resume {
-        let path = a.out.join("config.toml");
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("--resume: {} is not a run directory", a.out.display()))?;
-        PilcoConfig::from_resolved_toml(&text, &path.display().to_string())?
-    } else {
-        PilcoConfig::load_stack(&a.config.config, &a.config.sets)?
+    a.check_resume()?;
+    let config = match a.resumed_config()? {
+        Some((text, origin)) => PilcoConfig::from_resolved_toml(&text, &origin)?,
+        None => PilcoConfig::load_stack(&a.config.config, &a.config.sets)?,
     };
     let budget = a.steps.unwrap_or(config.run.steps);
     let track = a.track.load()?;
