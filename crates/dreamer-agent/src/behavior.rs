@@ -9,7 +9,8 @@
 //! - weights `w_t = sg(Π_{k<t} γ_k)`, `w_0 = 1`;
 //! - actor: `L_π = −mean(w_t·(V_t + η·H_t))`, its gradient flowing back through the dynamics
 //!   into the reparameterised actions (only the actor's parameters are updated by it); `H_t` is
-//!   the one-sample entropy estimate `−ln π(a_t|s_t)` and `η = train.actor_entropy` (0 in
+//!   the one-sample entropy estimate `−ln π(a_t|s_t)` (the bounded Normal's exact entropy with
+//!   `model.actor_dist = "bounded_normal"`, [`crate::actor`]) and `η = train.actor_entropy` (0 in
 //!   DreamerV1); with `train.actor_mean_reg = c > 0` the penalty `c·mean(μ²)` on the pre-tanh
 //!   means is added (divided by the return scale `S` below when
 //!   `train.actor_mean_reg_scale = "return_scale"`);
@@ -24,45 +25,17 @@
 //!   `L_π = −mean(w_t·((V_t − v_t)/S + η·H_t))`, both terms differentiable through the
 //!   dynamics (the 2023 release's backprop objective).
 
-use nn::dist::TanhNormal;
-use nn::layers::Mlp;
 use nn::{concat_rows, ParamStore, Tensor, Var};
 use rand::Rng;
 use rssm::State;
 
+use crate::actor::{ActionSample, Actor};
 use crate::networks::dense_head;
 use crate::return_norm::{ReturnNormalizer, ReturnScale};
 use crate::scalar_head::ScalarHead;
 use crate::slow_value::SlowValue;
 use crate::world_model::WorldModel;
 use crate::{DreamerConfig, MeanRegScale, ReturnNorm};
-
-/// The tanh-Normal actor: `mean = s·tanh(μ/s)`, `std = softplus(σ + softplus⁻¹(init)) + min`.
-#[derive(Clone, Debug)]
-pub struct Actor {
-    /// Feature → `[μ, σ]` (`2·2`).
-    pub net: Mlp,
-    /// `s`.
-    pub mean_scale: f32,
-    /// `softplus⁻¹(init_std)`.
-    pub raw_init_std: f32,
-    /// Floor of the std.
-    pub min_std: f32,
-}
-
-impl Actor {
-    /// The action distribution at `feature`.
-    ///
-    /// # Shapes
-    /// `feature: [N, F]` → a distribution over `[N, 2]`.
-    pub fn dist<'t>(&self, feature: Var<'t>) -> TanhNormal<'t> {
-        let out = self.net.forward(feature);
-        let s = self.mean_scale;
-        let mean = (out.slice_last(0, 2) * (1.0 / s)).tanh() * s;
-        let std = (out.slice_last(2, 2) + self.raw_init_std).softplus() + self.min_std;
-        TanhNormal::new(mean, std)
-    }
-}
 
 /// Actor and value.
 #[derive(Clone, Debug)]
@@ -101,7 +74,8 @@ pub struct BehaviorLoss<'t> {
     pub value: Var<'t>,
     /// Mean imagined λ-return over all steps (for the logs).
     pub mean_return: f32,
-    /// Mean one-sample entropy estimate `−ln π(a|s)` of the imagined actions.
+    /// Mean entropy term `H` of the imagined actions (the one-sample `−ln π(a|s)`, or the
+    /// bounded Normal's exact entropy).
     pub entropy: f32,
     /// The batch rows imagination started from.
     pub start_rows: Vec<usize>,
@@ -145,9 +119,11 @@ impl Behavior {
         Behavior {
             actor: Actor {
                 net: actor_net,
+                kind: m.actor_dist,
                 mean_scale: m.actor_mean_scale,
                 raw_init_std: (init.exp() - 1.0).ln(),
                 min_std: m.actor_min_std,
+                max_std: m.actor_max_std,
             },
             value,
             slow,
@@ -178,7 +154,8 @@ impl Behavior {
         // Drawn up front: imagine() holds the generator while the policy callback runs.
         let noise: Vec<Tensor> = (0..h).map(|_| Tensor::randn([n, 2], 1.0, rng)).collect();
         let mut at_start = None;
-        // ln π(a_k | s_k) of the actions taken at the weighted steps k < H − 1.
+        // −H at the actions taken at the weighted steps k < H − 1 (ln π(a_k | s_k) for the
+        // tanh-Normal).
         let mut log_probs = Vec::with_capacity(h - 1);
         let mut means = Vec::with_capacity(h - 1);
         let states = wm.rssm.imagine(
@@ -187,14 +164,14 @@ impl Behavior {
             |k, s| {
                 let dist = self.actor.dist(s.feature().detach());
                 if k == 0 {
-                    at_start = Some((dist.base.mean.value(), dist.base.std.value()));
+                    at_start = Some((dist.pre_tanh_mean().value(), dist.std().value()));
                 }
-                let (action, pre_tanh) = dist.rsample(&noise[k]);
+                let sample: ActionSample = dist.rsample(&noise[k]);
                 if k + 1 < h {
-                    log_probs.push(dist.log_prob_pre_tanh(pre_tanh).reshape([n, 1]));
-                    means.push(dist.base.mean);
+                    log_probs.push(dist.neg_entropy(&sample).reshape([n, 1]));
+                    means.push(dist.pre_tanh_mean());
                 }
-                action
+                sample.action
             },
             rng,
         );
@@ -235,7 +212,8 @@ impl Behavior {
             Some(s) => (ret - value.slice_rows(0, (h - 1) * n)) * (1.0 / s.scale),
             None => ret,
         };
-        // L_π = −mean(w·(objective + η·H)), with the one-sample entropy estimate H = −ln π(a|s)
+        // L_π = −mean(w·(objective + η·H)), with H the one-sample estimate −ln π(a|s) (or the
+        // bounded Normal's exact entropy)
         // (DreamerV2's entropy bonus; η = 0 is DreamerV1). The tanh's change of variables is
         // in ln π, so the bonus also pushes back against saturated actions.
         let mut actor = -(weights * (objective - log_prob * self.entropy)).mean();
@@ -471,15 +449,16 @@ mod tests {
         net.layers[0].bias = None;
         let actor = Actor {
             net,
+            kind: crate::actor::ActorDist::TanhNormal,
             mean_scale: 5.0,
             raw_init_std: (5.0f32.exp() - 1.0).ln(),
             min_std: 1e-4,
+            max_std: 1.0,
         };
         let tape = nn::Tape::new(&store);
         let dist = actor.dist(tape.constant(Tensor::from_vec(floats(&f, "actor_raw"), [n, 4])));
         for (g, w) in dist
-            .base
-            .mean
+            .pre_tanh_mean()
             .value()
             .data()
             .iter()
@@ -488,8 +467,7 @@ mod tests {
             assert!((g - w).abs() < 1e-5, "mean {g} vs {w}");
         }
         for (g, w) in dist
-            .base
-            .std
+            .std()
             .value()
             .data()
             .iter()

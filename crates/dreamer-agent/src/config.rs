@@ -109,8 +109,14 @@ pub struct ModelConfig {
     pub actor_init_std: f32,
     /// Floor of the actor std. Default 1e-4.
     pub actor_min_std: f32,
-    /// Actor means are `s·tanh(μ/s)` with this `s`. Default 5.
+    /// Actor means are `s·tanh(μ/s)` with this `s` (tanh-Normal). Default 5.
     pub actor_mean_scale: f32,
+    /// The actor's distribution ([`crate::actor`]): `"tanh_normal"` (DreamerV1, the default)
+    /// or `"bounded_normal"` (DreamerV3: `N(tanh μ, (max − min)·sigmoid(x + 2) + min)` with
+    /// `model.actor_min_std` and `model.actor_max_std`; the release uses 0.1 and 1).
+    pub actor_dist: crate::ActorDist,
+    /// Ceiling of the bounded Normal's std. Default 1.
+    pub actor_max_std: f32,
     /// The motor command range the actor's `[-1, 1]` maps to, linearly. Default [0.005, 1]
     /// (racing_dreamer: the agent never brakes, so standing still is not an action it can learn).
     pub motor_range: [f32; 2],
@@ -134,6 +140,8 @@ impl Default for ModelConfig {
             actor_init_std: 5.0,
             actor_min_std: 1e-4,
             actor_mean_scale: 5.0,
+            actor_dist: crate::ActorDist::TanhNormal,
+            actor_max_std: 1.0,
             motor_range: [0.005, 1.0],
         }
     }

@@ -9,7 +9,7 @@
 //!
 //! - [`config`]: every knob in one TOML file (`experiments/configs/{paper,cpu,debug}.toml`);
 //! - [`obs`]: scan → encoder input and reconstruction target;
-//! - [`networks`], [`scalar_head`], [`world_model`], [`behavior`], [`return_norm`]: the model
+//! - [`networks`], [`scalar_head`], [`world_model`], [`actor`], [`behavior`], [`return_norm`]: the model
 //!   and its losses;
 //! - [`agent`]: parameters, optimisers, one training step, acting ([`racing_sim::Policy`]);
 //! - [`replay`], [`checkpoint`], [`train`]: the run.
@@ -33,6 +33,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod actor;
 pub mod agent;
 pub mod behavior;
 pub mod checkpoint;
@@ -50,6 +51,7 @@ pub mod slow_value;
 pub mod train;
 pub mod world_model;
 
+pub use actor::ActorDist;
 pub use agent::Agent;
 pub use compute::ComputeChoice;
 pub use config::{

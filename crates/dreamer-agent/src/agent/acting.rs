@@ -71,14 +71,10 @@ impl Agent {
         let dist = self.behavior.actor.dist(post.feature());
         let action = match how {
             Some(EvalAction::Mean) => dist.mode().value(),
-            Some(EvalAction::BestOf100) => {
-                let (mu, sd) = (dist.base.mean.value(), dist.base.std.value());
-                let noise = Tensor::randn([100, 2], 1.0, rng);
-                best_of_samples(mu.data(), sd.data(), noise.data())
-            }
+            Some(EvalAction::BestOf100) => dist.best_of(&Tensor::randn([100, 2], 1.0, rng)),
             None => {
                 let noise = Tensor::randn([1, 2], 1.0, rng);
-                dist.rsample(&noise).0.value()
+                dist.rsample(&noise).action.value()
             }
         };
         let mut a = [action.data()[0], action.data()[1]];

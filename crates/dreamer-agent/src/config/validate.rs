@@ -110,6 +110,14 @@ impl DreamerConfig {
         if s.eval_actions.is_empty() {
             return bad("schedule.eval_actions", "must name at least one mode");
         }
+        if m.actor_dist == crate::ActorDist::BoundedNormal
+            && !(m.actor_min_std > 0.0 && m.actor_min_std < m.actor_max_std)
+        {
+            return bad(
+                "model.actor_min_std / model.actor_max_std",
+                "the bounded Normal needs 0 < min < max (the release: 0.1 and 1)",
+            );
+        }
         if t.replay_capacity < t.length as u64 {
             return bad("train.replay_capacity", "must hold at least one sequence");
         }
