@@ -5,6 +5,7 @@ use anyhow::bail;
 use eval::stats::mean_ci;
 use eval::Peak;
 
+use super::racecar_gym::RacecarGym;
 use crate::classical::TRACKS;
 use crate::records::MODEL_FREE;
 
@@ -103,6 +104,9 @@ pub(super) struct Row {
     pub ours: Vec<Option<Cell>>,
     /// The paper's per column track, `None` for methods or tracks the paper does not report.
     pub paper: Vec<Option<Cell>>,
+    /// Per column track, the seed-0 run's shipped policy driven in racecar_gym
+    /// ([`super::racecar_gym`]), `None` where no transfer record names it.
+    pub racecar_gym: Vec<Option<RacecarGym>>,
 }
 
 /// Dreamer methods of the paper's table that this project builds, whatever runs exist (the
@@ -165,6 +169,7 @@ pub(super) fn paper_rows(tracks: &[String]) -> anyhow::Result<Vec<Row>> {
             },
             ours: vec![None; tracks.len()],
             paper: tracks.iter().map(cell).collect(),
+            racecar_gym: vec![None; tracks.len()],
         });
     }
     Ok(rows)

@@ -17,12 +17,17 @@
 //! seed); several seeds print the mean of their peaks ± half its 95 % bootstrap interval, and
 //! every learned cell its seed count (`sources`, `cells`).
 //!
-//! Files: `cells` (the paper's rows, our cells), `sources` (which runs fill them), `classical`
-//! (the drivers' evaluations), `render` (Markdown and CSV).
+//! A learned cell whose seed-0 run's policy was driven in PyBullet's racecar_gym
+//! (`experiments/fidelity/policy_transfer.py`) also gets that progress, in the track's
+//! "progress (racecar_gym)" column.
+//!
+//! Files: `cells` (the paper's rows, our cells), `sources` (which runs fill them), `racecar_gym`
+//! (the transfer records), `classical` (the drivers' evaluations), `render` (Markdown and CSV).
 
 mod cells;
 mod classical;
 mod grid_table;
+mod racecar_gym;
 mod render;
 mod sources;
 
@@ -86,6 +91,10 @@ pub struct Table5Flags {
         default_value = "experiments/results/model-free"
     )]
     model_free_dir: PathBuf,
+    /// The racecar_gym transfer records (`transfer_*.json`, `experiments/fidelity/policy_transfer.py`)
+    /// that fill the "progress in racecar_gym" columns.
+    #[arg(long, value_name = "DIR", default_value = "experiments/fidelity/data")]
+    transfer_dir: PathBuf,
     /// Where `--budget` trains its runs.
     #[arg(long, value_name = "DIR", default_value = "runs/table5")]
     train_dir: PathBuf,
@@ -224,6 +233,7 @@ pub fn run(flags: &Table5Flags) -> anyhow::Result<()> {
                 status: "evaluated",
                 ours,
                 paper: vec![None; names.len()],
+                racecar_gym: vec![None; names.len()],
             });
         }
         details = evaluations;
@@ -236,6 +246,8 @@ pub fn run(flags: &Table5Flags) -> anyhow::Result<()> {
     };
     let learned = learned_curves(&dirs, &names)?;
     let sources = fill_learned(&mut rows, &learned, &names);
+    let transfers = racecar_gym::TransferRecords::read(&flags.transfer_dir)?;
+    racecar_gym_cells(&mut rows, &learned, &names, &transfers);
     let wall = start.elapsed().as_secs_f64();
 
     std::fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
@@ -271,6 +283,26 @@ pub fn run(flags: &Table5Flags) -> anyhow::Result<()> {
         csv_path.display()
     );
     Ok(())
+}
+
+/// Fills each learned row's racecar_gym cells from the transfer records of its seed-0 runs'
+/// policies.
+fn racecar_gym_cells(
+    rows: &mut [Row],
+    learned: &sources::Learned,
+    tracks: &[String],
+    transfers: &racecar_gym::TransferRecords,
+) {
+    for m in &learned.curves {
+        let Some(row) = rows.iter_mut().find(|r| r.method == m.method) else {
+            continue;
+        };
+        for (t, track) in tracks.iter().enumerate() {
+            if let Some(dir) = &m.dirs[t] {
+                row.racecar_gym[t] = transfers.of_run(dir, track).cloned();
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -26,11 +26,11 @@ pub(super) fn markdown(
     s += "| method | family | status |";
     for t in tracks.iter().map(|t| title_case(t)) {
         s += &format!(
-            " {t} step (ours) | {t} step (paper) | {t} progress (ours) | {t} progress (paper) |"
+            " {t} step (ours) | {t} step (paper) | {t} progress (ours) | {t} progress (paper) | {t} progress (racecar_gym) |"
         );
     }
     s += "\n|---|---|---|";
-    s += &"---:|".repeat(4 * tracks.len());
+    s += &"---:|".repeat(5 * tracks.len());
     s += "\n";
     let text = |c: &Option<Cell>, step: bool| match c {
         Some(c) if step => c.step_text(),
@@ -41,11 +41,14 @@ pub(super) fn markdown(
         s += &format!("| {} | {} | {} |", r.method, r.family, r.status);
         for t in 0..tracks.len() {
             s += &format!(
-                " {} | {} | {} | {} |",
+                " {} | {} | {} | {} | {} |",
                 text(&r.ours[t], true),
                 text(&r.paper[t], true),
                 text(&r.ours[t], false),
-                text(&r.paper[t], false)
+                text(&r.paper[t], false),
+                r.racecar_gym[t]
+                    .as_ref()
+                    .map_or("–".to_string(), |g| g.text())
             );
         }
         s += "\n";
@@ -57,6 +60,12 @@ pub(super) fn markdown(
          maximum of laps + lap fraction; an evaluation's progress is its mean over the episodes.\n\
          - *Progress at peak* is the best evaluation progress of a run, *step at peak* the \
          environment steps of training when it was first reached.\n\
+         - *Progress (racecar_gym)*: the seed-0 run's shipped policy (its last checkpoint, acting \
+         with the actor's mean) driven in PyBullet's racecar_gym by \
+         `experiments/fidelity/policy_transfer.py` from racecar_gym's grid start, 40 s, the \
+         episode ending at the first wall contact, with the episodes that crashed \
+         (`experiments/fidelity/data/transfer_*.json`, docs/fidelity.md). It is not the peak: \
+         compare it with the same policy's racing-sim numbers there.\n\
          - Our learned cells are over seeds: `(n=k)` is the number of seeds, and where k >= 2 the \
          cell is the mean of the seeds' peaks ± half the width of its 95 % percentile-bootstrap \
          interval ({} resamples of the seeds; `eval::stats`). A cell's seeds are the seed-0 run \
@@ -117,7 +126,8 @@ pub(super) fn csv(tracks: &[String], rows: &[Row]) -> String {
     for t in tracks {
         s += &format!(
             ",{t}_step_at_peak,{t}_progress_at_peak,{t}_paper_step_at_peak,{t}_paper_progress_at_peak,\
-             {t}_seeds,{t}_step_at_peak_ci95_half,{t}_progress_at_peak_ci95_half"
+             {t}_seeds,{t}_step_at_peak_ci95_half,{t}_progress_at_peak_ci95_half,\
+             {t}_racecar_gym_progress,{t}_racecar_gym_crashes,{t}_racecar_gym_episodes"
         );
     }
     s += "\n";
@@ -133,8 +143,9 @@ pub(super) fn csv(tracks: &[String], rows: &[Row]) -> String {
             let number = |v: Option<f64>, digits: usize| {
                 v.map_or(String::new(), |v| format!("{v:.digits$}"))
             };
+            let gym = r.racecar_gym[t].as_ref();
             s += &format!(
-                ",{},{},{},{},{},{},{}",
+                ",{},{},{},{},{},{},{},{},{},{}",
                 field(&r.ours[t], true),
                 field(&r.ours[t], false),
                 field(&r.paper[t], true),
@@ -143,6 +154,9 @@ pub(super) fn csv(tracks: &[String], rows: &[Row]) -> String {
                     .map_or(String::new(), |n| n.to_string()),
                 number(ours.and_then(|c| c.step_half), 0),
                 number(ours.and_then(|c| c.progress_half), 4),
+                number(gym.map(|g| g.progress), 4),
+                gym.map_or(String::new(), |g| g.crashes.to_string()),
+                gym.map_or(String::new(), |g| g.episodes.to_string()),
             );
         }
         s += "\n";

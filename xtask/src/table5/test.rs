@@ -70,7 +70,7 @@ fn user_track_columns_carry_no_paper_numbers() {
             .unwrap()
             .split(',')
             .count(),
-        3 + 2 * 7
+        3 + 2 * 10
     );
 }
 
@@ -311,6 +311,33 @@ fn cells_with_several_seeds_print_the_mean_its_interval_and_the_seed_count() {
     // Every seed's run is listed among the sources.
     let ppo_runs = sources.iter().filter(|s| s.method == "ppo").count();
     assert_eq!(ppo_runs, 3);
+    // A transfer record of the seed-0 PPO run's policy on Austria fills its racecar_gym cell;
+    // the seed-0 policy's unseen-track entry (Columbia, where PPO has no run) and a seed-1
+    // policy's do not.
+    let transfer_dir = root.join("fidelity");
+    std::fs::create_dir_all(&transfer_dir).unwrap();
+    let policy = |run: &str| dirs.model_free.join(run).join("policy");
+    let record = format!(
+        r#"{{"policies": {{
+            "s0": {{"path": "{}", "tracks": {{"austria": {{"racecar_gym": {{"summary":
+                {{"progress": 0.484, "crashes": 5, "episodes": 5}}}}}},
+                "columbia": {{"racecar_gym": {{"summary":
+                {{"progress": 1.5, "crashes": 0, "episodes": 5}}}}}}}}}},
+            "s1": {{"path": "{}", "tracks": {{"austria": {{"racecar_gym": {{"summary":
+                {{"progress": 0.3, "crashes": 1, "episodes": 5}}}}}}}}}}}}}}"#,
+        policy("ppo-austria-s0").display(),
+        policy("ppo-austria-s1").display()
+    );
+    std::fs::write(transfer_dir.join("transfer_ppo.json"), record).unwrap();
+    let transfers = racecar_gym::TransferRecords::read(&transfer_dir).unwrap();
+    racecar_gym_cells(&mut rows, &learned, &tracks, &transfers);
+    let row = |m: &str| rows.iter().find(|r| r.method == m).unwrap();
+    let gym = &row("ppo").racecar_gym;
+    assert_eq!(
+        gym[0].as_ref().map(|g| g.text()).as_deref(),
+        Some("0.4840 (5/5 crash)")
+    );
+    assert!(gym[1].is_none(), "no Columbia run of ppo: {gym:?}");
     let md = markdown(
         &tracks,
         &rows,
@@ -321,6 +348,8 @@ fn cells_with_several_seeds_print_the_mean_its_interval_and_the_seed_count() {
         0.0,
     );
     assert!(md.contains("| 0.2500 (n=1) |"), "{md}");
+    assert!(md.contains("Austria progress (racecar_gym)"), "{md}");
+    assert!(md.contains("| 0.4840 (5/5 crash) |"), "{md}");
     assert!(md.contains("1.5000 ± "), "{md}");
     let table = csv(&tracks, &rows);
     let ppo_line = table.lines().find(|l| l.starts_with("ppo,")).unwrap();
@@ -329,5 +358,6 @@ fn cells_with_several_seeds_print_the_mean_its_interval_and_the_seed_count() {
     assert_eq!(&fields[3..5], ["4000", "1.5000"]);
     assert_eq!(fields[7], "3");
     assert!(!fields[8].is_empty() && !fields[9].is_empty());
+    assert_eq!(&fields[10..13], ["0.4840", "5", "5"]);
     std::fs::remove_dir_all(&root).unwrap();
 }

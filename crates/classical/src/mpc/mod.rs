@@ -129,8 +129,12 @@ pub struct MpcParams {
     pub margin: f64,
     /// QP solves per step; more than one re-linearises about the new solution. Default 1.
     pub iterations: usize,
-    /// Clarabel's time limit per solve (s): an answer later than this counts as a failed solve
-    /// and falls back, as it would on the car. Default 0.025.
+    /// Clarabel's wall-clock limit per solve (s): an answer later than this counts as a failed
+    /// solve and falls back, as it would on the car. Default infinite (no limit): with a limit
+    /// the driver's path depends on the machine's load — at 0.025 s Table 5's Austria cell came
+    /// out anywhere from 0.3134 to 0.3585 on a busy 2-core machine — while `max_iter` bounds the
+    /// work the same way on every machine. Set it to study real-time behaviour, and read
+    /// [`Mpc::fallbacks`] and [`Mpc::solve_time_stats`] beside the result.
     pub time_limit: f64,
     /// Clarabel's iteration limit per solve. Default 50.
     pub max_iter: u32,
@@ -152,7 +156,7 @@ impl Default for MpcParams {
             control_period: 0.03,
             margin: 0.3,
             iterations: 1,
-            time_limit: 0.025,
+            time_limit: f64::INFINITY,
             max_iter: 50,
             weights: MpcWeights::default(),
             bounds: MpcBounds::default(),
