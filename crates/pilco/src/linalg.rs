@@ -255,10 +255,14 @@ pub(crate) fn cholesky<T: Scalar>(a: &Mat<T>, what: &str) -> Result<Mat<T>> {
 
 /// Solves L Lᵀ X = B given the lower Cholesky factor L.
 pub(crate) fn cholesky_solve<T: Scalar>(l: &Mat<T>, b: &Mat<T>) -> Mat<T> {
+    lower_transpose_solve(l, &lower_solve(l, b))
+}
+
+/// Solves L X = B for lower-triangular L (forward substitution).
+pub(crate) fn lower_solve<T: Scalar>(l: &Mat<T>, b: &Mat<T>) -> Mat<T> {
     let n = l.rows;
     let mut x = b.clone();
     for c in 0..b.cols {
-        // Forward: L y = b.
         for i in 0..n {
             let mut s = x[(i, c)];
             for k in 0..i {
@@ -266,7 +270,15 @@ pub(crate) fn cholesky_solve<T: Scalar>(l: &Mat<T>, b: &Mat<T>) -> Mat<T> {
             }
             x[(i, c)] = s / l[(i, i)];
         }
-        // Backward: Lᵀ x = y.
+    }
+    x
+}
+
+/// Solves Lᵀ X = B for lower-triangular L (backward substitution).
+pub(crate) fn lower_transpose_solve<T: Scalar>(l: &Mat<T>, b: &Mat<T>) -> Mat<T> {
+    let n = l.rows;
+    let mut x = b.clone();
+    for c in 0..b.cols {
         for i in (0..n).rev() {
             let mut s = x[(i, c)];
             for k in i + 1..n {

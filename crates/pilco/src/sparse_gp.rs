@@ -15,7 +15,7 @@
 
 use crate::error::{PilcoError, Result};
 use crate::gp::{se_kernel_matrix, sq_dist, validate_data, Gp, GpFitConfig, GpHyperparameters};
-use crate::linalg::{cholesky, cholesky_solve, Mat};
+use crate::linalg::{cholesky, cholesky_solve, lower_solve, lower_transpose_solve, Mat};
 use crate::moment_matching::{moment_match_predictor, DynamicsModel, GaussianMap, MomentCache};
 use crate::scalar::Scalar;
 use rand::{Rng, SeedableRng};
@@ -116,45 +116,53 @@ impl SparseGp {
                         sf2 * (-0.5 * sq_dist(inducing.row(i), inputs.row(j), &inv_sq_ls)).exp();
                 }
             }
-            // Λ_jj = σ_f² − k_jᵀ K_mm⁻¹ k_j + σ_ε²: the FITC correction that keeps each training
-            // point's own prior variance exact.
-            let kmm_inv_kmn = cholesky_solve(&kmm_chol, &kmn);
+            // Everything below goes through V = L⁻¹ K_mn (K_mm = L Lᵀ) and
+            // B = I + V Λ⁻¹ Vᵀ, so that K_mm + K_mn Λ⁻¹ K_nm = L B Lᵀ is never formed: with the
+            // noise at PILCO's signal-to-noise bound (500) Λ⁻¹ reaches 2.5e5/σ_f², and that
+            // matrix's condition number passes 1e16 for a few hundred transitions, where
+            // Cholesky fails; B's eigenvalues are at least 1.
+            let v = lower_solve(&kmm_chol, &kmn);
+            // Λ_jj = σ_f² − k_jᵀ K_mm⁻¹ k_j + σ_ε² (= σ_f² − ‖v_j‖² + σ_ε²): the FITC correction
+            // that keeps each training point's own prior variance exact.
             let lambda: Vec<f64> = (0..n)
                 .map(|j| {
-                    let q: f64 = (0..m).map(|i| kmn[(i, j)] * kmm_inv_kmn[(i, j)]).sum();
+                    let q: f64 = (0..m).map(|i| v[(i, j)] * v[(i, j)]).sum();
                     (sf2 - q).max(0.0) + h.noise_variance()
                 })
                 .collect();
-            let mut a_mat = kmm.clone();
+            let mut b_mat = Mat::identity(m);
             for p in 0..m {
                 for q in 0..=p {
-                    let v: f64 = (0..n).map(|j| kmn[(p, j)] * kmn[(q, j)] / lambda[j]).sum();
-                    a_mat[(p, q)] += v;
+                    let s: f64 = (0..n).map(|j| v[(p, j)] * v[(q, j)] / lambda[j]).sum();
+                    b_mat[(p, q)] += s;
                     if p != q {
-                        a_mat[(q, p)] += v;
+                        b_mat[(q, p)] += s;
                     }
                 }
             }
-            let a_chol = cholesky(&a_mat, "FITC matrix K_mm + K_mn Λ⁻¹ K_nm")?;
+            let b_chol = cholesky(&b_mat, "FITC matrix I + V Λ⁻¹ Vᵀ")?;
+            // β = (K_mm + K_mn Λ⁻¹ K_nm)⁻¹ K_mn Λ⁻¹ y = L⁻ᵀ B⁻¹ V Λ⁻¹ y.
             let rhs: Vec<f64> = (0..m)
                 .map(|p| {
                     (0..n)
-                        .map(|j| kmn[(p, j)] * targets[(j, a)] / lambda[j])
+                        .map(|j| v[(p, j)] * targets[(j, a)] / lambda[j])
                         .sum()
                 })
                 .collect();
-            let b = cholesky_solve(&a_chol, &Mat::from_row_major(m, 1, rhs)?);
+            let c = cholesky_solve(&b_chol, &Mat::from_row_major(m, 1, rhs)?);
+            let b = lower_transpose_solve(&kmm_chol, &c);
             for p in 0..m {
                 beta[(a, p)] = b[(p, 0)];
             }
-            let kmm_inv = cholesky_solve(&kmm_chol, &Mat::identity(m));
-            let sigma = cholesky_solve(&a_chol, &Mat::identity(m));
-            let mut factor = kmm_inv;
+            // K_mm⁻¹ − (K_mm + K_mn Λ⁻¹ K_nm)⁻¹ = L⁻ᵀ (I − B⁻¹) L⁻¹.
+            let l_inv = lower_solve(&kmm_chol, &Mat::identity(m));
+            let mut middle = cholesky_solve(&b_chol, &Mat::identity(m));
             for p in 0..m {
                 for q in 0..m {
-                    factor[(p, q)] -= sigma[(p, q)];
+                    middle[(p, q)] = if p == q { 1.0 } else { 0.0 } - middle[(p, q)];
                 }
             }
+            let factor = l_inv.transpose().mul(&middle.mul(&l_inv));
             variance_factor.push(factor.symmetrized());
         }
         Ok(Self {

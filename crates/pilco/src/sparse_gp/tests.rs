@@ -94,3 +94,39 @@ fn fitted_fitc_predicts_the_underlying_function() {
     assert!(worst < 0.1, "{worst}");
     assert!(SparseGp::new(&x, &y, Mat::zeros(3, 2), hypers()).is_err());
 }
+
+/// At PILCO's signal-to-noise bound (500), on a few hundred transitions along one smooth
+/// trajectory (consecutive states of a car are close, so K_mn's rows are nearly dependent) as a
+/// racing run has when it turns sparse, FITC still factors: K_mm + K_mn Λ⁻¹ K_nm is
+/// numerically singular there, so it is never formed.
+#[test]
+fn fitc_holds_at_the_noise_bound_on_one_trajectory() {
+    let quiet = |sf: f64| GpHyperparameters {
+        log_lengthscales: [3.0f64, 3.0, 3.0].iter().map(|l| l.ln()).collect(),
+        log_signal_std: sf.ln(),
+        log_noise_std: (sf / 500.0).ln(),
+    };
+    let hypers = vec![quiet(1.0), quiet(0.8)];
+    let n = 400;
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for t in 0..n {
+        let t = t as f64;
+        let p = [(0.01 * t).sin(), (0.013 * t).cos(), 0.002 * t];
+        y.push(p[0] + 0.3 * p[1]);
+        y.push(p[2] - p[1]);
+        x.extend(p);
+    }
+    let x = Mat::from_row_major(n, 3, x).unwrap();
+    let y = Mat::from_row_major(n, 2, y).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let inducing = select_rows(&x, &random_subset(n, 150, &mut rng));
+    let sparse = SparseGp::new(&x, &y, inducing, hypers).unwrap();
+    for probe in [x.row(17).to_vec(), x.row(301).to_vec()] {
+        let (m, v) = sparse.predict(&probe).unwrap();
+        let truth = [probe[0] + 0.3 * probe[1], probe[2] - probe[1]];
+        for a in 0..2 {
+            assert!((m[a] - truth[a]).abs() < 1e-2, "{m:?} vs {truth:?}");
+            assert!(v[a].is_finite() && v[a] > 0.0, "{v:?}");
+        }
+    }
+}
