@@ -15,6 +15,9 @@ use serde::Deserialize;
 
 use crate::figure7::FROM_ABLATE;
 
+mod provenance;
+pub use provenance::provenance_of;
+
 /// The paper's simulator step (s).
 const PAPER_SIM_STEP_S: f64 = 0.01;
 

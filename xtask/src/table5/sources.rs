@@ -238,8 +238,11 @@ pub(super) fn sources_markdown(sources: &[Source]) -> String {
          The simulator column names the car and walls a run was trained in: `f1tenth_gym, raster` is \
          this simulator's first version (5 m/s, 0.42 rad, raster walls), made before the racecar_gym \
          calibration (docs/fidelity.md), and is not the paper's task.\n\n\
-         | method | track | run | simulator | evaluations | trained to (sim steps) | progress at peak | step at peak (sim steps) |\n\
-         |---|---|---|---|---:|---:|---:|---:|\n",
+         The made-by column is the run's `invocations.jsonl`: the commits it ran at, and whether \
+         any invocation ran with uncommitted changes (dirty tree) or a binary copied to /tmp, \
+         which cannot be traced to a build of the commit.\n\n\
+         | method | track | run | simulator | made by | evaluations | trained to (sim steps) | progress at peak | step at peak (sim steps) |\n\
+         |---|---|---|---|---|---:|---:|---:|---:|\n",
     );
     for src in sources {
         let last = src.curve.last().map_or(0, |p| p.step);
@@ -247,11 +250,12 @@ pub(super) fn sources_markdown(sources: &[Source]) -> String {
             (format!("{:.4}", p.progress), thousands(&p.step.to_string()))
         });
         s += &format!(
-            "| {} | {} | `{}` | {} | {} | {} | {progress} | {step} |\n",
+            "| {} | {} | `{}` | {} | {} | {} | {} | {progress} | {step} |\n",
             src.method,
             src.track,
             src.dir.display(),
             crate::records::simulator_of(&src.dir),
+            crate::records::provenance_of(&src.dir),
             src.curve.len(),
             thousands(&last.to_string()),
         );
