@@ -301,15 +301,50 @@ pub enum EvalAction {
     /// tanh-Normal's density, change of variables included).
     #[serde(rename = "best_of_100")]
     BestOf100,
+    /// The two modes' halves crossed, to tell which half makes them differ: `tanh` of the
+    /// actor's mean on a sampled posterior latent.
+    #[serde(rename = "mean_sampled_latent")]
+    MeanSampledLatent,
+    /// The most likely of 100 actor samples on the posterior mean latent.
+    #[serde(rename = "best_of_100_mean_latent")]
+    BestOf100MeanLatent,
 }
 
 impl EvalAction {
+    /// Every mode, in the order `dreamer eval --action all` runs them.
+    pub const ALL: [EvalAction; 4] = [
+        EvalAction::BestOf100,
+        EvalAction::Mean,
+        EvalAction::MeanSampledLatent,
+        EvalAction::BestOf100MeanLatent,
+    ];
+
     /// The name used in configs and file names.
     pub fn name(self) -> &'static str {
         match self {
             EvalAction::Mean => "mean",
             EvalAction::BestOf100 => "best_of_100",
+            EvalAction::MeanSampledLatent => "mean_sampled_latent",
+            EvalAction::BestOf100MeanLatent => "best_of_100_mean_latent",
         }
+    }
+
+    /// The mode of that name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|a| a.name() == name)
+    }
+
+    /// Whether the posterior filters with its most likely latent (else a sample).
+    pub fn mean_latent(self) -> bool {
+        matches!(self, EvalAction::Mean | EvalAction::BestOf100MeanLatent)
+    }
+
+    /// Whether the action is the most likely of 100 actor samples (else `tanh` of the mean).
+    pub fn best_of_100(self) -> bool {
+        matches!(
+            self,
+            EvalAction::BestOf100 | EvalAction::BestOf100MeanLatent
+        )
     }
 }
 

@@ -505,7 +505,7 @@ fn truncate_logs(run: &RunDir, step: Option<u64>) -> Result<(), AgentError> {
         .collect();
     nn::checkpoint::write_atomic(&run.metrics_path(), jsonl(&keep_m).as_bytes())?;
     // `eval.jsonl` always, and the further modes' logs where the run wrote them.
-    let extra = [EvalAction::Mean, EvalAction::BestOf100]
+    let extra = EvalAction::ALL
         .map(|a| extra_eval_path(run, a))
         .into_iter()
         .filter(|p| p.exists());

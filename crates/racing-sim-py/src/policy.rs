@@ -51,13 +51,16 @@ fn is_model_free(path: &Path) -> bool {
 }
 
 fn eval_action(name: &str) -> Result<EvalAction, PyEnvError> {
-    match name {
-        "mean" => Ok(EvalAction::Mean),
-        "best_of_100" => Ok(EvalAction::BestOf100),
-        other => Err(PyEnvError::Argument(format!(
-            "action: expected \"mean\" or \"best_of_100\", got {other:?}"
-        ))),
-    }
+    EvalAction::from_name(name).ok_or_else(|| {
+        let names: Vec<String> = EvalAction::ALL
+            .iter()
+            .map(|a| format!("{:?}", a.name()))
+            .collect();
+        PyEnvError::Argument(format!(
+            "action: expected one of {}, got {name:?}",
+            names.join(", ")
+        ))
+    })
 }
 
 impl PyPolicy {

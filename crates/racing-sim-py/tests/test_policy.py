@@ -137,7 +137,7 @@ def test_bad_input_is_refused_by_name():
     assert policy.act(np.ones(n)).shape == (2,)
     with pytest.raises(ValueError, match="model-free policy acts with its mean"):
         Policy.load(PPO, action="best_of_100")
-    with pytest.raises(ValueError, match="expected \"mean\" or \"best_of_100\""):
+    with pytest.raises(ValueError, match="expected one of \"best_of_100\", \"mean\""):
         Policy.load(DREAMER, action="median")
     with pytest.raises(ValueError, match="no such file or directory"):
         Policy.load(ROOT / "no-such-policy")

@@ -63,15 +63,15 @@ impl Agent {
             ActMode::Sample => None,
             ActMode::Mode => Some(*eval_action),
         };
-        if how == Some(EvalAction::Mean) {
+        if how.is_some_and(EvalAction::mean_latent) {
             // Filtering with the most likely latent: the Gaussian mean, or each categorical's
             // most likely class.
             post.stoch = post.dist.mode();
         }
         let dist = self.behavior.actor.dist(post.feature());
         let action = match how {
-            Some(EvalAction::Mean) => dist.mode().value(),
-            Some(EvalAction::BestOf100) => dist.best_of(&Tensor::randn([100, 2], 1.0, rng)),
+            Some(a) if a.best_of_100() => dist.best_of(&Tensor::randn([100, 2], 1.0, rng)),
+            Some(_) => dist.mode().value(),
             None => {
                 let noise = Tensor::randn([1, 2], 1.0, rng);
                 dist.rsample(&noise).action.value()
@@ -154,6 +154,44 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    /// One action of a fresh `debug` agent in evaluation `mode` on a fixed scan, with the
+    /// acting generator at `seed`: the action and the latent it leaves.
+    fn first_step(mode: EvalAction, seed: u64) -> (Action, Vec<f32>) {
+        let config = crate::DreamerConfig::load("debug", &[]).unwrap();
+        let track = std::sync::Arc::new(racing_sim::Track::load("austria").unwrap());
+        let mut agent = Agent::new(&config, track, 0).unwrap();
+        agent.set_act_mode(ActMode::Mode);
+        agent.set_eval_action(mode);
+        agent.acting.rng = ChaCha8Rng::seed_from_u64(seed);
+        let scan: Vec<f32> = (0..config.env.lidar.n_rays)
+            .map(|i| 1.0 + (i as f32 * 0.01).sin().abs() * 5.0)
+            .collect();
+        let action = agent.try_act(&scan).unwrap();
+        let (_, stoch) = agent.acting.latent.clone().unwrap();
+        (action, stoch.data().to_vec())
+    }
+
+    #[test]
+    fn the_crossed_modes_take_each_half_from_their_parents() {
+        use EvalAction::*;
+        for a in EvalAction::ALL {
+            assert_eq!(EvalAction::from_name(a.name()), Some(a));
+        }
+        assert_eq!(EvalAction::from_name("median"), None);
+        // The latent: the posterior mean for Mean and BestOf100MeanLatent whatever the
+        // generator, a sample for the other two, the same sample for the same generator.
+        let (mean, mean_latent) = first_step(Mean, 1);
+        assert_eq!(first_step(BestOf100MeanLatent, 2).1, mean_latent);
+        assert_eq!(first_step(Mean, 2), (mean, mean_latent.clone()));
+        let (_, sampled) = first_step(BestOf100, 1);
+        assert_ne!(sampled, mean_latent);
+        assert_eq!(first_step(MeanSampledLatent, 1).1, sampled);
+        assert_ne!(first_step(MeanSampledLatent, 2).1, sampled);
+        // The action: tanh of the mean is a function of the latent alone; the best of 100
+        // samples also of the generator.
+        assert_ne!(first_step(BestOf100MeanLatent, 1).0, mean);
+    }
 
     #[test]
     fn best_of_samples_weighs_the_change_of_variables() {

@@ -45,6 +45,15 @@ enum ActionArg {
     BestOf100,
     /// Each of the two, one after the other.
     All,
+    /// tanh of the actor's mean on a sampled posterior (the two modes' halves crossed).
+    #[value(name = "mean_sampled_latent")]
+    MeanSampledLatent,
+    /// The most likely of 100 samples on the posterior mean.
+    #[value(name = "best_of_100_mean_latent")]
+    BestOf100MeanLatent,
+    /// All four: the two modes and their halves crossed, which tells whether the latent or the
+    /// action choice makes them differ.
+    Crossed,
 }
 
 impl ActionArg {
@@ -53,6 +62,9 @@ impl ActionArg {
             ActionArg::Mean => vec![EvalAction::Mean],
             ActionArg::BestOf100 => vec![EvalAction::BestOf100],
             ActionArg::All => vec![EvalAction::BestOf100, EvalAction::Mean],
+            ActionArg::MeanSampledLatent => vec![EvalAction::MeanSampledLatent],
+            ActionArg::BestOf100MeanLatent => vec![EvalAction::BestOf100MeanLatent],
+            ActionArg::Crossed => EvalAction::ALL.to_vec(),
         }
     }
 }
