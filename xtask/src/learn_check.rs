@@ -59,6 +59,10 @@ pub struct LearnCheckFlags {
     /// The run directory [default: runs/learn-check-<track>-s<seed>].
     #[arg(long, value_name = "DIR")]
     out: Option<String>,
+    /// Continue an interrupted learn-check in `--out` from its newest checkpoint, with the run's
+    /// own config (`dreamer train --resume`; `--set` is refused, as there), then judge it.
+    #[arg(long)]
+    resume: bool,
 }
 
 /// Trains one short run and prints PASS or FAIL.
@@ -74,19 +78,31 @@ pub fn run(flags: &LearnCheckFlags) -> anyhow::Result<()> {
             .map_or_else(|| track.clone(), |s| s.to_string_lossy().into_owned());
         format!("runs/learn-check-{stem}-s{seed}")
     }));
-    if out.join("config.toml").exists() {
+    let held = out.join("config.toml").exists();
+    if held && !flags.resume {
         bail!(
-            "{} already holds a run; remove it or pass another --out",
+            "{} already holds a run; remove it, pass another --out, or --resume it",
             out.display()
         );
     }
+    if flags.resume && !held {
+        bail!("--resume: {} holds no run to continue", out.display());
+    }
+    if flags.resume && !flags.set.is_empty() {
+        bail!("--resume continues the run with its own config.toml; --set is refused");
+    }
     let bin = dreamer_bin(true)?;
     let mut cmd = Command::new(&bin);
-    cmd.args(["train", "--quiet", "--config", &config, "--track", &track])
+    cmd.args(["train", "--quiet", "--track", &track])
         .args(["--seed", &seed.to_string(), "--steps", &steps.to_string()])
         .args(["--threads", &threads.to_string()])
         .arg("--out")
         .arg(&out);
+    if flags.resume {
+        cmd.arg("--resume");
+    } else {
+        cmd.args(["--config", &config]);
+    }
     if let Some(start) = &flags.start {
         cmd.args(["--start", start]);
     }
@@ -142,4 +158,49 @@ pub fn run(flags: &LearnCheckFlags) -> anyhow::Result<()> {
         std::process::exit(1);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Wrap {
+        #[command(flatten)]
+        flags: LearnCheckFlags,
+    }
+
+    fn flags(args: &[&str]) -> LearnCheckFlags {
+        Wrap::parse_from(std::iter::once("learn-check").chain(args.iter().copied())).flags
+    }
+
+    #[test]
+    fn resume_needs_a_run_and_takes_no_overrides() {
+        let dir = std::env::temp_dir().join(format!("xtask-lc-resume-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.to_str().unwrap();
+        let err = run(&flags(&["--out", out, "--resume"]))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("holds no run to continue"), "{err}");
+        std::fs::write(dir.join("config.toml"), "").unwrap();
+        let err = run(&flags(&["--out", out])).unwrap_err().to_string();
+        assert!(
+            err.contains("already holds a run") && err.contains("--resume"),
+            "{err}"
+        );
+        let err = run(&flags(&[
+            "--out",
+            out,
+            "--resume",
+            "--set",
+            "train.steps=5",
+        ]))
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("--set is refused"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
