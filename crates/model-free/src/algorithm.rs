@@ -33,12 +33,17 @@ pub trait Algorithm: run::Learner {
     /// I/O errors naming the file.
     fn save(&self, dir: &Path) -> Result<(), MfError>;
 
-    /// Reads the state [`Algorithm::save`] wrote. With `weights_only`, only the weights (what
-    /// evaluation needs).
+    /// Reads the state [`Algorithm::save`] wrote, all of it (what resuming needs; acting reads
+    /// only [`Algorithm::acting_groups`], see [`crate::checkpoint::load_acting`]).
     ///
     /// # Errors
     /// [`MfError::Checkpoint`] or I/O errors naming the file.
-    fn load(&mut self, dir: &Path, weights_only: bool) -> Result<(), MfError>;
+    fn load(&mut self, dir: &Path) -> Result<(), MfError>;
+
+    /// The parameter groups [`Algorithm::act`] reads, by the first component of their names
+    /// (`"actor"` is every `actor/…`): what an exported policy holds. Critics, target networks,
+    /// temperatures and dual variables only train, and make up most of a checkpoint's weights.
+    fn acting_groups(&self) -> &'static [&'static str];
 
     /// Called after every environment was reset (at a checkpoint): drop pending partial
     /// transitions.

@@ -2,13 +2,17 @@
 //! `checkpoints/step-NNNNNNNNNN/` with `config.toml`, `state.json` (the run's counters and
 //! observation statistics) and what the learner writes (`weights.safetensors`, `learner.json`,
 //! `replay.bin`). Runs written before it (`step-N`, `run.json`) stay readable.
+//!
+//! An exported policy (`policy/`) holds `config.toml`, the run state, `policy.json` and only the
+//! weights its learner acts with ([`Algorithm::acting_groups`]); acting reads only those
+//! ([`load_acting`]), so policies exported with their critics still load.
 
 use std::path::{Path, PathBuf};
 
-use nn::ParamStore;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
+use crate::algorithm::Algorithm;
 use crate::obs::RunningNorm;
 use crate::MfError;
 
@@ -41,33 +45,26 @@ pub fn load_json<T: DeserializeOwned>(dir: &Path, name: &str) -> Result<T, MfErr
     Ok(run::checkpoint::load_json(&dir.join(name))?)
 }
 
-/// Reads the weights of `dir/weights.safetensors` into `store` for acting: optimiser state is
-/// ignored, and a target network missing from the file (an exported policy leaves them out) is
-/// set to its online network.
+/// Whether the parameter `name` is in one of `groups` ([`Algorithm::acting_groups`]): its first
+/// path component is one of them, so that `actor` holds `actor/0/weight` but neither
+/// `actor_log_std` nor `target/actor/0/weight`.
+pub fn in_groups(groups: &[&str], name: &str) -> bool {
+    let first = name.split('/').next().unwrap_or(name);
+    groups.contains(&first)
+}
+
+/// Reads the [`Algorithm::acting_groups`] of `dir/weights.safetensors` into `algo`; its other
+/// parameters keep their initial values. A checkpoint, an exported policy and a policy exported
+/// before policies held acting weights only (critics included) all hold them.
 ///
 /// # Errors
-/// [`MfError::Checkpoint`] naming the file and the missing or misshapen weight.
-pub fn load_policy_weights(dir: &Path, store: &mut ParamStore) -> Result<(), MfError> {
-    let path = dir.join("weights.safetensors");
-    let tensors = nn::checkpoint::load_tensors(&path)?;
-    for id in store.ids() {
-        let name = store.name(id).to_string();
-        let t = tensors
-            .get(&name)
-            .or_else(|| name.strip_prefix("target/").and_then(|n| tensors.get(n)))
-            .ok_or_else(|| {
-                MfError::Checkpoint(format!("{}: no weight `{name}`", path.display()))
-            })?;
-        if t.dims() != store.get(id).dims() {
-            return Err(MfError::Checkpoint(format!(
-                "{}: `{name}` has shape {:?}, the config's network {:?}",
-                path.display(),
-                t.dims(),
-                store.get(id).dims()
-            )));
-        }
-        store.set(id, t.clone());
-    }
+/// [`MfError::Nn`] or [`MfError::Checkpoint`] naming the file and the missing or misshapen weight.
+pub fn load_acting(dir: &Path, algo: &mut dyn Algorithm) -> Result<(), MfError> {
+    let path = dir.join(run::checkpoint::WEIGHTS);
+    let groups = algo.acting_groups();
+    let store = algo.params_and_optimisers_mut().0;
+    nn::checkpoint::load_params_where(&path, store, |n| in_groups(groups, n))
+        .map_err(|e| run::learner::weights_error(&path, e))?;
     Ok(())
 }
 
@@ -108,40 +105,51 @@ pub fn is_model_free(path: &Path) -> bool {
         .is_some_and(|table| table.contains_key("algo"))
 }
 
-/// Whether a checkpoint tensor is optimiser state (`{name}_opt/m/…`, `opt/v/…`) rather than a
-/// weight.
-fn is_optimiser_state(name: &str) -> bool {
-    let mut parts = name.splitn(3, '/');
-    matches!(
-        (parts.next(), parts.next(), parts.next()),
-        (Some(prefix), Some("m" | "v"), Some(_)) if prefix.ends_with("opt")
-    )
-}
+/// The file `policy.json` of an exported policy: where it came from, and that it holds acting
+/// weights only (a policy without it may hold the critics too; both load).
+pub const POLICY_INFO: &str = "policy.json";
 
-/// Writes the policy of checkpoint `ckpt` to `out`: its `config.toml`, its run state (as
-/// `state.json`) and the weights without optimiser moments, target networks or replay, a folder `model-free eval
-/// --checkpoint` accepts (a few MB instead of the replay's hundreds). Returns the bytes of the
-/// weights file.
+/// Writes the policy of `src` to `out`: the weights of its learner's
+/// [`Algorithm::acting_groups`] (no critics, target networks, optimiser moments or replay), its
+/// `config.toml` and its run state (the observation statistics) unchanged, and
+/// [`POLICY_INFO`]. `src` is a checkpoint or an exported policy, so a policy exported with its
+/// critics converts to one without; `out` may be `src` itself. Returns the bytes of the weights
+/// file.
 ///
 /// # Errors
-/// I/O or checkpoint errors naming the file.
-pub fn export_policy(ckpt: &Path, out: &Path) -> Result<u64, MfError> {
+/// I/O, config or checkpoint errors naming the file.
+pub fn export_policy(src: &Path, out: &Path) -> Result<u64, MfError> {
+    // Everything is read before anything is written, so that `out` may be `src`.
+    let loaded = crate::train::Loaded::read(src)?;
+    let ckpt = &loaded.path;
+    let read = |path: &Path| std::fs::read(path).map_err(MfError::io(path));
+    let config = read(&ckpt.join(run::checkpoint::CONFIG))?;
+    let state_path = run::checkpoint::state_path(ckpt);
+    let state = read(&state_path)?;
+    let origin = exported_from(ckpt);
     std::fs::create_dir_all(out).map_err(MfError::io(out))?;
-    let (from, to) = (ckpt.join("config.toml"), out.join("config.toml"));
-    std::fs::copy(&from, &to).map_err(MfError::io(&from))?;
-    let state = run::checkpoint::state_path(ckpt);
-    let to = out.join(run::checkpoint::STATE);
-    std::fs::copy(&state, &to).map_err(MfError::io(&state))?;
-    let tensors = nn::checkpoint::load_tensors(&ckpt.join("weights.safetensors"))?;
-    let mut store = ParamStore::new();
-    for (name, t) in tensors {
-        if !is_optimiser_state(&name) && !name.starts_with("target/") {
-            store.add(name, t);
-        }
-    }
-    let path = out.join("weights.safetensors");
-    nn::checkpoint::save(&path, &store, &[])?;
-    Ok(std::fs::metadata(&path).map_err(MfError::io(&path))?.len())
+    let weights = out.join(run::checkpoint::WEIGHTS);
+    let groups = loaded.algo.acting_groups();
+    nn::checkpoint::save_params_where(&weights, loaded.algo.params(), |n| in_groups(groups, n))?;
+    nn::checkpoint::write_atomic(&out.join(run::checkpoint::CONFIG), &config)?;
+    // `run.json` in a policy of the layout before `state.json` keeps its name.
+    let state_name = state_path.file_name().unwrap_or_default();
+    nn::checkpoint::write_atomic(&out.join(state_name), &state)?;
+    let info = serde_json::json!({ "exported_from": origin, "weights": "acting" });
+    nn::checkpoint::write_atomic(&out.join(POLICY_INFO), info.to_string().as_bytes())?;
+    Ok(std::fs::metadata(&weights)
+        .map_err(MfError::io(&weights))?
+        .len())
+}
+
+/// The checkpoint a policy came from: the one its [`POLICY_INFO`] names when `ckpt` is itself an
+/// exported policy, else `ckpt`.
+fn exported_from(ckpt: &Path) -> String {
+    std::fs::read_to_string(ckpt.join(POLICY_INFO))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v.get("exported_from")?.as_str().map(String::from))
+        .unwrap_or_else(|| ckpt.display().to_string())
 }
 
 #[cfg(test)]
@@ -149,21 +157,19 @@ mod tests {
     use super::*;
 
     #[test]
-    fn optimiser_moments_are_told_from_weights() {
-        for name in [
-            "opt/m/actor/0/weight",
-            "q_opt/v/critic/1/0/bias",
-            "dual_opt/m/eta",
-        ] {
-            assert!(is_optimiser_state(name), "{name}");
+    fn a_group_is_the_first_component_of_a_name() {
+        let groups = ["actor", "actor_log_std"];
+        for name in ["actor/0/weight", "actor_log_std", "actor/2/bias"] {
+            assert!(in_groups(&groups, name), "{name}");
         }
         for name in [
-            "actor/0/weight",
-            "target/critic/m/x",
-            "actor_log_std",
-            "options/m/x",
+            "critic/0/weight",
+            "target/actor/0/weight",
+            "actors/0",
+            "opt/m/actor/0",
         ] {
-            assert!(!is_optimiser_state(name), "{name}");
+            assert!(!in_groups(&groups, name), "{name}");
         }
+        assert!(!in_groups(&["actor"], "actor_log_std"));
     }
 }

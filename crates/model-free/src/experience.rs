@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use eval::RngState;
 use rand_chacha::ChaCha8Rng;
 
-use crate::checkpoint::{load_json, load_policy_weights, save_json};
+use crate::checkpoint::{load_json, save_json};
 use crate::collect::Transition;
 use crate::replay::{Batch, NStep, Replay};
 use crate::MfError;
@@ -175,25 +175,13 @@ pub fn save_learner(
     save_json(dir, "learner.json", &state)
 }
 
-/// Reads the weights [`save_learner`] wrote into `learner`; unless `weights_only`, the
-/// optimisers too, returning the generator and the update count (the caller reads its replay
-/// with [`Experience::load`]).
+/// Reads the weights and optimisers [`save_learner`] wrote into `learner`, returning the
+/// generator and the update count (the caller reads its replay with [`Experience::load`]).
 ///
 /// # Errors
 /// [`MfError::Checkpoint`] or I/O errors naming the file.
-pub fn load_learner(
-    dir: &Path,
-    learner: &mut impl Learner,
-    weights_only: bool,
-) -> Result<Option<(ChaCha8Rng, u64)>, MfError> {
-    if weights_only {
-        load_policy_weights(dir, learner.params_and_optimisers_mut().0)?;
-        return Ok(None);
-    }
+pub fn load_learner(dir: &Path, learner: &mut impl Learner) -> Result<(ChaCha8Rng, u64), MfError> {
     learner.load_weights(dir, true)?;
     let s: LearnerState = load_json(dir, "learner.json")?;
-    Ok(Some((
-        s.rng.restore().map_err(MfError::Checkpoint)?,
-        s.updates,
-    )))
+    Ok((s.rng.restore().map_err(MfError::Checkpoint)?, s.updates))
 }

@@ -423,10 +423,8 @@ impl Algorithm for Mbpo {
         save_json(dir, "mbpo.json", &state)
     }
 
-    fn load(&mut self, dir: &Path, weights_only: bool) -> Result<(), MfError> {
-        let Some((rng, updates)) = load_learner(dir, self, weights_only)? else {
-            return Ok(());
-        };
+    fn load(&mut self, dir: &Path) -> Result<(), MfError> {
+        let (rng, updates) = load_learner(dir, self)?;
         let (exp, sac_rng, sac_updates) = self.sac.parts_mut();
         exp.load(dir)?;
         (*sac_rng, *sac_updates) = (rng, updates);
@@ -437,6 +435,11 @@ impl Algorithm for Mbpo {
         self.rng = s.rng.restore().map_err(MfError::Checkpoint)?;
         (self.k, self.fitted) = (s.k, s.fitted);
         Ok(())
+    }
+
+    fn acting_groups(&self) -> &'static [&'static str] {
+        // SAC's actor acts; the dynamics model only generates training data.
+        self.sac.acting_groups()
     }
 
     fn on_reset(&mut self) {

@@ -426,12 +426,16 @@ impl Algorithm for Mpo {
         save_learner(dir, self, &self.exp, &self.rng, self.updates)
     }
 
-    fn load(&mut self, dir: &Path, weights_only: bool) -> Result<(), MfError> {
-        if let Some((rng, updates)) = load_learner(dir, self, weights_only)? {
-            self.exp.load(dir)?;
-            (self.rng, self.updates) = (rng, updates);
-        }
+    fn load(&mut self, dir: &Path) -> Result<(), MfError> {
+        let (rng, updates) = load_learner(dir, self)?;
+        self.exp.load(dir)?;
+        (self.rng, self.updates) = (rng, updates);
         Ok(())
+    }
+
+    fn acting_groups(&self) -> &'static [&'static str] {
+        // The critic, the target networks and the dual variables only train.
+        &["policy"]
     }
 
     fn on_reset(&mut self) {

@@ -24,7 +24,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::algorithm::{check_finite, mean_metrics, Algorithm, Metrics};
-use crate::checkpoint::{load_json, load_policy_weights, save_json};
+use crate::checkpoint::{load_json, save_json};
 use crate::collect::Collector;
 pub use crate::hyperparams::PpoParams;
 use crate::nets::mlp;
@@ -411,10 +411,7 @@ impl Algorithm for Ppo {
         )
     }
 
-    fn load(&mut self, dir: &Path, weights_only: bool) -> Result<(), MfError> {
-        if weights_only {
-            return load_policy_weights(dir, &mut self.store);
-        }
+    fn load(&mut self, dir: &Path) -> Result<(), MfError> {
         self.load_weights(dir, true)?;
         let s: PpoState = load_json(dir, "learner.json")?;
         self.rng = s.rng.restore().map_err(MfError::Checkpoint)?;
@@ -430,6 +427,12 @@ impl Algorithm for Ppo {
         self.reward_norm = s.reward_norm;
         self.updates = s.updates;
         Ok(())
+    }
+
+    fn acting_groups(&self) -> &'static [&'static str] {
+        // The mean and the learned standard deviation (sampled actions need it); the value
+        // network only trains.
+        &["actor", "actor_log_std"]
     }
 
     fn on_reset(&mut self) {

@@ -368,12 +368,16 @@ impl Algorithm for Sac {
         save_learner(dir, self, &self.exp, &self.rng, self.updates)
     }
 
-    fn load(&mut self, dir: &Path, weights_only: bool) -> Result<(), MfError> {
-        if let Some((rng, updates)) = load_learner(dir, self, weights_only)? {
-            self.exp.load(dir)?;
-            (self.rng, self.updates) = (rng, updates);
-        }
+    fn load(&mut self, dir: &Path) -> Result<(), MfError> {
+        let (rng, updates) = load_learner(dir, self)?;
+        self.exp.load(dir)?;
+        (self.rng, self.updates) = (rng, updates);
         Ok(())
+    }
+
+    fn acting_groups(&self) -> &'static [&'static str] {
+        // The twin critics, their targets and the temperature only train.
+        &["actor"]
     }
 
     fn on_reset(&mut self) {

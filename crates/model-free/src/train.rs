@@ -285,7 +285,7 @@ fn load_checked(
 ) -> Result<(Box<dyn Algorithm>, RunState), MfError> {
     let state = checkpoint::run_state(dir)?;
     let mut algo = build(config, dim, seed)?;
-    algo.load(dir, false)?;
+    algo.load(dir)?;
     if let Some(name) = algo.non_finite_param() {
         return Err(MfError::Checkpoint(format!(
             "{}: parameter `{name}` holds a NaN or infinity",
@@ -343,7 +343,8 @@ pub struct Loaded {
     pub path: std::path::PathBuf,
     /// Its config.
     pub config: MfConfig,
-    /// The learner with the checkpoint's weights.
+    /// The learner with the checkpoint's acting weights ([`Algorithm::acting_groups`]; the
+    /// critics and target networks stay as initialised: acting never reads them).
     pub algo: Box<dyn Algorithm>,
     /// The observation statistics it was trained with.
     pub norm: Option<crate::obs::RunningNorm>,
@@ -352,7 +353,8 @@ pub struct Loaded {
 }
 
 impl Loaded {
-    /// Reads the checkpoint a path names (a checkpoint folder, or a run directory's newest).
+    /// Reads the checkpoint or exported policy a path names ([`checkpoint::resolve`]) for acting:
+    /// its config, run state and acting weights ([`checkpoint::load_acting`]).
     ///
     /// # Errors
     /// [`MfError::Checkpoint`], [`MfError::Config`] or I/O errors naming the file.
@@ -364,7 +366,7 @@ impl Loaded {
         let state = checkpoint::run_state(&ckpt)?;
         let dim = crate::obs::ObsEncoder::new(&config.env, &config.obs)?.dim();
         let mut algo = build(&config, dim, 0)?;
-        algo.load(&ckpt, true)?;
+        checkpoint::load_acting(&ckpt, algo.as_mut())?;
         Ok(Self {
             path: ckpt,
             config,

@@ -3,7 +3,8 @@
 //! (its evaluation progress rises far above that of the untrained policy, which hits the outer
 //! wall within an eighth of a lap), and a run stopped at a checkpoint and resumed ends exactly as
 //! one that never stopped (weights, both Adams, the replay, the generator and the update counter
-//! of the hard target copies are restored).
+//! of the hard target copies are restored); an exported policy holds the actor only and drives
+//! as its checkpoint.
 
 mod common;
 
@@ -67,4 +68,21 @@ fn a_resumed_d4pg_run_ends_exactly_as_an_uninterrupted_one() {
         &["replay.bin", "learner.json", "experience.json"],
     );
     assert!(m.iter().any(|r| r["learner"].get("policy_loss").is_some()));
+}
+
+#[test]
+fn an_exported_d4pg_policy_holds_its_actor_only_and_drives_as_its_checkpoint() {
+    nn::threads::set_threads(1);
+    let out = scratch("d4pg-export");
+    let sets = [
+        "run.envs=2",
+        "run.eval_episodes=1",
+        "d4pg.policy_hidden=[32]",
+        "d4pg.critic_hidden=[32]",
+        "d4pg.batch=32",
+        "d4pg.min_replay=200",
+    ];
+    train(config(&sets), &out, false, 400);
+    common::assert_export_drives_as_checkpoint(&out);
+    std::fs::remove_dir_all(&out).ok();
 }

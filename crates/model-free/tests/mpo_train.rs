@@ -1,6 +1,7 @@
 //! MPO end to end on the ring track (racing-track's in-memory annulus): a short run with small
 //! networks learns to drive, and a run stopped at a checkpoint and resumed ends exactly where an
-//! uninterrupted one does (weights, the three optimisers, the replay and the generator restored).
+//! uninterrupted one does (weights, the three optimisers, the replay and the generator restored);
+//! an exported policy holds the policy network only and drives as its checkpoint.
 
 mod common;
 
@@ -88,4 +89,20 @@ fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
     );
     let steps_logged: Vec<u64> = m.iter().map(|r| r["step"].as_u64().unwrap()).collect();
     assert_eq!(steps_logged, [1000, 2000, 3000, 4000]);
+}
+
+#[test]
+fn an_exported_mpo_policy_holds_its_policy_only_and_drives_as_its_checkpoint() {
+    nn::threads::set_threads(1);
+    let out = scratch("mpo-export");
+    let extra = [
+        "run.envs=2",
+        "mpo.policy_hidden=[32]",
+        "mpo.critic_hidden=[32]",
+        "mpo.batch=32",
+        "mpo.min_replay=200",
+    ];
+    train(config(400, &extra), &out, false, 400);
+    common::assert_export_drives_as_checkpoint(&out);
+    std::fs::remove_dir_all(&out).ok();
 }

@@ -165,7 +165,7 @@ pub struct RecordArgs {
 /// `export`'s arguments.
 #[derive(Args, Clone, Debug, Default, PartialEq)]
 pub struct ExportArgs {
-    /// A run directory (its newest checkpoint) or a checkpoint folder.
+    /// A run directory (its newest checkpoint), a checkpoint folder or an exported policy.
     #[arg(long)]
     pub checkpoint: PathBuf,
     /// Output folder (`eval --checkpoint` accepts it, or the run directory holding it as

@@ -6,6 +6,10 @@
 //! model-free record --checkpoint runs/NAME --track austria --out runs/NAME/record
 //! model-free export --checkpoint runs/NAME --out runs/NAME/policy
 //! ```
+//!
+//! `export` writes the weights the learner acts with only; its `--checkpoint` may be an exported
+//! policy too, which converts a policy exported with its critics (`--out` the same folder
+//! rewrites it in place).
 
 use std::sync::Arc;
 

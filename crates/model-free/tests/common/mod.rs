@@ -137,24 +137,46 @@ pub fn close(what: &str, ours: &[f32], theirs: &[f32], rel: f32, abs: f32) {
     }
 }
 
-/// Exports the newest checkpoint of the run in `out` to `out/policy` and asserts the export is
-/// smaller, holds no optimiser state or target network, and drives one evaluation episode
-/// exactly as the checkpoint does.
+/// Exports the newest checkpoint of the run in `out` to `out/policy` and asserts the export holds
+/// exactly the learner's acting weights (its `acting_groups`, no critic, target network or
+/// optimiser state), each equal to the checkpoint's, and drives one evaluation episode exactly
+/// as the checkpoint does. A policy exported with every weight (as policies were before) drives
+/// the same, and converting it in place gives the same policy, its run state unchanged.
 pub fn assert_export_drives_as_checkpoint(out: &Path) {
-    let ckpt = model_free::checkpoint::resolve(out).unwrap();
+    use model_free::checkpoint::{export_policy, in_groups, resolve};
+    let ckpt = resolve(out).unwrap();
     let policy = out.join("policy");
-    let bytes = model_free::checkpoint::export_policy(&ckpt, &policy).unwrap();
+    let bytes = export_policy(&ckpt, &policy).unwrap();
     let full = std::fs::metadata(ckpt.join("weights.safetensors"))
         .unwrap()
         .len();
     assert!(
         bytes * 2 < full,
-        "the export drops Adam's moments: {bytes} of {full} bytes"
+        "the export drops the critics and Adam's moments: {bytes} of {full} bytes"
     );
-    let names = nn::checkpoint::load_tensors(&policy.join("weights.safetensors")).unwrap();
-    assert!(names
-        .keys()
-        .all(|k| !k.contains("opt/") && !k.starts_with("target/")));
+    let all = nn::checkpoint::load_tensors(&ckpt.join("weights.safetensors")).unwrap();
+    let kept = nn::checkpoint::load_tensors(&policy.join("weights.safetensors")).unwrap();
+    let loaded = model_free::train::Loaded::read(&ckpt).unwrap();
+    let groups = loaded.algo.acting_groups();
+    let store = loaded.algo.params();
+    let acting: Vec<String> = store
+        .ids()
+        .into_iter()
+        .map(|id| store.name(id).to_string())
+        .filter(|n| in_groups(groups, n))
+        .collect();
+    assert!(
+        !acting.is_empty() && acting.len() < store.len(),
+        "{acting:?}"
+    );
+    let mut names: Vec<&String> = kept.keys().collect();
+    names.sort();
+    let mut expected: Vec<&String> = acting.iter().collect();
+    expected.sort();
+    assert_eq!(names, expected, "the policy holds the acting weights only");
+    for (name, t) in &kept {
+        assert_eq!(t.data(), all[name].data(), "`{name}` as in the checkpoint");
+    }
     let drive = |dir: &Path| {
         let mut loaded = model_free::train::Loaded::read(dir).unwrap();
         let protocol = eval::EvalProtocol {
@@ -168,7 +190,58 @@ pub fn assert_export_drives_as_checkpoint(out: &Path) {
             .unwrap()
             .episodes
     };
-    assert_eq!(drive(&ckpt), drive(&policy));
+    // The checkpoint read whole, as resuming reads it, acts as the policy does.
+    let mut whole = model_free::train::Loaded::read(&ckpt).unwrap();
+    whole.algo.load(&ckpt).unwrap();
+    let episodes = {
+        let protocol = eval::EvalProtocol {
+            episodes: 1,
+            ..Default::default()
+        };
+        let mut env = protocol.env(ring(), &whole.config.env).unwrap();
+        let mut driver = whole.driver().unwrap();
+        protocol
+            .run_in_mode(&mut env, &mut driver)
+            .unwrap()
+            .episodes
+    };
+    assert_eq!(episodes, drive(&ckpt));
+    assert_eq!(episodes, drive(&policy));
+    // A policy as exported before: every weight but optimiser moments and target networks,
+    // and the run state as `run.json`.
+    let legacy = out.join("legacy-policy");
+    std::fs::create_dir_all(&legacy).unwrap();
+    std::fs::copy(ckpt.join("config.toml"), legacy.join("config.toml")).unwrap();
+    std::fs::copy(ckpt.join("state.json"), legacy.join("run.json")).unwrap();
+    let mut old = ParamStore::new();
+    for (name, t) in &all {
+        if !name.starts_with("target/") && !name.contains("opt/") {
+            old.add(name.clone(), t.clone());
+        }
+    }
+    nn::checkpoint::save(&legacy.join("weights.safetensors"), &old, &[]).unwrap();
+    assert_eq!(episodes, drive(&legacy));
+    let run_json = std::fs::read(legacy.join("run.json")).unwrap();
+    export_policy(&legacy, &legacy).unwrap();
+    let file = |dir: &Path, f: &str| std::fs::read(dir.join(f)).unwrap();
+    assert!(file(&legacy, "weights.safetensors") == file(&policy, "weights.safetensors"));
+    assert_eq!(
+        file(&legacy, "run.json"),
+        run_json,
+        "the run state is kept as it is"
+    );
+    assert!(!legacy.join("state.json").exists());
+    assert_eq!(episodes, drive(&legacy));
+    // A policy without its actor is refused naming the file and the weight.
+    let critics = ParamStore::new();
+    nn::checkpoint::save(&legacy.join("weights.safetensors"), &critics, &[]).unwrap();
+    let err = model_free::train::Loaded::read(&legacy)
+        .err()
+        .expect("refused");
+    let msg = err.to_string();
+    let names_one = acting.iter().any(|n| msg.contains(n.as_str()));
+    assert!(msg.contains("legacy-policy") && names_one, "{msg}");
+    std::fs::remove_dir_all(&legacy).unwrap();
 }
 
 /// Sets every parameter of `store` to the fixture's tensor of the same name.
