@@ -233,7 +233,8 @@ pub fn assert_export_drives_as_checkpoint(out: &Path) {
     assert!(!legacy.join("state.json").exists());
     assert_eq!(episodes, drive(&legacy));
     // A policy without its actor is refused naming the file and the weight.
-    let critics = ParamStore::new();
+    let mut critics = ParamStore::new();
+    critics.add("critic/0/weight", Tensor::zeros([2, 2]));
     nn::checkpoint::save(&legacy.join("weights.safetensors"), &critics, &[]).unwrap();
     let err = model_free::train::Loaded::read(&legacy)
         .err()
