@@ -1,6 +1,7 @@
 //! The prior/posterior loss term, chosen by name: `"kl"`, `"hellinger"`, `"dcd"` or
 //! `"w2_squared"`, with DreamerV1's free nats and DreamerV2's balancing as options.
 
+use std::collections::BTreeMap;
 use std::fmt;
 use std::str::FromStr;
 
@@ -110,11 +111,23 @@ impl Default for DivergenceConfig {
     }
 }
 
-/// The loss term and the raw (mean, unclamped) divergence for logging.
-#[derive(Clone, Copy)]
+/// The divergence's named terms, their weights and sum, and the raw (mean, unclamped) divergence
+/// for logging.
+#[derive(Clone)]
 pub struct DivLoss<'t> {
-    /// `β · max(F, mean D)` (or its balanced form): add it to the world-model loss.
+    /// `β · unscaled`: add it to the world-model loss.
     pub loss: Var<'t>,
+    /// `Σ_k weights_k · terms_k`, before the scale `β` (a world model that weighs its terms
+    /// itself multiplies this by `β`, which gives `loss` bit for bit).
+    pub unscaled: Var<'t>,
+    /// The terms after free nats, before weighting. Balanced (DreamerV2/V3): `dyn`, the
+    /// divergence with the posterior's gradient stopped (trains the prior), and `rep`, with the
+    /// prior's stopped (trains the representation). Not balanced (DreamerV1): one term `div`
+    /// with gradients into both, as that loss has no dyn/rep split.
+    pub terms: BTreeMap<&'static str, Var<'t>>,
+    /// Each term's weight: `α` for `dyn`, `1 − α` for `rep`, 1 for `div`. The same keys as
+    /// `terms`.
+    pub weights: BTreeMap<&'static str, f32>,
     /// `mean D(q, p)` over all rows, before free nats and scaling.
     pub value: Var<'t>,
 }
@@ -183,16 +196,31 @@ impl DivergenceConfig {
             }
         };
         let rows = between(false, false);
-        let loss = match self.balance {
-            None => free_bits(rows),
+        let (terms, weights) = match self.balance {
+            None => (
+                BTreeMap::from([("div", free_bits(rows))]),
+                BTreeMap::from([("div", 1.0)]),
+            ),
             Some(alpha) => {
                 let prior_term = free_bits(between(true, false));
                 let post_term = free_bits(between(false, true));
-                prior_term * alpha + post_term * (1.0 - alpha)
+                (
+                    BTreeMap::from([("dyn", prior_term), ("rep", post_term)]),
+                    BTreeMap::from([("dyn", alpha), ("rep", 1.0 - alpha)]),
+                )
             }
         };
+        // Summed in key order, `dyn` before `rep`: the order this sum was always computed in.
+        let unscaled = terms
+            .iter()
+            .map(|(k, t)| *t * weights[k])
+            .reduce(|a, b| a + b)
+            .expect("a divergence has at least one term");
         DivLoss {
-            loss: loss * self.scale,
+            loss: unscaled * self.scale,
+            unscaled,
+            terms,
+            weights,
             value: rows.mean(),
         }
     }
@@ -241,6 +269,45 @@ mod tests {
         let (lv, gq, _) = grads(DivergenceConfig::new(DivergenceKind::Kl), 2.0);
         assert!((lv - 6.0).abs() < 1e-5);
         assert!(gq.iter().all(|g| (g - 0.5).abs() < 1e-6));
+    }
+
+    #[test]
+    fn terms_are_dyn_and_rep_when_balanced_and_one_div_otherwise() {
+        let t = tape();
+        let q = Normal::new(
+            t.constant(Tensor::full([4, 3], 2.0)),
+            t.constant(Tensor::ones([4, 3])),
+        );
+        let p = Normal::new(
+            t.constant(Tensor::zeros([4, 3])),
+            t.constant(Tensor::full([4, 3], 1.5)),
+        );
+        let v1 = DivergenceConfig {
+            scale: 0.6,
+            ..DivergenceConfig::new(DivergenceKind::Kl)
+        };
+        let l = v1.loss(&q, &p);
+        assert_eq!(l.terms.keys().copied().collect::<Vec<_>>(), ["div"]);
+        assert_eq!(
+            l.weights.keys().collect::<Vec<_>>(),
+            l.terms.keys().collect::<Vec<_>>()
+        );
+        assert_eq!(l.terms["div"].item(), l.value.item().max(3.0));
+        assert_eq!(l.loss.item(), (l.terms["div"] * 1.0 * 0.6).item());
+        let v3 = DivergenceConfig {
+            balance: Some(0.8333333),
+            free: Some(1.0),
+            free_avg: false,
+            ..v1
+        };
+        let l = v3.loss(&q, &p);
+        assert_eq!(l.terms.keys().copied().collect::<Vec<_>>(), ["dyn", "rep"]);
+        assert_eq!(l.weights["rep"], 1.0 - 0.8333333);
+        // The two terms differ only in where the gradient stops: the same value.
+        assert_eq!(l.terms["dyn"].item(), l.terms["rep"].item());
+        let want = (l.terms["dyn"] * 0.8333333 + l.terms["rep"] * (1.0 - 0.8333333)) * 0.6;
+        assert_eq!(l.loss.item().to_bits(), want.item().to_bits());
+        assert_eq!(l.loss.item().to_bits(), (l.unscaled * 0.6).item().to_bits());
     }
 
     #[test]

@@ -51,7 +51,7 @@ fn main() -> anyhow::Result<()> {
         for _ in 0..batches {
             let batch = agent.sample_batch(&replay, &mut rng)?;
             let tape = Tape::inference(&agent.store);
-            let model = wm.loss(&tape, &batch, &mut rng);
+            let model = wm.loss(&tape, &batch, &mut rng)?;
             let (start, _) = select_starts(
                 &model.observed.flatten(),
                 &batch.live_rows(),

@@ -23,6 +23,19 @@
 //!   maximises the scaled advantage `(V_t − v_t)/S` instead of `V_t`:
 //!   `L_π = −mean(w_t·((V_t − v_t)/S + η·H_t))`, both terms differentiable through the
 //!   dynamics (the 2023 release's backprop objective).
+//!
+//! The named terms ([`Terms`]) and their scales, summed in this order:
+//!
+//! | loss | term | what | scale |
+//! |---|---|---|---|
+//! | actor | `actor/objective` | `−mean(w_t·(V_t + η·H_t))` (or the advantage form) | 1 |
+//! | actor | `actor/mean_reg` | `mean(μ²)`, where `train.actor_mean_reg > 0` | `c` (÷ `S` under `return_scale`) |
+//! | value | `value/regress` | `−mean(w_t·ln p_v(sg(V_t) \| sg(s_t)))` | 1 |
+//! | value | `value/slowreg` | `−mean(w_t·ln p_v(v_slow(s_t) \| sg(s_t)))`, where `train.slow_value_reg > 0` | `β` |
+//!
+//! The entropy bonus stays inside `actor/objective`, weighed by `η` per step before the mean:
+//! split into a term of its own, the two means would be summed in another f32 order than every
+//! run so far was trained with. `diag/actor_entropy` logs the mean entropy estimate.
 
 use nn::dist::TanhNormal;
 use nn::layers::Mlp;
@@ -30,6 +43,7 @@ use nn::{concat_rows, ParamStore, Tensor, Var};
 use rand::Rng;
 use rssm::State;
 
+use crate::losses::{ScaleKeysError, Scales, Terms};
 use crate::networks::dense_head;
 use crate::return_norm::{ReturnNormalizer, ReturnScale};
 use crate::scalar_head::ScalarHead;
@@ -79,26 +93,33 @@ pub struct Behavior {
     pub max_starts: usize,
     /// Weight `η` of the actor's entropy bonus.
     pub entropy: f32,
-    /// Weight `c` of the penalty `c·mean(μ²)` on the actor's pre-tanh means.
-    pub mean_reg: f32,
-    /// Whether the penalty follows the return scale.
+    /// Whether the penalty on the pre-tanh means follows the return scale.
     pub mean_reg_scale: MeanRegScale,
     /// The slow critic, when `train.slow_value_every > 0`.
     pub slow: Option<SlowValue>,
     /// Whether the λ-returns bootstrap from the slow critic.
     pub slow_bootstrap: bool,
-    /// Weight of the value's regulariser towards the slow critic.
-    pub slow_reg: f32,
+    /// The scales of the actor's terms (the module's docs): `actor/mean_reg`'s is the weight `c`
+    /// of the penalty `c·mean(μ²)`, divided by the return scale per update where
+    /// `train.actor_mean_reg_scale` says so.
+    pub actor_scales: Scales,
+    /// The scales of the value's terms: `value/slowreg`'s is the weight of the regulariser
+    /// towards the slow critic.
+    pub value_scales: Scales,
     /// The percentile scaling of the returns, when `train.return_norm = "percentile"`.
     pub return_norm: Option<ReturnNormalizer>,
 }
 
 /// The two behaviour losses and a summary.
 pub struct BehaviorLoss<'t> {
-    /// `L_π`.
+    /// `L_π`: `actor_terms` weighed by [`Behavior::actor_scales`].
     pub actor: Var<'t>,
-    /// `L_v`.
+    /// The actor's named terms.
+    pub actor_terms: Terms<'t>,
+    /// `L_v`: `value_terms` weighed by [`Behavior::value_scales`].
     pub value: Var<'t>,
+    /// The value's named terms.
+    pub value_terms: Terms<'t>,
     /// Mean imagined λ-return over all steps (for the logs).
     pub mean_return: f32,
     /// Mean one-sample entropy estimate `−ln π(a|s)` of the imagined actions.
@@ -142,7 +163,19 @@ impl Behavior {
                 store,
             )),
         };
+        let mut actor_scales = Scales::from([("actor/objective", 1.0)]);
+        // A zero weight leaves the term out, as the loss did before it had named terms (an
+        // added `0·x` would still carry a non-finite `x` into the loss).
+        if t.actor_mean_reg > 0.0 {
+            actor_scales.insert("actor/mean_reg", t.actor_mean_reg);
+        }
+        let mut value_scales = Scales::from([("value/regress", 1.0)]);
+        if slow.is_some() && t.slow_value_reg > 0.0 {
+            value_scales.insert("value/slowreg", t.slow_value_reg);
+        }
         Behavior {
+            actor_scales,
+            value_scales,
             actor: Actor {
                 net: actor_net,
                 mean_scale: m.actor_mean_scale,
@@ -152,26 +185,27 @@ impl Behavior {
             value,
             slow,
             slow_bootstrap: t.slow_value_bootstrap,
-            slow_reg: t.slow_value_reg,
             return_norm,
             horizon: config.train.horizon,
             lambda: config.train.lambda,
             max_starts: config.train.imag_starts,
             entropy: config.train.actor_entropy,
-            mean_reg: config.train.actor_mean_reg,
             mean_reg_scale: config.train.actor_mean_reg_scale,
         }
     }
 
     /// Imagines `H` steps from the rows of `start` marked in `live` (their gradient is stopped
     /// here) and returns the losses.
+    ///
+    /// # Errors
+    /// [`ScaleKeysError`] when a loss's terms and its scales differ.
     pub fn loss<'t>(
         &self,
         wm: &WorldModel,
         start: &State<'t>,
         live: &[bool],
         rng: &mut impl Rng,
-    ) -> BehaviorLoss<'t> {
+    ) -> Result<BehaviorLoss<'t>, ScaleKeysError> {
         let (start, start_rows) = select_starts(start, live, self.max_starts, rng);
         let n = start.deter.dims()[0];
         let h = self.horizon.max(2);
@@ -238,34 +272,44 @@ impl Behavior {
         // L_π = −mean(w·(objective + η·H)), with the one-sample entropy estimate H = −ln π(a|s)
         // (DreamerV2's entropy bonus; η = 0 is DreamerV1). The tanh's change of variables is
         // in ln π, so the bonus also pushes back against saturated actions.
-        let mut actor = -(weights * (objective - log_prob * self.entropy)).mean();
-        if self.mean_reg > 0.0 {
+        let mut actor_terms = Terms::new("actor");
+        actor_terms.push(
+            "actor/objective",
+            -(weights * (objective - log_prob * self.entropy)).mean(),
+        );
+        let mut actor_scales = self.actor_scales.clone();
+        if let Some(c) = actor_scales.get_mut("actor/mean_reg") {
             // c·mean(μ²): holds the pre-tanh means where tanh still has a gradient, so an action
             // the model is indifferent about cannot drift into saturation and stay there.
             // Under percentile normalisation it can be divided by S as the objective is
             // (`train.actor_mean_reg_scale`).
             let mu = concat_rows(&means);
-            let factor = self
+            *c *= self
                 .mean_reg_scale
                 .factor(return_scale.as_ref().map(|s| s.scale));
-            actor = actor + (mu * mu).mean() * (self.mean_reg * factor);
+            actor_terms.push("actor/mean_reg", (mu * mu).mean());
         }
+        let actor = actor_terms.total(&actor_scales)?;
         let entropy = -log_prob.value().data().iter().sum::<f32>() / ((h - 1) * n) as f32;
 
         let weighted_rows = feats.detach().slice_rows(0, (h - 1) * n);
         let value_out = self.value.forward(weighted_rows);
         let row_weights = weights.reshape([(h - 1) * n]);
         let per_row = self.value.log_prob(value_out, ret_values.data());
-        let mut value_loss = -(row_weights * per_row).mean();
-        if let (Some(slow), true) = (&self.slow, self.slow_reg > 0.0) {
+        let mut value_terms = Terms::new("value");
+        value_terms.push("value/regress", -(row_weights * per_row).mean());
+        if let (Some(slow), true) = (&self.slow, self.value_scales.contains_key("value/slowreg")) {
             let slow_mean = slow.head.predict(weighted_rows).value();
             let per_row = self.value.log_prob(value_out, slow_mean.data());
-            value_loss = value_loss - (row_weights * per_row).mean() * self.slow_reg;
+            value_terms.push("value/slowreg", -(row_weights * per_row).mean());
         }
+        let value = value_terms.total(&self.value_scales)?;
         let mean_return = ret_values.data().iter().sum::<f32>() / ((h - 1) * n) as f32;
-        BehaviorLoss {
+        Ok(BehaviorLoss {
             actor,
-            value: value_loss,
+            actor_terms,
+            value,
+            value_terms,
             mean_return,
             entropy,
             start_rows,
@@ -273,7 +317,7 @@ impl Behavior {
             return_scale,
             actor_mean: column_means(&mean_t),
             actor_std: column_means(&std_t),
-        }
+        })
     }
 }
 

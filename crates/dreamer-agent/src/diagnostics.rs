@@ -4,8 +4,8 @@ use crate::behavior::BehaviorLoss;
 use crate::metrics::Losses;
 use crate::world_model::{Batch, ModelLoss};
 
-/// What the logs say about learning, beside the losses (NaN where a batch does not define a
-/// value: the round's mean then skips it):
+/// What the logs say about learning, beside the losses, each as `diag/<name>` (NaN where a batch
+/// does not define a value: the round's mean then skips it):
 ///
 /// - `reward_ev`: the reward head's explained variance `1 − Var(r − r̂)/Var(r)` on the batch's
 ///   stored (not absorbing) rows;
@@ -42,7 +42,7 @@ pub fn diagnostics(
     let var_r = mean(&mut stored.iter().map(|&i| (r[i] - r_mean).powi(2)));
     let var_e = mean(&mut stored.iter().map(|&i| (r[i] - pred[i]).powi(2)));
     out.insert(
-        "reward_ev".into(),
+        "diag/reward_ev".into(),
         if var_r > 0.0 {
             1.0 - var_e / var_r
         } else {
@@ -56,32 +56,35 @@ pub fn diagnostics(
         let correct = |i: usize| f32::from((l[i] > 0.0) == (d[i] > 0.0));
         let (term, live): (Vec<usize>, Vec<usize>) = stored.iter().partition(|&&i| d[i] == 0.0);
         out.insert(
-            "pcont_acc_terminal".into(),
+            "diag/pcont_acc_terminal".into(),
             mean(&mut term.iter().map(|&i| correct(i))),
         );
         out.insert(
-            "pcont_acc_live".into(),
+            "diag/pcont_acc_live".into(),
             mean(&mut live.iter().map(|&i| correct(i))),
         );
     }
     let rows = batch.absorbing.len() as f32;
     let terminal = stored.iter().filter(|&&i| d[i] == 0.0).count() as f32;
-    out.insert("terminal_frac".into(), terminal / rows);
-    out.insert("absorbing_frac".into(), (rows - stored.len() as f32) / rows);
+    out.insert("diag/terminal_frac".into(), terminal / rows);
+    out.insert(
+        "diag/absorbing_frac".into(),
+        (rows - stored.len() as f32) / rows,
+    );
     let Some(behavior) = behavior else {
         return out;
     };
     out.insert(
-        "imag_return_start".into(),
+        "diag/imag_return_start".into(),
         mean(&mut behavior.start_returns.iter().map(|&v| v / reward_scale)),
     );
     out.insert(
-        "real_return_start".into(),
+        "diag/real_return_start".into(),
         mean(&mut behavior.start_rows.iter().map(|&i| batch.returns_to_go[i])),
     );
     for (k, name) in ["motor", "steer"].iter().enumerate() {
-        out.insert(format!("actor_mean_{name}"), behavior.actor_mean[k]);
-        out.insert(format!("actor_std_{name}"), behavior.actor_std[k]);
+        out.insert(format!("diag/actor_mean_{name}"), behavior.actor_mean[k]);
+        out.insert(format!("diag/actor_std_{name}"), behavior.actor_std[k]);
     }
     out
 }

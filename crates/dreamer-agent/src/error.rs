@@ -37,6 +37,9 @@ pub enum AgentError {
     /// The compute core failed.
     #[error(transparent)]
     Nn(#[from] nn::NnError),
+    /// A loss whose named terms and scales differ.
+    #[error(transparent)]
+    LossScales(#[from] crate::losses::ScaleKeysError),
 }
 
 impl AgentError {

@@ -10,7 +10,7 @@
 //! - [`config`]: every knob in one TOML file (`experiments/configs/{paper,cpu,debug}.toml`);
 //! - [`obs`]: scan → encoder input and reconstruction target;
 //! - [`networks`], [`scalar_head`], [`world_model`], [`behavior`], [`return_norm`]: the model
-//!   and its losses;
+//!   and its losses, each a list of named terms weighed by scales from the config ([`losses`]);
 //! - [`agent`]: parameters, optimisers, one training step, acting ([`racing_sim::Policy`]);
 //! - [`replay`], [`checkpoint`], [`train`]: the run.
 //!
@@ -40,6 +40,7 @@ pub mod compute;
 pub mod config;
 pub mod diagnostics;
 mod error;
+pub mod losses;
 pub mod metrics;
 pub mod networks;
 pub mod obs;

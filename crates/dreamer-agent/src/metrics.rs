@@ -4,6 +4,9 @@
 
 use std::collections::BTreeMap;
 
-/// Named scalar losses of one training step (`model`, `image`, `reward`, `pcont`, `div`,
-/// `actor`, `value`, `return`, and the three gradient norms before clipping).
+/// Named scalars of one training step: `loss/<term>` (each named term of the world model's, the
+/// actor's and the value's loss, and their totals `loss/model`, `loss/actor`, `loss/value`),
+/// `grad_norm/<module>` (the three gradient norms before clipping) and `diag/<name>`
+/// ([`crate::diagnostics`]). Lines written before these prefixes have bare names; readers look
+/// names up with [`eval::metric`], which reads both.
 pub type Losses = BTreeMap<String, f32>;

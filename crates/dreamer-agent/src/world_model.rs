@@ -3,6 +3,20 @@
 //! `L = β·max(F, mean D(q ‖ p)) − mean ln p(o | s) − mean ln p(r | s) − c·mean ln p(γ·(1−d) | s)`
 //!
 //! (DreamerV1, with the divergence `D` chosen in `[rssm]`; docs/reference/algorithms.md §2).
+//!
+//! Its named terms ([`Terms`]), summed in this order, each times its scale:
+//!
+//! | term | what | scale |
+//! |---|---|---|
+//! | `image` | `−mean ln p(o \| s)` | 1 |
+//! | `reward` | `−mean ln p(r \| s)` | 1 |
+//! | `div` | the divergence after free nats, `max(F, mean D)`; balanced, `α·dyn + (1−α)·rep` | `rssm.kl_scale` `β` |
+//! | `cont` | `−mean ln p(γ·(1−d) \| s)`, where the discount is learned | `model.pcont_scale` `c` |
+//!
+//! A balanced divergence's `dyn` and `rep` (DreamerV3's names) are logged beside them but weighed
+//! inside `div` by `α` and `1 − α` (`rssm.kl_balance`), then by `β`: DreamerV3's `dyn = 0.5`,
+//! `rep = 0.1` is `β = 0.6`, `α = 5/6`. Flattening them into one sum `0.5·dyn + 0.1·rep` would
+//! round differently from the `(α·dyn + (1−α)·rep)·β` every run so far was trained with.
 
 use nn::dist::Bernoulli;
 use nn::layers::Mlp;
@@ -10,6 +24,7 @@ use nn::{ParamStore, Tape, Tensor, Var};
 use rand::Rng;
 use rssm::{Observed, Rssm, RssmConfig};
 
+use crate::losses::{ScaleKeysError, Scales, Terms};
 use crate::networks::{dense_head, Decoder, Encoder};
 use crate::obs::Frame;
 use crate::scalar_head::ScalarHead;
@@ -59,19 +74,22 @@ pub struct WorldModel {
     pub reward: ScalarHead,
     /// Feature → discount logit (when learned).
     pub pcont: Option<Mlp>,
-    /// Weight of the discount term.
-    pub pcont_scale: f32,
+    /// The scale of each term of the loss (the module's docs): from `rssm.kl_scale` and
+    /// `model.pcont_scale`; the likelihoods of image and reward weigh 1, as in DreamerV1–V3.
+    pub scales: Scales,
     /// γ, the discount target's scale.
     pub gamma: f32,
 }
 
 /// The loss and what the behaviour learner starts from.
 pub struct ModelLoss<'t> {
-    /// The scalar to minimise.
+    /// The scalar to minimise: `terms` weighed by [`WorldModel::scales`].
     pub loss: Var<'t>,
-    /// Named terms for the logs: `image` (−ln p(o|s)), `reward`, `pcont`, `div` (the raw mean
-    /// divergence before free nats).
-    pub terms: Vec<(&'static str, Var<'t>)>,
+    /// The named terms: `image`, `reward`, `div`, `cont` (the module's docs).
+    pub terms: Terms<'t>,
+    /// The divergence's own terms (`dyn` and `rep` where balanced) and its raw mean `value`
+    /// before free nats (for the logs).
+    pub divergence: divergence::DivLoss<'t>,
     /// Posteriors and priors of the batch.
     pub observed: Observed<'t>,
     /// The reward head's mean on every row (`[T·B, 1]`, for the diagnostics).
@@ -121,13 +139,21 @@ impl WorldModel {
             let shape = (feature, m.units, m.pcont_layers, 1);
             dense_head("pcont", shape, (heads, false), store, rng)
         });
+        let mut scales = Scales::from([
+            ("image", 1.0),
+            ("reward", 1.0),
+            ("div", config.rssm.kl_scale),
+        ]);
+        if pcont.is_some() {
+            scales.insert("cont", m.pcont_scale);
+        }
         WorldModel {
             encoder,
             rssm,
             decoder,
             reward,
             pcont,
-            pcont_scale: m.pcont_scale,
+            scales,
             gamma: config.train.gamma,
         }
     }
@@ -138,7 +164,16 @@ impl WorldModel {
     }
 
     /// The loss on `batch`.
-    pub fn loss<'t>(&self, tape: &'t Tape<'t>, batch: &Batch, rng: &mut impl Rng) -> ModelLoss<'t> {
+    ///
+    /// # Errors
+    /// [`ScaleKeysError`] when the terms and [`WorldModel::scales`] differ (a model edited
+    /// without its scales).
+    pub fn loss<'t>(
+        &self,
+        tape: &'t Tape<'t>,
+        batch: &Batch,
+        rng: &mut impl Rng,
+    ) -> Result<ModelLoss<'t>, ScaleKeysError> {
         let (t_len, b) = (batch.length, batch.batch);
         let embed = self.encoder.forward(tape.constant(batch.input.clone()));
         let e = embed.dims()[1];
@@ -159,27 +194,28 @@ impl WorldModel {
             .reward
             .log_prob(reward_out, batch.rewards.data())
             .mean();
-        let div = self.rssm.divergence_loss(&observed);
-        let mut loss = image + reward + div.loss;
-        let mut terms = vec![("image", image), ("reward", reward)];
+        let divergence = self.rssm.divergence_loss(&observed);
+        let mut terms = Terms::new("world model");
+        terms.push("image", image);
+        terms.push("reward", reward);
+        // Unscaled: `div`'s scale is the divergence's β, applied once, by `total` below.
+        terms.push("div", divergence.unscaled);
         let mut pcont_logits = None;
         if let Some(head) = &self.pcont {
             // DreamerV1's soft target: the discount γ where the episode goes on, 0 where it ends.
             let target = batch.discounts.map(|d| d * self.gamma);
             let logits = head.forward(feat);
-            let pcont = -Bernoulli::new(logits).log_prob(&target).mean();
-            loss = loss + pcont * self.pcont_scale;
-            terms.push(("pcont", pcont));
+            terms.push("cont", -Bernoulli::new(logits).log_prob(&target).mean());
             pcont_logits = Some(logits);
         }
-        terms.push(("div", div.value));
-        ModelLoss {
-            loss,
+        Ok(ModelLoss {
+            loss: terms.total(&self.scales)?,
             terms,
+            divergence,
             observed,
             reward_mean,
             pcont_logits,
-        }
+        })
     }
 
     /// The discount of imagined features: the pcont head's mean, or the constant γ.

@@ -119,14 +119,14 @@ fn a_tiny_dreamerv2_run_learns_its_world_model() {
     };
     // −ln N(x; μ, 1) over 1080 rays is at least 1080·ln √(2π): what is learned is the excess.
     let floor = 1080.0 * 0.918_938_5;
-    let first = metrics[0].loss["image"] - floor;
-    let last = mean_of_last("image") - floor;
+    let first = metrics[0].loss["loss/image"] - floor;
+    let last = mean_of_last("loss/image") - floor;
     assert!(
         last < 0.5 * first,
         "reconstruction loss above its floor {first} → {last}"
     );
     // The KL between 4-class categoricals is at most 4·ln 4 per step.
-    assert!(mean_of_last("div") <= 4.0 * 4f32.ln() + 1e-3);
+    assert!(mean_of_last("diag/div") <= 4.0 * 4f32.ln() + 1e-3);
 }
 
 #[test]
@@ -145,7 +145,11 @@ fn dreamerv3_presets_build_normed_two_hot_heads_and_a_return_normaliser() {
             agent.world_model.reward.bins.as_ref().map(Vec::len),
             Some(255)
         );
-        assert!(b.return_norm.is_some() && !b.slow_bootstrap && b.slow_reg == 1.0);
+        assert!(
+            b.return_norm.is_some()
+                && !b.slow_bootstrap
+                && b.value_scales.get("value/slowreg") == Some(&1.0)
+        );
         let slow = b.slow.as_ref().expect("a slow critic");
         assert_eq!((slow.every, slow.fraction), (1, 0.02));
         assert!(agent.world_model.rssm.norms.is_some());
@@ -188,20 +192,20 @@ fn a_tiny_dreamerv3_run_learns_its_world_model_and_scales_its_returns() {
         rows.iter().map(|r| r.loss[key]).sum::<f32>() / rows.len() as f32
     };
     // The symlog-MSE reconstruction has no floor: it falls towards 0.
-    let first = mean_of(&metrics[..3], "image");
-    let last = mean_of(&metrics[metrics.len() - 3..], "image");
+    let first = mean_of(&metrics[..3], "loss/image");
+    let last = mean_of(&metrics[metrics.len() - 3..], "loss/image");
     assert!(last < 0.5 * first, "symlog reconstruction {first} → {last}");
-    let reward_first = mean_of(&metrics[..3], "reward");
-    let reward_last = mean_of(&metrics[metrics.len() - 3..], "reward");
+    let reward_first = mean_of(&metrics[..3], "loss/reward");
+    let reward_last = mean_of(&metrics[metrics.len() - 3..], "loss/reward");
     assert!(
         reward_last < reward_first,
         "two-hot reward loss {reward_first} → {reward_last}"
     );
     // Two-hot over 41 bins starts at ln 41 (a zero output layer is uniform).
-    assert!((metrics[0].loss["reward"] - 41f32.ln()).abs() < 0.05);
+    assert!((metrics[0].loss["loss/reward"] - 41f32.ln()).abs() < 0.05);
     let scaled: Vec<f32> = metrics
         .iter()
-        .filter_map(|r| r.loss.get("return_scale").copied())
+        .filter_map(|r| r.loss.get("diag/return_scale").copied())
         .collect();
     assert!(!scaled.is_empty() && scaled.iter().all(|s| *s >= 1.0));
 }

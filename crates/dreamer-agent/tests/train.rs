@@ -21,7 +21,7 @@ fn options(out: PathBuf, sets: &[&str]) -> TrainOptions {
 #[test]
 fn world_model_loss_falls_on_a_tiny_run() {
     let metrics = common::tiny_run_metrics("loss", &[]);
-    let model = |r: &MetricsRecord| r.loss["model"];
+    let model = |r: &MetricsRecord| r.loss["loss/model"];
     let first = model(&metrics[0]);
     let last: f32 = metrics[metrics.len() - 3..].iter().map(model).sum::<f32>() / 3.0;
     assert!(last < 0.9 * first, "model loss {first} → {last}");
@@ -60,12 +60,12 @@ fn imagination_gradients_reach_the_actor_and_only_the_right_losses_reach_each_mo
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
         let batch = agent.sample_batch(&replay, &mut rng).unwrap();
         let tape = Tape::new(&agent.store);
-        let model = agent.world_model.loss(&tape, &batch, &mut rng);
+        let model = agent.world_model.loss(&tape, &batch, &mut rng).unwrap();
         let start = model.observed.flatten();
-        let behavior =
-            agent
-                .behavior
-                .loss(&agent.world_model, &start, &batch.live_rows(), &mut rng);
+        let behavior = agent
+            .behavior
+            .loss(&agent.world_model, &start, &batch.live_rows(), &mut rng)
+            .unwrap();
         let g_model = tape.backward_retain(model.loss).unwrap();
         let g_actor = tape.backward_retain(behavior.actor).unwrap();
         let g_value = tape.backward(behavior.value).unwrap();
@@ -133,12 +133,12 @@ fn behavior_warmup_updates_only_the_world_model() {
     );
     let batch = agent.sample_batch(&replay, &mut rng).unwrap();
     let losses = agent.train_step(&batch, false, &mut rng).unwrap();
-    assert!(!losses.contains_key("actor") && losses.contains_key("model"));
+    assert!(!losses.contains_key("loss/actor") && losses.contains_key("loss/model"));
     assert_eq!(snapshot(&agent, "actor/"), actor);
     assert_eq!(snapshot(&agent, "value/"), value);
     assert_ne!(snapshot(&agent, "rssm/"), rssm);
     let losses = agent.train_step(&batch, true, &mut rng).unwrap();
-    assert!(losses.contains_key("actor_mean_motor") && losses.contains_key("reward_ev"));
+    assert!(losses.contains_key("diag/actor_mean_motor") && losses.contains_key("diag/reward_ev"));
     assert_ne!(snapshot(&agent, "actor/"), actor);
 }
 

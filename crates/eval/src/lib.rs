@@ -5,6 +5,7 @@
 //!   progress = max(laps + lap fraction) per episode, plus lap times, collisions, mean speed).
 //! - [`peak`]: evaluation curves → *progress at peak* and *step at peak*, aggregated over seeds.
 //! - [`run_dir`]: `config.toml`, `metrics.jsonl`, `eval.jsonl`, `checkpoints/`, `done`.
+//! - [`metric_names`]: the `loss/`, `grad_norm/`, `diag/` metric names and the old bare ones.
 //! - [`config_text`]: `--set key=value` overrides of TOML configs, the non-finite check.
 //! - [`provenance`]: the commit, command line and time stamped into every record.
 //! - [`plot`]: progress and reward-loss curves as SVG and PNG, styled like the paper's figures.
@@ -33,6 +34,7 @@
 
 pub mod config_text;
 mod error;
+pub mod metric_names;
 pub mod peak;
 pub mod plot;
 pub mod protocol;
@@ -42,6 +44,7 @@ pub mod run_dir;
 pub mod stats;
 
 pub use error::EvalError;
+pub use metric_names::{metric, old_metric_name};
 pub use peak::{peak, CurvePoint, Peak, PeakAggregate, Stats};
 pub use protocol::{ActMode, EpisodeMetrics, EvalAggregate, EvalProtocol, Evaluation, Stochastic};
 pub use provenance::Provenance;

@@ -1,6 +1,7 @@
 //! One run directory of the sweep read back for the report: its evaluation curve and crashes, its
 //! reward-loss curve and spikes, its update timing.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use eval::{CurvePoint, RunDir};
@@ -57,12 +58,20 @@ pub struct MetricsLine {
     pub time: Option<PhaseTimes>,
 }
 
-/// The losses of one training round the report reads.
+/// The losses of one training round, by name: `loss/reward` (or, in lines written before the
+/// metric names had prefixes, `reward`; [`eval::metric`]) is the one the report reads. A value is
+/// `null` when it was not finite; other values are kept as they are, unread.
 #[derive(Deserialize, Default)]
-pub struct Losses {
-    /// The world model's reward loss; `null` when it was not finite.
-    #[serde(default)]
-    pub reward: Option<f64>,
+#[serde(transparent)]
+pub struct Losses(pub BTreeMap<String, serde_json::Value>);
+
+impl Losses {
+    /// The world model's reward loss, when the line has a finite one.
+    pub fn reward(&self) -> Option<f64> {
+        eval::metric(&self.0, "loss/reward")?
+            .as_f64()
+            .filter(|r| r.is_finite())
+    }
 }
 
 /// The part of a round's time the report reads.
@@ -155,7 +164,7 @@ impl Summary {
                 s.reward_loss = metrics
                     .records
                     .iter()
-                    .filter_map(|m| Some((m.step, m.loss.reward.filter(|r| r.is_finite())?)))
+                    .filter_map(|m| Some((m.step, m.loss.reward()?)))
                     .collect();
                 s.last = metrics
                     .records
@@ -187,6 +196,26 @@ impl Summary {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_reward_loss_is_read_from_old_and_new_metric_names() {
+        let line = |text: &str| serde_json::from_str::<MetricsLine>(text).unwrap();
+        let old = line(r#"{"step":5,"loss":{"model":4.0,"reward":0.25,"pcont":0.5,"div":1.0}}"#);
+        let new = line(
+            r#"{"step":5,"loss":{"loss/model":4.0,"loss/reward":0.25,"loss/cont":0.5,
+            "diag/div":1.0,"diag/reward_ev":0.5}}"#,
+        );
+        assert_eq!(old.loss.reward(), Some(0.25));
+        assert_eq!(new.loss.reward(), Some(0.25));
+        // A non-finite loss is written as null; a line without losses has none.
+        assert_eq!(
+            line(r#"{"step":5,"loss":{"loss/reward":null}}"#)
+                .loss
+                .reward(),
+            None
+        );
+        assert_eq!(line(r#"{"step":5}"#).loss.reward(), None);
+    }
 
     #[test]
     fn spikes_count_bursts_above_the_running_median() {

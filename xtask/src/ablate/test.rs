@@ -47,7 +47,7 @@ for i in 1 2 3 4 5 6 7 8 9 10 11 12; do
   step=$((i * steps / 12))
   r=1.0
   [ "$i" = 11 ] && r=5.0
-  echo "{\"step\":$step,\"train_steps\":$i,\"wall_s\":$i.0,\"fps\":1.0,\"loss\":{\"image\":1.0,\"reward\":$r,\"pcont\":0.1,\"div\":1.0,\"model\":2.0,\"actor\":0.5,\"value\":0.5}}" >> "$out/metrics.jsonl"
+  echo "{\"step\":$step,\"train_steps\":$i,\"wall_s\":$i.0,\"fps\":1.0,\"loss\":{\"loss/image\":1.0,\"loss/reward\":$r,\"loss/cont\":0.1,\"diag/div\":1.0,\"loss/model\":2.0,\"loss/actor\":0.5,\"loss/value\":0.5}}" >> "$out/metrics.jsonl"
   p=$i
   [ "$i" -gt 8 ] && p=4
   echo "{\"step\":$step,\"progress\":0.$p,\"episodes\":[]}" >> "$out/eval.jsonl"

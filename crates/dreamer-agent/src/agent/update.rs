@@ -6,8 +6,10 @@ use nn::{ParamId, Tape};
 use rand::Rng;
 
 use super::Agent;
+use crate::behavior::BehaviorLoss;
+use crate::losses::Terms;
 use crate::metrics::Losses;
-use crate::world_model::Batch;
+use crate::world_model::{Batch, ModelLoss};
 use crate::AgentError;
 
 impl Agent {
@@ -31,39 +33,30 @@ impl Agent {
         let model_clip = self.config.train.model_grad_clip.unwrap_or(clip);
         let mut losses = Losses::new();
         let [model_ids, actor_ids, value_ids] = &self.ids;
-        let mut return_scale = None;
-        let (mut g_model, mut g_behavior) = {
+        let (mut g_model, mut g_behavior, return_scale) = {
             let tape = Tape::new(&self.store);
             tape.set_profiling(self.profiling);
-            let model = self.world_model.loss(&tape, batch, rng);
-            let behavior = learn_behavior.then(|| {
-                let start = model.observed.flatten();
-                self.behavior
-                    .loss(&self.world_model, &start, &batch.live_rows(), rng)
-            });
-            losses.insert("model".into(), model.loss.item());
-            for (name, v) in &model.terms {
-                losses.insert((*name).into(), v.item());
+            let model = self.world_model.loss(&tape, batch, rng)?;
+            let behavior = learn_behavior
+                .then(|| {
+                    let start = model.observed.flatten();
+                    self.behavior
+                        .loss(&self.world_model, &start, &batch.live_rows(), rng)
+                })
+                .transpose()?;
+            let named = named_losses(&model, behavior.as_ref());
+            for l in &named {
+                losses.insert(l.key.clone(), l.value);
             }
-            if let Some(b) = &behavior {
-                losses.insert("actor".into(), b.actor.item());
-                losses.insert("value".into(), b.value.item());
-                losses.insert("return".into(), b.mean_return);
-                losses.insert("actor_entropy".into(), b.entropy);
-                if let Some(s) = b.return_scale {
-                    losses.insert("return_scale".into(), s.scale);
-                    return_scale = Some(s);
-                }
-            }
-            // The most specific term: the total `model` only when no term of it is named.
-            let bad = losses
+            // The most specific term: a total only when none of its terms is named.
+            let bad = named
                 .iter()
-                .filter(|(_, v)| !v.is_finite())
-                .min_by_key(|(name, _)| name.as_str() == "model");
-            if let Some((name, v)) = bad {
+                .filter(|l| !l.value.is_finite())
+                .min_by_key(|l| l.total);
+            if let Some(l) = bad {
                 return Err(AgentError::Diverged(format!(
-                    "loss term `{name}` of the {} is {v}",
-                    module_of_loss(name)
+                    "loss term `{}` of the {} is {}",
+                    l.name, l.module, l.value
                 )));
             }
             let scale = self.config.train.reward_scale;
@@ -92,18 +85,18 @@ impl Agent {
                     e.backward_s += t.backward_s;
                 }
             }
-            (g_model, g_behavior)
+            (g_model, g_behavior, behavior.and_then(|b| b.return_scale))
         };
         let mut norms = vec![(
-            "model_grad_norm",
+            "grad_norm/model",
             "world model",
             clip_grad_norm(&mut g_model, model_ids, model_clip),
         )];
         if let Some((g_actor, g_value)) = &mut g_behavior {
             let actor = clip_grad_norm(g_actor, actor_ids, clip);
             let value = clip_grad_norm(g_value, value_ids, clip);
-            norms.push(("actor_grad_norm", "actor", actor));
-            norms.push(("value_grad_norm", "value", value));
+            norms.push(("grad_norm/actor", "actor", actor));
+            norms.push(("grad_norm/value", "value", value));
         }
         for (name, module, n) in norms {
             if !n.is_finite() {
@@ -146,11 +139,74 @@ impl Agent {
     }
 }
 
-/// The module a loss term of [`Agent::train_step`] trains, for divergence messages.
-fn module_of_loss(term: &str) -> &'static str {
-    match term {
-        "actor" | "actor_entropy" | "return" | "return_scale" => "actor",
-        "value" => "value",
-        _ => "world model",
+/// One scalar of a training step's losses.
+struct Named {
+    /// Its `metrics.jsonl` key.
+    key: String,
+    /// The term's name in its loss (divergence messages say it).
+    name: &'static str,
+    /// What the loss trains ([`Terms::module`]).
+    module: &'static str,
+    value: f32,
+    /// Whether it is a loss's total (`loss/model`, `loss/actor`, `loss/value`).
+    total: bool,
+}
+
+/// A step's losses as `metrics.jsonl` names them: `loss/<term>` for each named term of the
+/// three losses and `loss/model`, `loss/actor`, `loss/value` for their totals; the balanced
+/// divergence's own terms `loss/dyn`, `loss/rep`; and the values a divergence shows in that are
+/// not losses: `diag/div` (the raw mean divergence), `diag/return` (the mean imagined λ-return),
+/// `diag/actor_entropy` and `diag/return_scale`.
+fn named_losses(model: &ModelLoss<'_>, behavior: Option<&BehaviorLoss<'_>>) -> Vec<Named> {
+    let mut out = NamedLosses(Vec::new());
+    out.loss(&model.terms, "model", model.loss.item());
+    // Unbalanced, the divergence's one term is the world model's `div` itself (kept once).
+    for (name, v) in &model.divergence.terms {
+        out.add("loss", name, "world model", v.item(), false);
+    }
+    let div = model.divergence.value.item();
+    out.add("diag", "div", "world model", div, false);
+    if let Some(b) = behavior {
+        out.loss(&b.actor_terms, "actor", b.actor.item());
+        out.loss(&b.value_terms, "value", b.value.item());
+        out.add("diag", "return", "actor", b.mean_return, false);
+        out.add("diag", "actor_entropy", "actor", b.entropy, false);
+        if let Some(s) = b.return_scale {
+            out.add("diag", "return_scale", "actor", s.scale, false);
+        }
+    }
+    out.0
+}
+
+struct NamedLosses(Vec<Named>);
+
+impl NamedLosses {
+    /// `prefix/name`, unless a scalar of that key is already there.
+    fn add(
+        &mut self,
+        prefix: &str,
+        name: &'static str,
+        module: &'static str,
+        value: f32,
+        total: bool,
+    ) {
+        let key = format!("{prefix}/{name}");
+        if !self.0.iter().any(|l| l.key == key) {
+            self.0.push(Named {
+                key,
+                name,
+                module,
+                value,
+                total,
+            });
+        }
+    }
+
+    /// Each term of a loss, then its total `loss/<total>`.
+    fn loss(&mut self, terms: &Terms<'_>, total: &'static str, value: f32) {
+        for (name, v) in terms.iter() {
+            self.add("loss", name, terms.module, v.item(), false);
+        }
+        self.add("loss", total, terms.module, value, true);
     }
 }

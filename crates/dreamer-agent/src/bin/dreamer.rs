@@ -125,17 +125,17 @@ impl Progress for Bar {
     }
 
     fn round(&mut self, r: &MetricsRecord) {
-        let v = |k: &str| r.loss.get(k).copied().unwrap_or(f32::NAN);
+        let v = |k: &str| eval::metric(&r.loss, k).copied().unwrap_or(f32::NAN);
         self.diagnostics = format!(
             " | reward EV {:.2} | crash acc {:.2} | motor {:+.2}±{:.2} steer {:+.2}±{:.2} | return {:.1}/{:.1}",
-            v("reward_ev"),
-            v("pcont_acc_terminal"),
-            v("actor_mean_motor"),
-            v("actor_std_motor"),
-            v("actor_mean_steer"),
-            v("actor_std_steer"),
-            v("imag_return_start"),
-            v("real_return_start"),
+            v("diag/reward_ev"),
+            v("diag/pcont_acc_terminal"),
+            v("diag/actor_mean_motor"),
+            v("diag/actor_std_motor"),
+            v("diag/actor_mean_steer"),
+            v("diag/actor_std_steer"),
+            v("diag/imag_return_start"),
+            v("diag/real_return_start"),
         );
     }
 }
