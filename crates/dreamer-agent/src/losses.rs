@@ -152,7 +152,10 @@ mod tests {
         let mut terms = Terms::new("world model");
         terms.push("image", t.constant(Tensor::scalar(2.0)));
         terms.push("cont", t.constant(Tensor::scalar(3.0)));
-        let err = terms.total(&scales(&[("image", 1.0)])).unwrap_err();
+        let err = terms
+            .total(&scales(&[("image", 1.0)]))
+            .err()
+            .expect("keys differ");
         assert_eq!(err.missing, ["cont"]);
         assert!(err.extra.is_empty());
         assert_eq!(
@@ -161,14 +164,16 @@ mod tests {
         );
         let err = terms
             .total(&scales(&[("image", 1.0), ("cont", 1.0), ("dyn", 0.5)]))
-            .unwrap_err();
+            .err()
+            .expect("keys differ");
         assert_eq!(
             (err.missing.len(), err.extra.clone()),
             (0, vec!["dyn".into()])
         );
         let err = terms
             .total(&scales(&[("image", 1.0), ("rep", 0.1)]))
-            .unwrap_err();
+            .err()
+            .expect("keys differ");
         assert_eq!(
             err.to_string(),
             "the world model loss's terms and scales differ: no scale for cont; a scale but no \
