@@ -135,6 +135,9 @@ pub enum Family {
     Dreamer,
     /// `model-free train` runs: the config's top-level `algo`, one of [`MODEL_FREE`].
     ModelFree,
+    /// `pilco train` runs: a resolved config with PILCO's `[state]`, `[cost]` and `[learn]`
+    /// tables is the `pilco` row.
+    ModelBased,
 }
 
 impl Family {
@@ -178,6 +181,10 @@ impl Family {
                 let algo = config.get("algo")?.as_str()?;
                 MODEL_FREE.iter().copied().find(|m| *m == algo)
             }
+            Family::ModelBased => ["state", "cost", "learn"]
+                .iter()
+                .all(|t| config.get(*t).is_some_and(toml::Value::is_table))
+                .then_some("pilco"),
         }
     }
 }

@@ -91,6 +91,14 @@ pub struct Table5Flags {
         default_value = "experiments/results/model-free"
     )]
     model_free_dir: PathBuf,
+    /// The same for the model-based rows: `pilco train` runs (PILCO's `[state]`, `[cost]` and
+    /// `[learn]` in their `config.toml`).
+    #[arg(
+        long,
+        value_name = "DIR",
+        default_value = "experiments/results/model-based"
+    )]
+    model_based_dir: PathBuf,
     /// The racecar_gym transfer records (`transfer_*.json`, `experiments/fidelity/policy_transfer.py`)
     /// that fill the "progress in racecar_gym" columns.
     #[arg(long, value_name = "DIR", default_value = "experiments/fidelity/data")]
@@ -243,6 +251,7 @@ pub fn run(flags: &Table5Flags) -> anyhow::Result<()> {
         ablate: flags.ablate_dir.clone(),
         dreamer: flags.runs_dir.clone(),
         model_free: flags.model_free_dir.clone(),
+        model_based: flags.model_based_dir.clone(),
     };
     let learned = learned_curves(&dirs, &names)?;
     let sources = fill_learned(&mut rows, &learned, &names);

@@ -25,6 +25,8 @@ pub(super) struct LearnedDirs {
     pub dreamer: PathBuf,
     /// `--model-free-dir`: `model-free train` records.
     pub model_free: PathBuf,
+    /// `--model-based-dir`: `pilco train` records.
+    pub model_based: PathBuf,
 }
 
 /// A run of a seed other than 0 behind a learned cell.
@@ -76,7 +78,8 @@ pub(super) fn learned_curves(dirs: &LearnedDirs, tracks: &[String]) -> anyhow::R
         .iter()
         .chain(&DREAMERV3)
         .map(|m| (*m, "dreamer"))
-        .chain(MODEL_FREE.iter().map(|m| (*m, "model-free")));
+        .chain(MODEL_FREE.iter().map(|m| (*m, "model-free")))
+        .chain(std::iter::once(("pilco", "model-based")));
     let first_colour = learned.len();
     learned.extend(
         record_only
@@ -96,6 +99,7 @@ pub(super) fn learned_curves(dirs: &LearnedDirs, tracks: &[String]) -> anyhow::R
     for (root, family) in [
         (&dirs.dreamer, Family::Dreamer),
         (&dirs.model_free, Family::ModelFree),
+        (&dirs.model_based, Family::ModelBased),
     ] {
         for dir in std::iter::once(root).chain(dirs.trained.as_ref()) {
             for r in newest_seed0(dir, tracks, family)? {
@@ -106,6 +110,8 @@ pub(super) fn learned_curves(dirs: &LearnedDirs, tracks: &[String]) -> anyhow::R
     for (m, m_seeds) in learned.iter_mut().zip(&mut seeds) {
         let family = if MODEL_FREE.contains(&m.method.as_str()) {
             Family::ModelFree
+        } else if m.method == "pilco" {
+            Family::ModelBased
         } else {
             Family::Dreamer
         };

@@ -83,6 +83,7 @@ fn model_free_and_dreamerv2_records_fill_their_rows_and_list_their_runs() {
         ablate: Some(root.join("ablate")),
         dreamer: root.join("dreamer"),
         model_free: root.join("model-free"),
+        model_based: root.join("model-based"),
     };
     let run = dirs.model_free.join("ppo-columbia-s0");
     std::fs::create_dir_all(&run).unwrap();
@@ -206,6 +207,53 @@ fn model_free_and_dreamerv2_records_fill_their_rows_and_list_their_runs() {
     std::fs::remove_dir_all(&root).unwrap();
 }
 
+/// A `pilco train` record fills the PILCO row in simulator steps (its action repeat of 5); a
+/// model-free record in the same folder is not read as PILCO.
+#[test]
+fn pilco_records_fill_the_pilco_row() {
+    let root = std::env::temp_dir().join(format!("xtask-table5-pilco-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let dirs = LearnedDirs {
+        trained: None,
+        ablate: None,
+        dreamer: root.join("dreamer"),
+        model_free: root.join("model-free"),
+        model_based: root.join("model-based"),
+    };
+    let pilco =
+        "[env]\naction_repeat = 5\nphysics_dt = 0.01\n[state]\n[cost]\n[learn]\nhorizon = 40\n";
+    record_run(
+        &dirs.model_based.join("pilco-columbia-s0"),
+        pilco,
+        "columbia",
+        0,
+        10,
+        &[(433, 0.1), (553, 1.25), (1633, 1.725)],
+    );
+    record_run(
+        &dirs.model_based.join("not-pilco"),
+        "algo = \"ppo\"\n",
+        "austria",
+        0,
+        20,
+        &[(100, 2.0)],
+    );
+    let tracks = vec!["austria".to_string(), "columbia".to_string()];
+    let learned = learned_curves(&dirs, &tracks).unwrap();
+    let mut rows = paper_rows(&tracks).unwrap();
+    fill_learned(&mut rows, &learned, &tracks);
+    let row = rows.iter().find(|r| r.method == "pilco").unwrap();
+    assert_eq!(row.status, "trained (seed 0)");
+    assert!(row.ours[0].is_none(), "no PILCO run on Austria");
+    let cell = row.ours[1].as_ref().unwrap();
+    assert_eq!(
+        (cell.step.as_str(), cell.progress.as_str()),
+        ("8165", "1.7250")
+    );
+    assert!(rows.iter().find(|r| r.method == "ppo").unwrap().ours[0].is_none());
+    std::fs::remove_dir_all(&root).unwrap();
+}
+
 /// A minimal run directory: `config`, one invocation of `seed` on `track` at `time`, and
 /// evaluations `(agent step, progress)`.
 fn record_run(
@@ -239,6 +287,7 @@ fn cells_with_several_seeds_print_the_mean_its_interval_and_the_seed_count() {
         ablate: Some(root.join("ablate")),
         dreamer: root.join("dreamer"),
         model_free: root.join("model-free"),
+        model_based: root.join("model-based"),
     };
     // PPO on Austria: three seeds of one configuration, and a seed 3 made with another one.
     let ppo = "algo = \"ppo\"\n[env]\naction_repeat = 2\nphysics_dt = 0.01\n";
