@@ -25,6 +25,8 @@ const PAPER_SIM_STEP_S: f64 = 0.01;
 pub struct RecordCurve {
     /// The Table 5 method.
     pub method: &'static str,
+    /// The family of the binary that wrote it.
+    pub family: Family,
     /// The track's name.
     pub track: String,
     /// The run directory.
@@ -210,12 +212,12 @@ pub fn newest_seed0(
 /// it (in its parent directory) with its method and track, a seed other than 0 and a
 /// `config.toml` identical to its own (the seed is not part of a resolved config, so an identical
 /// one is the same configuration), the newest per seed, in seed order.
-pub fn other_seeds(seed0: &RecordCurve, family: Family) -> anyhow::Result<Vec<RecordCurve>> {
+pub fn other_seeds(seed0: &RecordCurve) -> anyhow::Result<Vec<RecordCurve>> {
     let Some(root) = seed0.dir.parent() else {
         return Ok(Vec::new());
     };
     let mut found: Vec<RecordCurve> = Vec::new();
-    for record in runs_under(root, std::slice::from_ref(&seed0.track), family)? {
+    for record in runs_under(root, std::slice::from_ref(&seed0.track), seed0.family)? {
         if record.seed == 0 || record.method != seed0.method || record.config != seed0.config {
             continue;
         }
@@ -266,6 +268,7 @@ fn runs_under(root: &Path, tracks: &[String], family: Family) -> anyhow::Result<
         let started = first.unix_time();
         found.push(RecordCurve {
             method,
+            family,
             track: first.track,
             seed: first.seed,
             dir,

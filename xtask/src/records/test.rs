@@ -108,7 +108,7 @@ fn other_seeds_share_the_seed0_runs_configuration() {
     let seed0 = newest_seed0(&root, &tracks, Family::Dreamer)
         .unwrap()
         .remove(0);
-    let others = other_seeds(&seed0, Family::Dreamer).unwrap();
+    let others = other_seeds(&seed0).unwrap();
     let found: Vec<(u64, f32)> = others
         .iter()
         .map(|r| (r.seed, r.curve[1].progress))

@@ -108,13 +108,6 @@ pub(super) fn learned_curves(dirs: &LearnedDirs, tracks: &[String]) -> anyhow::R
         }
     }
     for (m, m_seeds) in learned.iter_mut().zip(&mut seeds) {
-        let family = if MODEL_FREE.contains(&m.method.as_str()) {
-            Family::ModelFree
-        } else if m.method == "pilco" {
-            Family::ModelBased
-        } else {
-            Family::Dreamer
-        };
         for (t, track) in tracks.iter().enumerate() {
             if !m.curves[t].is_empty() {
                 continue;
@@ -125,7 +118,7 @@ pub(super) fn learned_curves(dirs: &LearnedDirs, tracks: &[String]) -> anyhow::R
             {
                 m.curves[t] = r.curve.clone();
                 m.dirs[t] = Some(r.dir.clone());
-                m_seeds[t] = other_seeds(r, family)?
+                m_seeds[t] = other_seeds(r)?
                     .into_iter()
                     .map(|o| SeedRun {
                         dir: o.dir,
